@@ -1,0 +1,3 @@
+from modelac_cli.cli.main import main
+
+main()

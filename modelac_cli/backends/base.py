@@ -1,0 +1,68 @@
+"""The one small interface between the learning loop and a robot (DESIGN 2).
+
+A backend offers `reset`, `observe`, `execute` (one target pose until an event) and `close`. The
+learning code sees only observations, rewards and step outcomes; it never imports a backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from modelac_cli.backends.spec import RobotSpec
+
+REACHED, TOUCH, STALL, TIMEOUT = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """The outcome of one decision step.
+
+    obs: (J + 4,) observation after the step: joint angles in radians, then touch bits.
+    reward: forward travel of the body during the step, in the spec's reward unit (mm by default).
+    duration_s: robot time the step took, seconds.
+    end_reason: REACHED, TOUCH, STALL or TIMEOUT (see spec.END_REASONS).
+    body_pose: (7,) x, y, z in metres and quaternion x, y, z, w; NaN where the robot cannot know it.
+    robot_time_s: robot time since reset at the end of the step, seconds.
+    substeps: physics or control ticks the step took.
+    """
+
+    obs: np.ndarray
+    reward: float
+    duration_s: float
+    end_reason: int
+    body_pose: np.ndarray
+    robot_time_s: float
+    substeps: int
+
+
+class Robot(Protocol):
+    spec: RobotSpec
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Put the robot in its start state; returns the observation (J + 4,)."""
+
+    def observe(self) -> np.ndarray:
+        """The current observation (J + 4,) without moving."""
+
+    def body_pose(self) -> np.ndarray:
+        """(7,) current body pose, NaN where unknown."""
+
+    def execute(self, target_u: np.ndarray) -> StepResult:
+        """Drive the joints toward target_u (J,) in joint coordinates until an event ends the step."""
+
+    def close(self) -> None:
+        """Stop the robot and release it (idempotent)."""
+
+
+def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> Robot:
+    """Build the backend named by the spec. Backends are imported here only, on demand."""
+    if spec.backend == "pybullet":
+        from modelac_cli.backends.crawler import CrawlerRobot
+
+        return CrawlerRobot(spec, seed=seed, gui=gui)
+    from modelac_cli.errors import InputError
+
+    raise InputError(f"robot {spec.name!r} has backend {spec.backend!r}, which this build cannot drive")

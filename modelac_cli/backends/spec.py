@@ -1,0 +1,184 @@
+"""Robot descriptions: `RobotSpec` and `PoseSet`, loaded from `robots/<name>/robot.toml` and `poses.toml`.
+
+A robot's description is data, not code (DESIGN 2). This module finds the `robots/` folder from a
+checkout or from an installed wheel, parses the two TOML files and checks them, so every later stage
+can rely on consistent dimensions.
+
+Joint coordinates: every joint has a normalised coordinate u in [0, 1] with the same meaning on every
+leg (hip u=1 swung backward, knee u=1 foot lifted). `u0[j]` and `u1[j]` are the joint angles in
+radians at u=0 and u=1; their order encodes the sign, so mirrored legs just swap them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.errors import InputError
+
+N_TOUCH = 4
+
+END_REASONS = ("reached", "touch", "stall", "timeout")
+"""Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
+touch vector changed, 2 the joints stalled, 3 the step timed out."""
+
+
+def robots_root() -> Path:
+    """The folder holding one sub-folder per robot: the checkout's `robots/` or the wheel's copy."""
+    here = Path(__file__).resolve()
+    for candidate in (here.parents[2] / "robots", here.parents[1] / "robots_data"):
+        if candidate.is_dir() and any(candidate.glob("*/robot.toml")):
+            return candidate
+    raise InputError("cannot find the robots/ folder next to the modelac package")
+
+
+def available_robots() -> list[str]:
+    return sorted(p.parent.name for p in robots_root().glob("*/robot.toml"))
+
+
+@dataclass(frozen=True)
+class PoseSet:
+    """The action set: target poses in joint coordinates.
+
+    bits: (A, J) int8, the binary patterns; targets_u: (A, J) float64, u = margin + (1 - 2 margin) b.
+    """
+
+    names: tuple[str, ...]
+    bits: np.ndarray
+    margin: float
+    digest: str
+
+    @property
+    def targets_u(self) -> np.ndarray:
+        return self.margin + (1.0 - 2.0 * self.margin) * self.bits.astype(np.float64)
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.names)
+
+    def patterns(self) -> list[str]:
+        return ["".join(str(int(b)) for b in row) for row in self.bits]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Everything the algorithm and the stores need to know about one robot.
+
+    Angles in radians, forces in newtons, times in seconds. The observation vector is
+    (q_0..q_{J-1} in radians, c_0..c_3 touch bits), dimension J + 4.
+    """
+
+    name: str
+    backend: str
+    joint_names: tuple[str, ...]
+    u0: np.ndarray
+    u1: np.ndarray
+    reward_unit: str
+    poses: PoseSet
+    physics: dict = field(default_factory=dict)
+    step: dict = field(default_factory=dict)
+    digest: str = ""
+    folder: Path | None = None
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def obs_dim(self) -> int:
+        return self.n_joints + N_TOUCH
+
+    def u_to_angle(self, u: np.ndarray) -> np.ndarray:
+        """u: (..., J) in [0, 1] -> joint angles (..., J) in radians."""
+        return self.u0 + np.asarray(u, dtype=np.float64) * (self.u1 - self.u0)
+
+    def angle_to_u(self, q: np.ndarray) -> np.ndarray:
+        return (np.asarray(q, dtype=np.float64) - self.u0) / (self.u1 - self.u0)
+
+    def obs_center_scale(self) -> tuple[np.ndarray, np.ndarray]:
+        """Default quantiser scaling (DESIGN 1): joints to [-1, 1] over u in [0, 1], touch bits as 0/1.
+
+        Returns center (D,) and scale (D,) with z = (x - center) * scale.
+        """
+        center = np.concatenate([(self.u0 + self.u1) / 2.0, np.zeros(N_TOUCH)])
+        scale = np.concatenate([2.0 / (self.u1 - self.u0), np.ones(N_TOUCH)])
+        return center, scale
+
+    def to_attrs(self) -> dict:
+        """A flat description stored with every file this robot produced."""
+        return {
+            "robot": self.name,
+            "robot_digest": self.digest,
+            "joint_names": ",".join(self.joint_names),
+            "reward_unit": self.reward_unit,
+            "poses": ",".join(self.poses.patterns()),
+            "pose_names": ",".join(self.poses.names),
+            "pose_margin": self.poses.margin,
+            "poses_digest": self.poses.digest,
+        }
+
+
+def _load_toml(path: Path) -> tuple[dict, str]:
+    try:
+        raw = path.read_bytes()
+        return tomllib.loads(raw.decode("utf-8")), hashlib.sha256(raw).hexdigest()[:16]
+    except FileNotFoundError:
+        raise InputError(f"missing robot file {path}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path} is not valid TOML: {exc}") from None
+
+
+def load_poses(path: Path, n_joints: int) -> PoseSet:
+    """Parse a poses file: `margin = 0.1` and `[[pose]]` tables with `name` and `bits` ("10101010")."""
+    doc, digest = _load_toml(path)
+    margin = float(doc.get("margin", 0.1))
+    if not 0.0 <= margin < 0.5:
+        raise InputError(f"{path}: margin must be in [0, 0.5), got {margin}")
+    entries = doc.get("pose", [])
+    if not entries:
+        raise InputError(f"{path}: no [[pose]] entries")
+    names, rows = [], []
+    for i, entry in enumerate(entries):
+        bits = str(entry.get("bits", ""))
+        if len(bits) != n_joints or set(bits) - {"0", "1"}:
+            raise InputError(f"{path}: pose {i} bits {bits!r} must be {n_joints} digits of 0/1")
+        names.append(str(entry.get("name", bits)))
+        rows.append([int(b) for b in bits])
+    return PoseSet(tuple(names), np.array(rows, dtype=np.int8), margin, digest)
+
+
+def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
+    """Load robots/<name>/robot.toml and its poses.toml (or another poses file)."""
+    root = robots_root()
+    folder = root / name
+    if not (folder / "robot.toml").is_file():
+        known = ", ".join(available_robots())
+        raise InputError(f"unknown robot {name!r} (known: {known})")
+    doc, digest = _load_toml(folder / "robot.toml")
+    joints = doc.get("joints", {})
+    try:
+        names = tuple(joints["names"])
+        u0 = np.array(joints["u0"], dtype=np.float64)
+        u1 = np.array(joints["u1"], dtype=np.float64)
+    except KeyError as exc:
+        raise InputError(f"{folder / 'robot.toml'}: [joints] lacks {exc}") from None
+    if not (len(names) == len(u0) == len(u1)) or np.any(u0 == u1):
+        raise InputError(f"{folder / 'robot.toml'}: joints names/u0/u1 must match and u0 != u1")
+    poses = load_poses(poses_file or folder / "poses.toml", len(names))
+    return RobotSpec(
+        name=name,
+        backend=str(doc.get("backend", name)),
+        joint_names=names,
+        u0=u0,
+        u1=u1,
+        reward_unit=str(doc.get("reward", {}).get("unit", "mm")),
+        poses=poses,
+        physics=dict(doc.get("physics", {})),
+        step=dict(doc.get("step", {})),
+        digest=digest,
+        folder=folder,
+    )

@@ -1,0 +1,107 @@
+"""`modelac collect`: run a fixed behaviour policy on a robot and store every step in a log."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.spec import END_REASONS, load_robot
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline.policies import make_policy
+from modelac_cli.pipeline.rollout import ProgressFn, rollout
+from modelac_cli.store.episode_log import LogWriter, read_log
+from modelac_cli.store.h5io import check_output_path
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """Resolved settings of one `collect` run; stored in the log it writes."""
+
+    robot: str = "crawler"
+    """Robot name: a folder under robots/."""
+    policy: str = "random"
+    """Behaviour: `random` (uniform poses) or `cycle:I,J,K,...` (repeat pose indices)."""
+    steps: int = 1000
+    """Decision steps to run."""
+    seed: int = 0
+    """Seed of the policy's random draws and of the robot."""
+    out: str = "data/log.h5"
+    """Experience log to write."""
+    append: bool = False
+    """Add to an existing log of the same robot and pose set instead of refusing it."""
+    episode_steps: int = 0
+    """Reset the robot every this many steps (a new episode); 0 keeps one episode."""
+    gui: bool = False
+    """Open the pybullet GUI (needs a screen)."""
+    flush_interval_s: float = 0.5
+    """Wall-time seconds between flushes of the log; a killed run loses at most this much."""
+
+
+def check_config(config: CollectConfig) -> None:
+    if config.steps <= 0:
+        raise InputError(f"--steps must be positive, got {config.steps}")
+    if config.episode_steps < 0:
+        raise InputError(f"--episode-steps must be zero or positive, got {config.episode_steps}")
+    if config.flush_interval_s <= 0:
+        raise InputError("flush interval must be positive")
+
+
+def collect(config: CollectConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
+    """Run the policy for `config.steps` decision steps and write (or append to) the log.
+
+    Every input is checked before the robot moves or a file is created. Returns a summary.
+    """
+    check_config(config)
+    spec = load_robot(config.robot)
+    out = Path(config.out)
+    if config.append:
+        if not out.exists():
+            raise InputError(f"{out}: --append needs an existing log")
+        old = read_log(out)
+        if old.attrs.get("robot") != spec.name or old.attrs.get("poses") != ",".join(spec.poses.patterns()):
+            raise InputError(f"{out}: cannot append, the log is of robot {old.attrs.get('robot')!r} with poses {old.attrs.get('poses')!r}")
+    else:
+        check_output_path(out, hint="use --append to add to it, or choose another name")
+    rng = np.random.default_rng(config.seed)
+    policy = make_policy(config.policy, spec.poses.n_actions, rng)
+    started = time.perf_counter()
+    robot = open_robot(spec, seed=config.seed, gui=config.gui)
+    try:
+        with LogWriter(
+            out,
+            robot_attrs=spec.to_attrs(),
+            n_joints=spec.n_joints,
+            obs_dim=spec.obs_dim,
+            n_actions=spec.poses.n_actions,
+            end_reasons=END_REASONS,
+            run={"seed": config.seed, "policy": config.policy, "command_line": command_line, "config": asdict(config)},
+            append=config.append,
+            flush_interval_s=config.flush_interval_s,
+        ) as writer:
+            stats = rollout(
+                robot,
+                policy,
+                config.steps,
+                writer=writer,
+                first_episode=writer.first_episode,
+                episode_steps=config.episode_steps,
+                seed=config.seed,
+                on_progress=on_progress,
+            )
+            total = writer.n_written
+    finally:
+        robot.close()
+    wall = time.perf_counter() - started
+    return {
+        "out": str(out),
+        "robot": spec.name,
+        "policy": config.policy,
+        "seed": config.seed,
+        **stats.summary(),
+        "n_steps_in_log": total,
+        "wall_time_s": round(wall, 3),
+    }

@@ -1,0 +1,66 @@
+"""`modelac inspect`: what a modelac file holds, as a dict of plain numbers and strings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.errors import InputError
+from modelac_cli.store import schema
+from modelac_cli.store.episode_log import read_log
+from modelac_cli.store.h5io import file_kind, file_sha256
+
+INSPECTORS = {}
+
+
+def inspector(kind: str):
+    def register(fn):
+        INSPECTORS[kind] = fn
+        return fn
+
+    return register
+
+
+@inspector(schema.LOG_KIND)
+def inspect_log(path: Path) -> dict:
+    log = read_log(path)
+    steps = log.steps
+    names = str(log.attr("end_reasons", "")).split(",")
+    counts = np.bincount(steps["end_reason"].astype(np.int64), minlength=len(names)) if log.n_steps else np.zeros(len(names), int)
+    robot_time = float(steps["duration_s"].sum())
+    reward = float(steps["reward"].sum())
+    unit = str(log.attr("reward_unit", "mm"))
+    return {
+        "kind": schema.LOG_KIND,
+        "schema_version": int(log.attr("schema_version")),
+        "path": str(path),
+        "sha256": file_sha256(path),
+        "robot": str(log.attr("robot")),
+        "modelac_version": str(log.attr("modelac_version", "")),
+        "n_steps": log.n_steps,
+        "n_episodes": int(len(np.unique(steps["episode"]))),
+        "n_runs": len(log.runs),
+        "reward_unit": unit,
+        "seed": int(log.attr("seed", -1)),
+        "policy": str(log.attr("policy", "")),
+        "command_line": str(log.attr("command_line", "")),
+        "created_utc": str(log.attr("created_utc", "")),
+        "poses": str(log.attr("poses", "")).split(","),
+        "end_reasons": {name: int(c) for name, c in zip(names, counts)},
+        "robot_time_s": robot_time,
+        "mean_step_s": robot_time / log.n_steps if log.n_steps else 0.0,
+        f"forward_travel_{unit}": reward,
+        f"forward_speed_{unit}_s": reward / robot_time if robot_time > 0 else 0.0,
+        "action_counts": np.bincount(steps["action"], minlength=int(log.attr("n_actions"))).tolist(),
+    }
+
+
+def inspect_file(path: str | Path) -> dict:
+    """Dispatch on the file's kind; one clear error for anything else."""
+    path = Path(path)
+    kind = file_kind(path)
+    if kind not in INSPECTORS:
+        raise InputError(f"{path}: modelac file of unknown kind {kind!r}")
+    return json.loads(json.dumps(INSPECTORS[kind](path)))

@@ -1,0 +1,112 @@
+"""The decision loop shared by `collect`, `train` and `evaluate`: act, execute, log, report."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from modelac_cli.backends.base import Robot, StepResult
+from modelac_cli.backends.spec import END_REASONS, N_TOUCH
+
+ProgressFn = Callable[[dict], None]
+"""Progress callback: receives {done, total, robot_time_s, speed_mm_s, ...} after every step."""
+
+
+class Controller(Protocol):
+    def act(self, obs: np.ndarray, step: int) -> int:
+        """The pose index to command next, given the current raw observation."""
+
+    def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
+        """Learn from the step just taken (no-op for fixed policies)."""
+
+
+@dataclass
+class RolloutStats:
+    """Running totals over a rollout. Speed is total forward travel over total robot time."""
+
+    steps: int = 0
+    reward: float = 0.0
+    robot_time_s: float = 0.0
+    end_reasons: Counter = field(default_factory=Counter)
+
+    def add(self, result: StepResult) -> None:
+        self.steps += 1
+        self.reward += result.reward
+        self.robot_time_s += result.duration_s
+        self.end_reasons[END_REASONS[result.end_reason]] += 1
+
+    @property
+    def speed(self) -> float:
+        """Forward speed in reward units per second of robot time (mm/s by default)."""
+        return self.reward / self.robot_time_s if self.robot_time_s > 0 else 0.0
+
+    def summary(self) -> dict:
+        return {
+            "n_steps": self.steps,
+            "robot_time_s": round(self.robot_time_s, 6),
+            "forward_speed_mm_s": self.speed,
+            "end_reasons": {name: int(self.end_reasons.get(name, 0)) for name in END_REASONS},
+        }
+
+
+def rollout(
+    robot: Robot,
+    controller: Controller,
+    n_steps: int,
+    *,
+    writer=None,
+    first_episode: int = 0,
+    episode_steps: int = 0,
+    seed: int = 0,
+    on_progress: ProgressFn | None = None,
+    obs: np.ndarray | None = None,
+    start_step: int = 0,
+) -> RolloutStats:
+    """Run `n_steps` decision steps; log each to `writer` (a LogWriter) when given.
+
+    episode_steps > 0 resets the robot every that many steps (a new episode id). Returns totals.
+    """
+    stats = RolloutStats()
+    episode = first_episode
+    if obs is None:
+        obs = robot.reset(seed)
+    targets = robot.spec.poses.targets_u
+    for i in range(start_step, start_step + n_steps):
+        if episode_steps and i > start_step and i % episode_steps == 0:
+            episode += 1
+            obs = robot.reset(seed + episode)
+        action = int(controller.act(obs, i))
+        result = robot.execute(targets[action])
+        stats.add(result)
+        if writer is not None:
+            writer.add(
+                obs=obs,
+                next_obs=result.obs,
+                action=action,
+                target_u=targets[action],
+                reward=result.reward,
+                duration_s=result.duration_s,
+                end_reason=result.end_reason,
+                touch=result.obs[-N_TOUCH:],
+                body_pose=result.body_pose,
+                wall_time=time.time(),
+                robot_time_s=result.robot_time_s,
+                episode=episode,
+                substeps=result.substeps,
+            )
+        controller.observe(obs, action, result)
+        obs = result.obs
+        if on_progress is not None:
+            on_progress(
+                {
+                    "done": stats.steps,
+                    "total": n_steps,
+                    "robot_time_s": stats.robot_time_s,
+                    "speed_mm_s": stats.speed,
+                }
+            )
+    return stats

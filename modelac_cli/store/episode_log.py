@@ -1,0 +1,228 @@
+"""Experience logs: the crash-safe on-disk store of decision steps (DESIGN 3; format in schema.py).
+
+The writer keeps steps in memory and flushes them at least every `flush_interval_s` of wall time.
+The file is opened in SWMR mode (HDF5 single-writer/multiple-reader): its metadata is always
+consistent on disk, so a writer killed at any moment leaves a file that opens and holds every step
+up to the last completed flush (`meta/n_committed`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from modelac_cli import __version__
+from modelac_cli.errors import InputError
+from modelac_cli.store import schema
+from modelac_cli.store.h5io import attr_str, check_kind, open_h5, require_finite, to_json
+
+CHUNK_ROWS = 1024
+DEFAULT_FLUSH_INTERVAL_S = 0.5
+
+
+@dataclass
+class ExperienceLog:
+    """A log read into memory: `attrs` the root attributes, `steps` name -> (N, ...) array."""
+
+    path: Path
+    attrs: dict
+    steps: dict[str, np.ndarray]
+
+    @property
+    def n_steps(self) -> int:
+        return int(len(self.steps["action"]))
+
+    @property
+    def runs(self) -> list[dict]:
+        return json.loads(self.attrs.get("runs", "[]"))
+
+    def attr(self, key: str, default=None):
+        return self.attrs.get(key, default)
+
+
+def _create_layout(f: h5py.File, n_joints: int, obs_dim: int) -> None:
+    grp = f.create_group(schema.STEPS_GROUP)
+    for name, (shape, dtype, meaning) in schema.step_fields(n_joints, obs_dim).items():
+        ds = grp.create_dataset(
+            name, shape=(0, *shape), maxshape=(None, *shape), chunks=(CHUNK_ROWS, *shape), dtype=dtype
+        )
+        ds.attrs["meaning"] = meaning
+    f.create_dataset(schema.COMMITTED, data=np.zeros(1, dtype=np.int64))
+
+
+class LogWriter:
+    """Append decision steps to a new or existing experience log.
+
+    robot_attrs: RobotSpec.to_attrs(); run: dict with seed, policy, command_line, config (JSON-able).
+    With append=True the existing log (same robot and pose set) is rewritten once into a fresh file
+    that then receives the new steps; episode ids continue after the log's last one.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        robot_attrs: dict,
+        n_joints: int,
+        obs_dim: int,
+        n_actions: int,
+        end_reasons: tuple[str, ...],
+        run: dict,
+        append: bool = False,
+        flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+    ):
+        self.path = Path(path)
+        self.flush_interval_s = flush_interval_s
+        self.fields = schema.step_fields(n_joints, obs_dim)
+        self._buffer: dict[str, list] = {name: [] for name in self.fields}
+        self._last_flush = time.monotonic()
+        self.first_episode = 0
+        base_attrs = {
+            "kind": schema.LOG_KIND,
+            "schema_version": schema.LOG_SCHEMA_VERSION,
+            "modelac_version": __version__,
+            **robot_attrs,
+            "obs_dim": obs_dim,
+            "n_actions": n_actions,
+            "end_reasons": ",".join(end_reasons),
+        }
+        run_entry = {**run, "start_step": 0, "started_utc": _now()}
+        if append:
+            old = read_log(self.path)
+            for key in ("robot", "poses"):
+                if old.attrs.get(key) != base_attrs[key]:
+                    raise InputError(
+                        f"{self.path}: cannot append, the log's {key} is {old.attrs.get(key)!r}, this run's is {base_attrs[key]!r}"
+                    )
+            run_entry["start_step"] = old.n_steps
+            self.first_episode = int(old.steps["episode"].max()) + 1 if old.n_steps else 0
+            attrs = dict(old.attrs)
+            attrs["runs"] = to_json(old.runs + [run_entry])
+            attrs["modelac_version"] = __version__
+            self._rewrite(old, attrs, n_joints, obs_dim)
+            self._file = h5py.File(self.path, "r+", libver="latest")
+        else:
+            attrs = {
+                **base_attrs,
+                "seed": run.get("seed", -1),
+                "policy": str(run.get("policy", "")),
+                "command_line": str(run.get("command_line", "")),
+                "config": to_json(run.get("config", {})),
+                "runs": to_json([run_entry]),
+                "created_utc": run_entry["started_utc"],
+            }
+            self._file = h5py.File(self.path, "w-", libver="latest")
+            for key, value in attrs.items():
+                self._file.attrs[key] = value
+            _create_layout(self._file, n_joints, obs_dim)
+        self._steps = self._file[schema.STEPS_GROUP]
+        self._committed = self._file[schema.COMMITTED]
+        self.n_written = int(self._committed[0])
+        self._file.flush()
+        self._file.swmr_mode = True
+
+    def _rewrite(self, old: ExperienceLog, attrs: dict, n_joints: int, obs_dim: int) -> None:
+        """Copy the committed rows of `old` into a fresh file and rename it over the original: the
+        result is closed cleanly (SWMR flags clear) and holds exactly what the old log held."""
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        try:
+            with h5py.File(tmp, "w", libver="latest") as f:
+                for key, value in attrs.items():
+                    f.attrs[key] = value
+                _create_layout(f, n_joints, obs_dim)
+                n = old.n_steps
+                for name in self.fields:
+                    ds = f[schema.STEPS_GROUP][name]
+                    ds.resize(n, axis=0)
+                    ds[:] = old.steps[name]
+                f[schema.COMMITTED][0] = n
+            os.replace(tmp, self.path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+
+    def add(self, **row) -> None:
+        """One decision step; keys are the step fields of schema.step_fields."""
+        for name in self.fields:
+            self._buffer[name].append(row[name])
+        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write buffered rows, flush them to disk, then advance meta/n_committed and flush again."""
+        pending = len(self._buffer["action"])
+        self._last_flush = time.monotonic()
+        if pending == 0:
+            return
+        n0 = self.n_written
+        for name, (shape, dtype, _) in self.fields.items():
+            ds = self._steps[name]
+            ds.resize(n0 + pending, axis=0)
+            ds[n0:] = np.asarray(self._buffer[name], dtype=dtype).reshape(pending, *shape)
+            self._buffer[name].clear()
+        self._file.flush()
+        self.n_written = n0 + pending
+        self._committed[0] = self.n_written
+        self._file.flush()
+
+    def close(self) -> None:
+        if getattr(self, "_file", None) is None:
+            return
+        try:
+            self.flush()
+        finally:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> "LogWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | None = None) -> ExperienceLog:
+    """Read and check an experience log: kind, version, complete datasets, finite values, ranges,
+    and (when given) the robot's observation dimension and number of actions."""
+    path = Path(path)
+    with open_h5(path) as f:
+        check_kind(f, path, schema.LOG_KIND, schema.LOG_SCHEMA_VERSION, "an experience log")
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        for key in ("obs_dim", "n_actions", "robot", "poses"):
+            if key not in attrs:
+                raise InputError(f"{path}: experience log lacks the attribute {key!r}")
+        file_obs_dim, file_actions = int(attrs["obs_dim"]), int(attrs["n_actions"])
+        n_joints = len(attr_str(f, "joint_names").split(","))
+        if schema.STEPS_GROUP not in f or schema.COMMITTED not in f:
+            raise InputError(f"{path}: experience log lacks its steps")
+        n = int(f[schema.COMMITTED][0])
+        steps = {}
+        for name, (shape, dtype, _) in schema.step_fields(n_joints, file_obs_dim).items():
+            if name not in f[schema.STEPS_GROUP]:
+                raise InputError(f"{path}: experience log lacks steps/{name}")
+            ds = f[schema.STEPS_GROUP][name]
+            if ds.shape[1:] != shape or ds.shape[0] < n:
+                raise InputError(f"{path}: steps/{name} has shape {ds.shape}, expected ({n}, {', '.join(map(str, shape))})")
+            steps[name] = ds[:n]
+    if obs_dim is not None and obs_dim != file_obs_dim:
+        raise InputError(f"{path}: observations have {file_obs_dim} dimensions, the robot has {obs_dim}")
+    if n_actions is not None and n_actions != file_actions:
+        raise InputError(f"{path}: log has {file_actions} actions, the pose set has {n_actions}")
+    for name in ("obs", "next_obs", "reward", "duration_s", "target_u"):
+        require_finite(name, steps[name], path)
+    if n and (steps["action"].min() < 0 or steps["action"].max() >= file_actions):
+        raise InputError(f"{path}: action index out of range [0, {file_actions})")
+    if n and (steps["duration_s"].min() < 0):
+        raise InputError(f"{path}: negative step duration")
+    return ExperienceLog(path, attrs, steps)

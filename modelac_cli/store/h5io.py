@@ -1,0 +1,102 @@
+"""Opening modelac's HDF5 files with one clear error for anything that is not one of ours."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from modelac_cli.errors import InputError
+
+
+def open_h5(path: str | Path) -> h5py.File:
+    """Open an HDF5 file read-only. A log whose writer was killed is still flagged as open for
+    writing; SWMR read mode opens it as of its last flush."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a file")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: empty file, not an HDF5 file")
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        msg = str(exc)
+        if "already open for write" in msg or "consistency flags" in msg:
+            try:
+                return h5py.File(path, "r", swmr=True)
+            except OSError as exc2:
+                msg = str(exc2)
+        if "signature" in msg:
+            raise InputError(f"{path}: not an HDF5 file") from None
+        if "truncated" in msg or "eof" in msg:
+            raise InputError(f"{path}: truncated or damaged HDF5 file") from None
+        raise InputError(f"{path}: cannot open as HDF5 ({msg.splitlines()[0]})") from None
+
+
+def attr_str(f: h5py.File | h5py.Group, key: str, default: str | None = None) -> str | None:
+    value = f.attrs.get(key, default)
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    return None if value is None else str(value)
+
+
+def check_kind(f: h5py.File, path: str | Path, kind: str, version: int, what: str) -> None:
+    """Raise one line unless the file is `kind` at schema `version`."""
+    found = attr_str(f, "kind")
+    if found is None:
+        raise InputError(f"{path}: an HDF5 file but not a modelac file (no 'kind' attribute)")
+    if found != kind:
+        raise InputError(f"{path}: is a modelac {found}, not {what}")
+    try:
+        found_version = int(f.attrs.get("schema_version", -1))
+    except (TypeError, ValueError):
+        found_version = -1
+    if found_version != version:
+        raise InputError(f"{path}: {what} schema version {found_version}, this modelac reads version {version}")
+
+
+def file_kind(path: str | Path) -> str:
+    with open_h5(path) as f:
+        kind = attr_str(f, "kind")
+    if kind is None:
+        raise InputError(f"{path}: an HDF5 file but not a modelac file (no 'kind' attribute)")
+    return kind
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def require_finite(name: str, array: np.ndarray, path: str | Path) -> None:
+    if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
+        bad = int(np.argmax(~np.isfinite(array.reshape(len(array), -1)).any(axis=1))) if array.ndim else 0
+        raise InputError(f"{path}: {name} holds NaN or infinite values (first at row {bad})")
+
+
+def to_json(value) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def check_output_path(out: str | Path, *, overwrite: bool = False, hint: str = "choose another name") -> Path:
+    """Refuse an output in a missing folder or over an existing file (unless overwrite)."""
+    out = Path(out)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{out}: folder {parent} does not exist")
+    if out.is_dir():
+        raise InputError(f"{out}: is a folder, give a file name")
+    if out.exists() and not overwrite:
+        raise InputError(f"{out}: already exists ({hint})")
+    if not os.access(parent, os.W_OK):
+        raise InputError(f"{out}: folder {parent} is not writable")
+    return out
