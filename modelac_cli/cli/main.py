@@ -6,6 +6,7 @@ traceback only with --debug (anywhere on the command line) or MODELAC_DEBUG=1.
 
 from __future__ import annotations
 
+import logging
 import os
 import shlex
 import sys
@@ -109,6 +110,9 @@ def main(argv: Optional[list[str]] = None) -> None:
     debug = "--debug" in args or os.environ.get("MODELAC_DEBUG") == "1"
     args = [a for a in args if a != "--debug"]
     sys.argv = [sys.argv[0], *args]
+    level = os.environ.get("MODELAC_LOG_LEVEL")
+    if level:
+        logging.basicConfig(level=level.upper(), stream=sys.stderr, format="%(name)s: %(message)s")
     try:
         result = app(args=args, prog_name="modelac", standalone_mode=False)
     except typer.Exit as exc:

@@ -92,7 +92,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
                 seed=config.seed,
                 on_progress=on_progress,
             )
-            total = writer.n_written
+        total = writer.n_written
     finally:
         robot.close()
     wall = time.perf_counter() - started

@@ -9,6 +9,7 @@ up to the last completed flush (`meta/n_committed`).
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 from dataclasses import dataclass
@@ -22,6 +23,8 @@ from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.h5io import attr_str, check_kind, open_h5, require_finite, to_json
+
+log = logging.getLogger("modelac.store")
 
 CHUNK_ROWS = 1024
 DEFAULT_FLUSH_INTERVAL_S = 0.5
@@ -171,6 +174,7 @@ class LogWriter:
         self.n_written = n0 + pending
         self._committed[0] = self.n_written
         self._file.flush()
+        log.debug("flushed %d steps to %s", self.n_written, self.path)
 
     def close(self) -> None:
         if getattr(self, "_file", None) is None:
