@@ -65,3 +65,45 @@ LOG_ATTRS = {
 
 SNAPSHOT_KIND = "snapshot"
 SNAPSHOT_SCHEMA_VERSION = 1
+
+# Snapshot (kind "snapshot"): written by fit-model, split, plan and train, atomically (temporary
+# file, then rename). Root attributes: SNAPSHOT_ATTRS. Groups, each a dict of datasets and
+# attributes (SNAPSHOT_GROUPS); `representation` and `model` are always present.
+SNAPSHOT_ATTRS = {
+    "kind": "always SNAPSHOT_KIND",
+    "schema_version": "SNAPSHOT_SCHEMA_VERSION",
+    "modelac_version": "package version that wrote the file",
+    "stage": "the command that wrote it: fit-model, split, plan or train",
+    "robot": "robot name, and the robot attributes of the logs (see LOG_ATTRS)",
+    "seed": "seed of the command",
+    "command_line": "command line",
+    "config": "JSON of the resolved config",
+    "inputs": "JSON list of {path, sha256, kind} of every input file",
+    "created_utc": "ISO time of creation",
+}
+
+SNAPSHOT_GROUPS = {
+    "representation": {
+        "points": "(S, D) float64 representative points, in scaled observation space",
+        "center": "(D,) float64 observation offset of the scaling z = (x - center) * scale",
+        "scale": "(D,) float64 observation scale",
+        "poses_u": "(A, J) float64 action targets in joint coordinates",
+        "@threshold": "distance above which a new point is created",
+        "@init": "how the points started: poses, none, or a file name",
+    },
+    "model": {
+        "s": "(M,) int64 COO triplets of the transition model: state",
+        "a": "(M,) int64 action",
+        "s2": "(M,) int64 next state",
+        "n": "(M,) int64 visits of s -> s2 under a",
+        "reward_sum": "(M,) float64 summed reward of those visits, reward_unit",
+        "duration_sum": "(M,) float64 summed duration, s",
+        "@n_states": "S",
+        "@n_actions": "A",
+        "@untried": "rule for untried (s, a)",
+    },
+    "policy": {"theta": "(S, A) float64 actor parameters", "@temperature": "softmax temperature"},
+    "values": {"V": "(S,) float64 state values", "Q": "(S, A) float64 action values (plan)"},
+    "learner": {"*": "the learner's state_dict for train --resume: arrays and scalar attributes"},
+    "history": {"*": "split rounds: state, score, log-likelihoods per round"},
+}
