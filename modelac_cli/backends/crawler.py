@@ -36,6 +36,15 @@ from modelac_cli.errors import InputError
 FOOT_LINKS_DEFAULT = ("fl_foot", "fr_foot", "bl_foot", "br_foot")
 
 
+def _per_joint(value, n_joints: int, key: str) -> list[float]:
+    """A [physics] motor setting: one number for every joint, or a list of n_joints numbers."""
+    if isinstance(value, (int, float)):
+        return [float(value)] * n_joints
+    if len(value) != n_joints:
+        raise InputError(f"[physics] {key} must be a number or a list of {n_joints} numbers")
+    return [float(v) for v in value]
+
+
 class CrawlerRobot:
     """A simulated crawler. Observation (J + 4,): joint angles in rad, then touch bits FL, FR, BL, BR.
 
@@ -53,10 +62,10 @@ class CrawlerRobot:
         self._dt = float(phys.get("time_step_s", 1.0 / 240.0))
         self._solver_iterations = int(phys.get("solver_iterations", 50))
         self._gravity = float(phys.get("gravity_mps2", 9.81))
-        self._force = float(phys.get("motor_force_n", 3.0))
-        self._kp = float(phys.get("position_gain", 0.3))
-        self._kd = float(phys.get("velocity_gain", 1.0))
-        self._max_velocity = float(phys.get("max_velocity", 8.0))
+        self._force = _per_joint(phys.get("motor_force_n", 3.0), spec.n_joints, "motor_force_n")
+        self._kp = _per_joint(phys.get("position_gain", 0.3), spec.n_joints, "position_gain")
+        self._kd = _per_joint(phys.get("velocity_gain", 1.0), spec.n_joints, "velocity_gain")
+        self._max_velocity = _per_joint(phys.get("max_velocity", 8.0), spec.n_joints, "max_velocity")
         self._foot_friction = float(phys.get("foot_friction", 1.0))
         self._body_friction = float(phys.get("body_friction", 0.6))
         self._touch_threshold = float(phys.get("touch_force_threshold_n", 0.2))
@@ -129,10 +138,10 @@ class CrawlerRobot:
         setJointMotorControlArray of this pybullet build takes no maxVelocity, so one
         setJointMotorControl2 per joint (8 calls per step, not per substep)."""
         c, r = self._client, self._robot
-        for j, q in zip(self._joints, q_target):
+        for i, (j, q) in enumerate(zip(self._joints, q_target)):
             pb.setJointMotorControl2(
-                r, j, pb.POSITION_CONTROL, targetPosition=float(q), force=self._force,
-                positionGain=self._kp, velocityGain=self._kd, maxVelocity=self._max_velocity,
+                r, j, pb.POSITION_CONTROL, targetPosition=float(q), force=self._force[i],
+                positionGain=self._kp[i], velocityGain=self._kd[i], maxVelocity=self._max_velocity[i],
                 physicsClientId=c,
             )
 

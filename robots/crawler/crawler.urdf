@@ -69,7 +69,7 @@
     <child link="fl_shin"/>
     <origin xyz="0 0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-2.0" upper="2.0" effort="5" velocity="10"/>
+    <limit lower="-2.6" upper="2.6" effort="5" velocity="10"/>
   </joint>
   <link name="fl_foot">
     <inertial>
@@ -137,7 +137,7 @@
     <child link="fr_shin"/>
     <origin xyz="0 -0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-2.0" upper="2.0" effort="5" velocity="10"/>
+    <limit lower="-2.6" upper="2.6" effort="5" velocity="10"/>
   </joint>
   <link name="fr_foot">
     <inertial>
@@ -205,7 +205,7 @@
     <child link="bl_shin"/>
     <origin xyz="0 0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-2.0" upper="2.0" effort="5" velocity="10"/>
+    <limit lower="-2.6" upper="2.6" effort="5" velocity="10"/>
   </joint>
   <link name="bl_foot">
     <inertial>
@@ -273,7 +273,7 @@
     <child link="br_shin"/>
     <origin xyz="0 -0.08 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-2.0" upper="2.0" effort="5" velocity="10"/>
+    <limit lower="-2.6" upper="2.6" effort="5" velocity="10"/>
   </joint>
   <link name="br_foot">
     <inertial>
