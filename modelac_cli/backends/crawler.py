@@ -122,7 +122,7 @@ class CrawlerRobot:
         q0 = self.spec.u_to_angle(self._start_u)
         for j, q in zip(self._joints, q0):
             pb.resetJointState(r, j, float(q), 0.0, physicsClientId=c)
-        self._command(q0)
+        self.command(q0)
         for _ in range(self._settle_substeps):
             pb.stepSimulation(physicsClientId=c)
         self._touch = self._read_touch()
@@ -132,8 +132,13 @@ class CrawlerRobot:
         yaw = pb.getEulerFromQuaternion(orn)[2]
         self._heading = (math.cos(yaw), math.sin(yaw))
 
-    def _command(self, q_target: np.ndarray) -> None:
-        """Position-control targets for all joints, set once per decision step.
+    @property
+    def client_id(self) -> int:
+        """The pybullet physics client this robot owns (for benchmarks and tools)."""
+        return self._client
+
+    def command(self, q_target: np.ndarray) -> None:
+        """Position-control targets q_target (J,) in radians for all joints, set once per decision step.
 
         setJointMotorControlArray of this pybullet build takes no maxVelocity, so one
         setJointMotorControl2 per joint (8 calls per step, not per substep)."""
@@ -195,7 +200,7 @@ class CrawlerRobot:
         q_target = self.spec.u_to_angle(np.clip(np.asarray(target_u, dtype=np.float64), 0.0, 1.0))
         qt = [float(q) for q in q_target]
         start_pos = pb.getBasePositionAndOrientation(r, physicsClientId=c)[0]
-        self._command(q_target)
+        self.command(q_target)
 
         step, get_states, get_contacts = pb.stepSimulation, pb.getJointStates, pb.getContactPoints
         joints, plane, slot = self._joints, self._plane, self._foot_slot
