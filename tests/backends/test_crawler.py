@@ -1,0 +1,152 @@
+"""The pybullet crawler against the bars it must meet (real physics, a few seconds in all).
+
+Speeds are total reward (mm) over total robot time (s). The gait below was found by exhaustive search
+over cycles of 2-4 poses (docs/decisions-crawler.md).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+import numpy as np
+import pytest
+
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH
+from modelac_cli.backends.crawler import CrawlerRobot
+from modelac_cli.backends.spec import load_robot
+
+SPEC = load_robot("crawler")
+TARGETS = SPEC.poses.targets_u
+BEST_CYCLE = (6, 7)  # all-back-planted, all-forward-lifted: a rowing gait
+N_STEPS = 300
+
+
+@pytest.fixture(scope="module")
+def robot():
+    r = CrawlerRobot(SPEC, seed=0)
+    yield r
+    r.close()
+
+
+def run(robot: CrawlerRobot, actions) -> tuple[float, collections.Counter, list]:
+    """Speed in mm/s of robot time, end-reason counts, and the step results."""
+    robot.reset(0)
+    results = [robot.execute(TARGETS[a]) for a in actions]
+    speed = sum(r.reward for r in results) / sum(r.duration_s for r in results)
+    return speed, collections.Counter(r.end_reason for r in results), results
+
+
+@pytest.fixture(scope="module")
+def random_run(robot):
+    rng = np.random.default_rng(0)
+    return run(robot, [int(a) for a in rng.integers(0, SPEC.poses.n_actions, N_STEPS)])
+
+
+def test_best_cycle_crawls_a_third_of_a_body_length_per_second_and_beats_random(robot, random_run):
+    speed, _, results = run(robot, [BEST_CYCLE[i % len(BEST_CYCLE)] for i in range(N_STEPS)])
+    body_mm = 1000.0 * SPEC.physics["body_length_m"]
+    random_speed = random_run[0]
+    assert speed >= body_mm / 3.0, f"gait {BEST_CYCLE} moves {speed:.0f} mm/s"
+    assert speed >= 5.0 * abs(random_speed), f"gait {speed:.0f} mm/s vs random {random_speed:.0f} mm/s"
+    assert results[-1].body_pose[2] > 0.0  # still on the ground plane, upright enough to report a pose
+
+
+def test_random_steps_end_by_touch_and_reaching_not_by_timeouts(random_run):
+    _, reasons, results = random_run
+    assert reasons[TIMEOUT] < 0.2 * N_STEPS
+    assert reasons[TOUCH] > 0 and reasons[REACHED] > 0
+    assert all(r.substeps >= 1 and r.duration_s == pytest.approx(r.substeps * SPEC.physics["time_step_s"])
+               for r in results)
+    times = [r.robot_time_s for r in results]
+    assert times == pytest.approx(np.cumsum([r.duration_s for r in results]).tolist())
+
+
+def settle(robot: CrawlerRobot, pose: int, max_steps: int = 30):
+    """Command one pose until a step ends by reaching it; returns that step."""
+    for _ in range(max_steps):
+        result = robot.execute(TARGETS[pose])
+        if result.end_reason == REACHED:
+            return result
+    raise AssertionError(f"pose {pose} never reached in {max_steps} steps")
+
+
+def test_touch_reads_planted_feet_1_and_lifted_feet_0(robot):
+    obs = robot.reset(0)
+    assert obs.shape == (SPEC.obs_dim,)
+    assert obs[8:].tolist() == [1, 1, 1, 1]  # standing start pose
+    for pose in range(SPEC.poses.n_actions):
+        robot.reset(0)
+        result = settle(robot, pose)
+        knees_lifted = SPEC.poses.bits[pose, 1::2]
+        assert result.obs[8:].tolist() == (1 - knees_lifted).tolist(), SPEC.poses.patterns()[pose]
+        assert np.allclose(result.obs[:8], SPEC.u_to_angle(TARGETS[pose]), atol=SPEC.step["tolerance_rad"])
+
+
+def test_commanding_the_held_pose_costs_the_minimum_step_time(robot):
+    robot.reset(0)
+    settle(robot, 1)
+    again = robot.execute(TARGETS[1])
+    assert again.end_reason == REACHED
+    assert again.substeps == SPEC.step["min_substeps"]
+    assert abs(again.reward) < 2.0  # mm: standing still earns nothing
+
+
+def test_stall_and_timeout_end_steps():
+    weak = dataclasses.replace(SPEC, physics={**SPEC.physics, "motor_force_n": 0.01})
+    with CrawlerRobot(weak) as robot:
+        reasons = [robot.execute(TARGETS[0]).end_reason for _ in range(4)]
+    assert STALL in reasons
+    hasty = dataclasses.replace(SPEC, step={**SPEC.step, "timeout_s": 0.02})
+    with CrawlerRobot(hasty) as robot:
+        result = robot.execute(TARGETS[3])
+    assert result.end_reason == TIMEOUT and result.substeps == 5
+
+
+def test_same_seed_same_actions_give_identical_observations_and_rewards():
+    actions = [int(a) for a in np.random.default_rng(3).integers(0, 8, 80)]
+
+    def trace(robot):
+        return [(r.obs.tobytes(), r.reward, r.substeps, r.end_reason, r.body_pose.tobytes())
+                for r in (robot.execute(TARGETS[a]) for a in actions)]
+
+    with CrawlerRobot(SPEC, seed=5) as a, CrawlerRobot(SPEC, seed=5) as b:
+        first = trace(a)
+        assert trace(b) == first
+        a.reset(5)
+        assert trace(a) == first  # reset gives a fresh robot too
+
+
+def test_two_instances_in_one_process_do_not_interfere():
+    rng = np.random.default_rng(4)
+    xs, ys = rng.integers(0, 8, 40), rng.integers(0, 8, 40)
+    with CrawlerRobot(SPEC) as solo:
+        alone = [solo.execute(TARGETS[x]).obs.tobytes() for x in xs]
+    a, b = CrawlerRobot(SPEC), CrawlerRobot(SPEC)
+    together = []
+    for x, y in zip(xs, ys):
+        together.append(a.execute(TARGETS[x]).obs.tobytes())
+        b.execute(TARGETS[y])
+        b.frame(16, 12)
+    b.close()
+    together.append(a.observe().tobytes())  # a still works once b is gone
+    a.close()
+    assert together[:-1] == alone and together[-1] == alone[-1]
+
+
+def test_headless_frame_has_the_right_shape_and_shows_something(robot):
+    robot.reset(0)
+    image = robot.frame(64, 48)
+    assert image.shape == (48, 64, 3) and image.dtype == np.uint8
+    assert image.std() > 5.0
+
+
+def test_close_is_idempotent_and_pose_is_reported():
+    robot = CrawlerRobot(SPEC)
+    pose = robot.body_pose()
+    assert pose.shape == (7,) and abs(pose[0]) < 0.01 and abs(pose[1]) < 0.01
+    assert np.linalg.norm(pose[3:]) == pytest.approx(1.0)
+    robot.close()
+    robot.close()
+    with pytest.raises(RuntimeError):
+        robot.observe()
