@@ -236,12 +236,10 @@ class CrawlerRobot:
             else:
                 candidate, held = raw, 1
             at_target = True
-            moving = False
             for s, q in zip(states, qt):
                 if abs(s[0] - q) > tol:
                     at_target = False
-                if abs(s[1]) > vstall:
-                    moving = True
+                    break
             if pace:
                 time.sleep(self._dt)
             if at_target:
@@ -249,10 +247,12 @@ class CrawlerRobot:
                 if n >= min_n:
                     reason = REACHED
                     break
-            elif moving:
-                still = 0
             else:
                 still += 1
+                for s in states:
+                    if abs(s[1]) > vstall:
+                        still = 0
+                        break
             if held >= debounce:
                 touch, held = candidate, 0
                 reason = TOUCH

@@ -50,6 +50,10 @@ def test_best_cycle_crawls_a_third_of_a_body_length_per_second_and_beats_random(
     assert speed >= body_mm / 3.0, f"gait {BEST_CYCLE} moves {speed:.0f} mm/s"
     assert speed >= 5.0 * abs(random_speed), f"gait {speed:.0f} mm/s vs random {random_speed:.0f} mm/s"
     assert results[-1].body_pose[2] > 0.0  # still on the ground plane, upright enough to report a pose
+    for seed in (1, 2, 3):  # the bar holds against other random seeds too (they drift -30..+30 mm/s)
+        rng = np.random.default_rng(seed)
+        other = run(robot, [int(a) for a in rng.integers(0, SPEC.poses.n_actions, N_STEPS)])[0]
+        assert speed >= 5.0 * abs(other), f"gait {speed:.0f} mm/s vs random seed {seed} {other:.0f} mm/s"
 
 
 def test_random_steps_end_by_touch_and_reaching_not_by_timeouts(random_run):
