@@ -1,0 +1,148 @@
+"""Softmax actor with eligibility traces (paper, Fig. 3, equations (2) and (3)).
+
+pi(a|s) = exp(theta[s, a] / tau) / sum_b exp(theta[s, b] / tau).
+
+Eligibility (2): d/dtheta log pi(a|s) is zero outside row s and (onehot(a) - pi(.|s)) / tau in
+row s.  Trace: e <- e + eligibility; theta += alpha * delta * e; then (3): e <- gamma lambda e.
+
+Trace pruning.  Only rows touched recently carry a trace.  After each decay, a row whose
+largest |e| falls below `prune` (default 1e-12) is set to exactly 0 and leaves the active set:
+with gamma lambda = 0.9 a row untouched for ~260 steps drops out, so per-step work and the set
+of rows whose policy changes stay bounded.  The effect on theta is below 1e-12 alpha |delta| per
+step per pruned row.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TRACE_PRUNE = 1e-12
+
+
+def softmax_rows(theta, tau: float):
+    """(k, A) row-wise softmax of theta / tau, stable; each row computed independently."""
+    z = theta / tau
+    z = z - z.max(axis=1, keepdims=True)
+    np.exp(z, out=z)
+    z /= z.sum(axis=1, keepdims=True)
+    return z
+
+
+class SoftmaxActor:
+    """theta (S, A), policy pi (S, A) kept in sync, trace e (S, A) with an active-row mask.
+
+    tau: temperature (in units of theta).  theta: initial (S, A) or None (zeros: uniform).
+    """
+
+    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, theta=None):
+        if not tau > 0:
+            raise ValueError(f"tau must be > 0, got {tau}")
+        self.tau = float(tau)
+        self.n_actions = int(n_actions)
+        if theta is None:
+            theta = np.zeros((n_states, n_actions))
+        self.theta = np.array(theta, dtype=np.float64).reshape(n_states, n_actions)
+        self.trace = np.zeros_like(self.theta)
+        self.active = np.zeros(n_states, dtype=bool)
+        self.pi = softmax_rows(self.theta, self.tau)
+
+    @property
+    def n_states(self) -> int:
+        return self.theta.shape[0]
+
+    def probs(self, s: int):
+        """(A,) pi(.|s) (a copy)."""
+        return self.pi[s].copy()
+
+    def policy(self):
+        """(S, A) the whole stochastic policy (a copy)."""
+        return self.pi.copy()
+
+    def sample(self, s: int, rng) -> int:
+        """Draw a ~ pi(.|s) with one uniform from rng (inverse CDF)."""
+        u = rng.random()
+        a = int(np.searchsorted(np.cumsum(self.pi[s]), u, side="right"))
+        return min(a, self.n_actions - 1)
+
+    def greedy(self, s: int) -> int:
+        """argmax_a theta[s, a] (lowest index on ties)."""
+        return int(self.theta[s].argmax())
+
+    def grad_log_pi(self, s: int, a: int):
+        """(A,) row s of d log pi(a|s) / d theta: (onehot(a) - pi(.|s)) / tau (eq. 2).
+
+        All other rows of the gradient are zero."""
+        g = -self.pi[s].copy()
+        g[a] += 1.0
+        return g / self.tau
+
+    def accumulate(self, s: int, a: int) -> None:
+        """e <- e + d log pi(a_t|s_t) / d theta, at the current policy."""
+        self.trace[s] += self.grad_log_pi(s, a)
+        self.active[s] = True
+
+    def step(self, delta: float, alpha: float):
+        """theta += alpha delta e on the active rows, then refresh pi there.
+
+        Returns the (k,) int64 rows whose policy changed."""
+        rows = np.flatnonzero(self.active)
+        if rows.size and delta != 0.0:
+            self.theta[rows] += (alpha * delta) * self.trace[rows]
+            self.pi[rows] = softmax_rows(self.theta[rows], self.tau)
+        return rows
+
+    def decay(self, factor: float, prune: float = TRACE_PRUNE) -> None:
+        """e <- factor e (eq. 3; factor = gamma lambda), dropping rows below `prune`."""
+        rows = np.flatnonzero(self.active)
+        if not rows.size:
+            return
+        self.trace[rows] *= factor
+        dead = rows[np.abs(self.trace[rows]).max(axis=1) < prune]
+        if dead.size:
+            self.trace[dead] = 0.0
+            self.active[dead] = False
+
+    def clear_traces(self) -> None:
+        """e <- 0 (e.g. at an episode boundary)."""
+        self.trace[self.active] = 0.0
+        self.active[:] = False
+
+    def grow(self, n_states: int) -> None:
+        """Append states with theta = 0 (uniform policy) and no trace."""
+        extra = int(n_states) - self.n_states
+        if extra < 0:
+            raise ValueError("cannot shrink the actor")
+        if extra:
+            A = self.n_actions
+            self.theta = np.concatenate([self.theta, np.zeros((extra, A))])
+            self.trace = np.concatenate([self.trace, np.zeros((extra, A))])
+            self.active = np.concatenate([self.active, np.zeros(extra, dtype=bool)])
+            self.pi = np.concatenate([self.pi, np.full((extra, A), 1.0 / A)])
+
+
+def theta_from_q(Q, tau: float, mode: str = "bonus", greedy_prob: float = 0.7):
+    """Actor parameters (S, A) that start from a plan's Q* (S, A).
+
+    mode 'bonus' (default): theta[s, argmax Q[s]] = tau log(greedy_prob (A-1) / (1 - greedy_prob)),
+        0 elsewhere, so pi(argmax|s) = greedy_prob and the other actions share the rest evenly:
+        the plan is followed but every action stays cheap to revise.  Rows where Q is constant
+        (nothing known) stay uniform.
+    mode 'boltzmann': theta = Q - max_a Q, so pi = softmax(Q / tau): a Boltzmann policy on Q*,
+        as peaked as the value differences measured in units of tau.
+    """
+    Q = np.asarray(Q, dtype=np.float64)
+    S, A = Q.shape
+    if mode == "boltzmann":
+        return Q - Q.max(axis=1, keepdims=True)
+    if mode != "bonus":
+        raise ValueError(f"mode must be 'bonus' or 'boltzmann', got {mode!r}")
+    if not (1.0 / A <= greedy_prob < 1.0):
+        raise ValueError(f"greedy_prob must be in [1/A, 1), got {greedy_prob}")
+    theta = np.zeros((S, A))
+    if A == 1:
+        return theta
+    bonus = tau * np.log(greedy_prob * (A - 1) / (1.0 - greedy_prob))
+    informative = Q.max(axis=1) - Q.min(axis=1) > 1e-12 * (1.0 + np.abs(Q).max(axis=1))
+    rows = np.flatnonzero(informative)
+    theta[rows, Q[rows].argmax(axis=1)] = bonus
+    return theta

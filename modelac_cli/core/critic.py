@@ -1,0 +1,186 @@
+"""Dynamic programming in the learned model: the paper's critic (section 3.3) and planning.
+
+Policy evaluation solves, for a stochastic policy pi (S, A),
+
+    V(s) = sum_a pi(a|s) sum_s' P(s'|s,a) [R(s,a,s') + gamma V(s')]          (paper, 3.3)
+
+with P and R the model's *effective* quantities (untried-pair rule included, see `model`).
+Methods:
+  * exact: a linear solve of (I - gamma P_pi) V = r_pi; P_pi is built dense for
+    S <= DENSE_MAX_STATES and sparse above; solved by dense LAPACK for S <= DENSE_SOLVE_MAX
+    and scipy.sparse.linalg.spsolve beyond.
+  * iterate: Jacobi sweeps V <- r_pi + gamma P_pi V warm-started from V0, stopped with the
+    MacQueen-Porteus bounds: after a sweep with d = V_new - V,
+        V_new + c min(d) <= V_pi <= V_new + c max(d),   c = gamma / (1 - gamma),
+    so we stop when c (max d - min d) <= 2 tol and return the midpoint, whose max-norm error
+    is <= tol.  The bounds remove the slow mode (a constant shift, which contracts only by
+    gamma) and leave the rate set by how fast the chain mixes.  One sweep costs one sparse
+    matrix-vector product over the observed edges: O(nnz + S A).
+`evaluate_policy(method='auto')` solves exactly for S <= DENSE_MAX_STATES (cheaper than any
+iteration there) and iterates from V0 above.
+
+Value iteration uses the same bounds on Q <- r + gamma E[max_a' Q(s', a')].
+Discounting is per decision step (gamma per step, whatever the step's duration), as in the paper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+DENSE_MAX_STATES = 128  # 'auto' evaluation: exact dense solve up to here, warm iteration above
+DENSE_SOLVE_MAX = 6000  # exact solve: dense LAPACK up to here (faster than sparse LU on
+#                         model graphs, whose LU fills in), sparse LU above (memory)
+DEFAULT_MAX_SWEEPS = 100_000
+
+
+class Backup:
+    """E[V(s') | s, a] and r(s, a) of a model snapshot, rows r = s * A + a.
+
+    Built once per model state (O(S A) work plus the cached count matrix); `expect(V)` is
+    then one matrix-vector product.  dense: use a dense (S*A, S) count array (small S).
+    """
+
+    def __init__(self, model, dense: bool | None = None):
+        self.S, self.A = model.n_states, model.n_actions
+        self.dense = self.S <= DENSE_MAX_STATES if dense is None else dense
+        self.coef, self.selfw, self.rbar = model.backup_terms()
+        self.counts = model.dense_counts() if self.dense else model.count_matrix()
+        self.self_state = np.repeat(np.arange(self.S), self.A)
+
+    def expect(self, V):
+        """(S*A,) expected next-state value under P(.|s, a) for V (S,)."""
+        return self.coef * (self.counts @ V) + self.selfw * V[self.self_state]
+
+    def q_values(self, V, gamma):
+        """(S, A) Q(s, a) = r(s, a) + gamma E[V(s') | s, a]."""
+        return (self.rbar + gamma * self.expect(V)).reshape(self.S, self.A)
+
+    def transition_dense(self):
+        """(S*A, S) effective P, dense."""
+        c = self.counts if self.dense else self.counts.toarray()
+        p = c * self.coef[:, None]
+        p[np.arange(self.S * self.A), self.self_state] += self.selfw
+        return p
+
+    def policy_matrix(self, pi):
+        """(P_pi, r_pi): P_pi (S, S) dense ndarray or sparse CSR, r_pi (S,)."""
+        S, A = self.S, self.A
+        r_pi = (pi * self.rbar.reshape(S, A)).sum(axis=1)
+        if self.dense:
+            P = self.transition_dense().reshape(S, A, S)
+            return np.matmul(pi[:, None, :], P)[:, 0, :], r_pi
+        w = pi.reshape(-1) * self.coef
+        mix = sp.csr_matrix((w, (self.self_state, np.arange(S * A))), shape=(S, S * A))
+        P_pi = mix @ self.counts + sp.diags((pi * self.selfw.reshape(S, A)).sum(axis=1))
+        return P_pi.tocsr(), r_pi
+
+
+def _check(model, pi, gamma):
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+    pi = np.asarray(pi, dtype=np.float64)
+    if pi.shape != (model.n_states, model.n_actions):
+        raise ValueError(f"pi must be (S, A) = {(model.n_states, model.n_actions)}, got {pi.shape}")
+    return pi
+
+
+def solve_policy(model, pi, gamma: float):
+    """Exact V_pi (S,) by a linear solve of (I - gamma P_pi) V = r_pi.
+
+    Dense LAPACK for S <= DENSE_SOLVE_MAX, scipy sparse LU (spsolve) beyond.  Cold: no warm
+    start.  Units: reward unit per decision step, summed with discount gamma per step.
+    """
+    pi = _check(model, pi, gamma)
+    S = model.n_states
+    if S == 0:
+        return np.zeros(0)
+    P_pi, r_pi = Backup(model).policy_matrix(pi)
+    if S <= DENSE_SOLVE_MAX:
+        P_pi = P_pi.toarray() if sp.issparse(P_pi) else P_pi
+        return np.linalg.solve(np.eye(S) - gamma * P_pi, r_pi)
+    M = (sp.identity(S, format="csc") - gamma * P_pi).tocsc()
+    return spla.spsolve(M, r_pi)
+
+
+def iterate_policy(model, pi, gamma: float, V0=None, tol: float = 1e-8,
+                   max_iter: int = DEFAULT_MAX_SWEEPS, backup: Backup | None = None):
+    """Warm-started policy evaluation sweeps with MacQueen-Porteus stopping.
+
+    Returns (V (S,), sweeps).  V0 (S,) or None (zeros).  Guarantee at return:
+    max_s |V(s) - V_pi(s)| <= tol (unless max_iter was hit).  backup: a prebuilt `Backup`.
+    """
+    pi = _check(model, pi, gamma)
+    b = Backup(model) if backup is None else backup
+    S, A = b.S, b.A
+    if S == 0:
+        return np.zeros(0), 0
+    V = np.zeros(S) if V0 is None else np.array(V0, dtype=np.float64)
+    pc = pi.reshape(-1) * b.coef
+    ps = (pi * b.selfw.reshape(S, A)).sum(axis=1)
+    r_pi = (pi * b.rbar.reshape(S, A)).sum(axis=1)
+    c = gamma / (1.0 - gamma)
+    counts = b.counts
+    for k in range(1, max_iter + 1):
+        Vn = r_pi + gamma * ((pc * (counts @ V)).reshape(S, A).sum(axis=1) + ps * V)
+        d = Vn - V
+        lo, hi = d.min(), d.max()
+        if c * (hi - lo) <= 2.0 * tol:
+            return Vn + c * 0.5 * (lo + hi), k
+        V = Vn
+    return V, max_iter
+
+
+def evaluate_policy(model, pi, gamma: float, V0=None, tol: float = 1e-8,
+                    max_iter: int = DEFAULT_MAX_SWEEPS, method: str = "auto"):
+    """V_pi (S,) of stochastic policy pi (S, A) in the model, to convergence.
+
+    method 'solve': exact linear solve (V0 unused); 'iterate': sweeps warm-started from V0
+    (zeros if None) until the error bound is <= tol; 'auto': 'solve' for
+    S <= DENSE_MAX_STATES, else 'iterate'.
+    """
+    if method == "auto":
+        method = "solve" if model.n_states <= DENSE_MAX_STATES else "iterate"
+    if method == "solve":
+        return solve_policy(model, pi, gamma)
+    if method == "iterate":
+        return iterate_policy(model, pi, gamma, V0=V0, tol=tol, max_iter=max_iter)[0]
+    raise ValueError(f"method must be 'auto', 'solve' or 'iterate', got {method!r}")
+
+
+def value_iteration(model, gamma: float, tol: float = 1e-8, V0=None,
+                    max_iter: int = DEFAULT_MAX_SWEEPS):
+    """Optimal values in the model: returns (V* (S,), Q* (S, A)).
+
+    Sweeps V <- max_a [r(s,a) + gamma E V(s')] with MacQueen-Porteus stopping; at return
+    |V - V*| <= tol (up to gamma tol for Q), and V = max_a Q.
+    """
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+    b = Backup(model)
+    S = b.S
+    if S == 0:
+        return np.zeros(0), np.zeros((0, b.A))
+    V = np.zeros(S) if V0 is None else np.array(V0, dtype=np.float64)
+    c = gamma / (1.0 - gamma)
+    for _ in range(max_iter):
+        Vn = b.q_values(V, gamma).max(axis=1)
+        d = Vn - V
+        lo, hi = d.min(), d.max()
+        V = Vn
+        if c * (hi - lo) <= 2.0 * tol:
+            V = Vn + c * 0.5 * (lo + hi)
+            break
+    Q = b.q_values(V, gamma)
+    return Q.max(axis=1), Q
+
+
+def greedy_policy(Q):
+    """(S,) int64 argmax_a Q(s, a); ties go to the lowest action index."""
+    return np.asarray(Q).argmax(axis=1).astype(np.int64)
+
+
+def q_values(model, V, gamma: float):
+    """(S, A) Q(s, a) = r(s, a) + gamma sum_s' P(s'|s,a) V(s') for V (S,)."""
+    return Backup(model).q_values(np.asarray(V, dtype=np.float64), gamma)

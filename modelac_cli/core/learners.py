@@ -1,0 +1,308 @@
+"""The three learners behind one step interface (paper section 3.3 and its baselines).
+
+Every learner has
+    act(s, rng) -> a                      behaviour action in state s
+    update(s, a, r, s2, duration) -> dict after executing a in s: reward r (reward unit),
+                                          next state s2, step duration (s)
+    greedy_action(s) -> a                 action of the learned policy for evaluation
+    policy() -> (S, A)                    the learned policy as probabilities
+    grow(n_states)                        append states (quantiser created points); no renumbering
+    end_episode()                         clear eligibility traces at an episode boundary
+    state_dict() / from_state_dict(d)     plain numpy arrays and scalars (plus the strings
+                                          'method' and 'untried'); restoring continues a run
+                                          bit-identically, traces and V included.
+so the pipeline's loop and offline replay treat them alike.  `make_learner(method, ...)` and
+`learner_from_state_dict(d)` dispatch on the method name: 'modelac', 'ac', 'rnd-dp'.
+
+All three keep a `TransitionModel` (so any run can be snapshotted and planned from).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .actor import TRACE_PRUNE, SoftmaxActor
+from .critic import DENSE_MAX_STATES, Backup, greedy_policy, iterate_policy, solve_policy, value_iteration
+from .model import TransitionModel
+
+_MODEL_KEYS = ("model_s", "model_a", "model_s2", "model_n", "model_rsum", "model_dsum")
+
+
+def _model_state(model):
+    d = dict(zip(_MODEL_KEYS, model.to_coo()))
+    d.update(untried=model.untried, prior_count=model.prior_count,
+             optimistic_reward=np.nan if model.optimistic_reward is None else model.optimistic_reward)
+    return d
+
+
+def _model_from_state(d):
+    opt = float(d["optimistic_reward"])
+    return TransitionModel.from_coo(
+        int(d["n_states"]), int(d["n_actions"]), *(d[k] for k in _MODEL_KEYS),
+        untried=str(d["untried"]), prior_count=float(d["prior_count"]),
+        optimistic_reward=None if np.isnan(opt) else opt)
+
+
+def _check_step(S, A, s, a, s2):
+    if not (0 <= s < S and 0 <= s2 < S):
+        raise IndexError(f"state index out of range [0, {S}); call grow() first")
+    if not 0 <= a < A:
+        raise IndexError(f"action {a} out of range [0, {A})")
+
+
+class _PolicyGradientLearner:
+    """Shared actor bookkeeping for 'modelac' and 'ac' (not a public base class)."""
+
+    method = ""
+    _SCALARS: tuple[str, ...] = ()
+
+    def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
+                 untried, optimistic_reward, prior_count, theta=None):
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        if not 0.0 <= lam <= 1.0:
+            raise ValueError(f"lam must be in [0, 1], got {lam}")
+        self.gamma, self.alpha, self.lam = float(gamma), float(alpha), float(lam)
+        self.trace_prune = float(trace_prune)
+        self.model = TransitionModel(n_states, n_actions, untried=untried,
+                                     optimistic_reward=optimistic_reward, prior_count=prior_count)
+        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
+        self.V = np.zeros(n_states)
+        self.steps = 0
+
+    @property
+    def n_states(self) -> int:
+        return self.model.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self.model.n_actions
+
+    def act(self, s: int, rng) -> int:
+        """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng)."""
+        return self.actor.sample(s, rng)
+
+    def greedy_action(self, s: int) -> int:
+        return self.actor.greedy(s)
+
+    def policy(self):
+        return self.actor.policy()
+
+    def end_episode(self) -> None:
+        self.actor.clear_traces()
+
+    def grow(self, n_states: int) -> None:
+        """Append states: theta 0 (uniform), no trace, V 0, no counts."""
+        extra = int(n_states) - self.n_states
+        if extra < 0:
+            raise ValueError("cannot shrink a learner")
+        self.model.grow(n_states)
+        self.actor.grow(n_states)
+        self.V = np.concatenate([self.V, np.zeros(extra)])
+
+    def _actor_update(self, s, a, delta):
+        """e <- e + grad log pi(a|s) (eq. 2); theta += alpha delta e; e <- gamma lambda e (eq. 3)."""
+        self.actor.accumulate(s, a)
+        self.actor.step(delta, self.alpha)
+        self.actor.decay(self.gamma * self.lam, self.trace_prune)
+
+    def state_dict(self) -> dict:
+        d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions,
+             "gamma": self.gamma, "alpha": self.alpha, "lam": self.lam, "tau": self.actor.tau,
+             "trace_prune": self.trace_prune, "steps": self.steps,
+             "theta": self.actor.theta.copy(), "trace": self.actor.trace.copy(),
+             "trace_active": self.actor.active.copy(), "V": self.V.copy()}
+        d.update({k: getattr(self, k) for k in self._SCALARS})
+        d.update(_model_state(self.model))
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d):
+        if str(d["method"]) != cls.method:
+            raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
+        kw = {k: float(d[k]) for k in cls._SCALARS}
+        self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
+                   alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
+                   trace_prune=float(d["trace_prune"]), theta=d["theta"], **kw)
+        self.model = _model_from_state(d)
+        self.actor.trace = np.array(d["trace"], dtype=np.float64)
+        self.actor.active = np.array(d["trace_active"], dtype=bool)
+        self.V = np.array(d["V"], dtype=np.float64)
+        self.steps = int(d["steps"])
+        return self
+
+
+class ModelAC(_PolicyGradientLearner):
+    """Model-based actor-critic (the paper's method, Fig. 3).
+
+    update(s_t, a_t, r_t, s_t+1, duration), in this order:
+      1. update the model with (s_t, a_t, s_t+1, r_t, duration);
+      2. TD error (eq. 1): delta = r_t + gamma V(s_t+1) - V(s_t), with V from the previous
+         step's DP (before this step's DP);
+      3. V <- V_pi by DP in the updated model under the current policy (before this step's
+         actor update): an exact dense solve for S <= DENSE_MAX_STATES, else sweeps
+         warm-started from the previous V until max-norm error <= dp_tol (see `critic`);
+      4. e <- e + grad log pi(a_t|s_t) (eq. 2, at the current policy);
+      5. theta += alpha delta e;
+      6. e <- gamma lambda e (eq. 3), rows below trace_prune dropped.
+    Paper values: gamma 0.9, alpha 0.02, lambda 1, tau 1.  Returns {'td_error', 'dp_sweeps'}
+    (sweeps 0 for an exact solve).
+    """
+
+    method = "modelac"
+    _SCALARS = ("dp_tol",)
+
+    def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, lam=1.0, tau=1.0,
+                 dp_tol=1e-8, trace_prune=TRACE_PRUNE, untried="optimistic",
+                 optimistic_reward=None, prior_count=1.0, theta=None):
+        super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
+                         trace_prune=trace_prune, untried=untried,
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta)
+        self.dp_tol = float(dp_tol)
+
+    def evaluate(self):
+        """Run the critic's DP now (step 3) and return (V, sweeps)."""
+        pi = self.actor.pi
+        if self.n_states <= DENSE_MAX_STATES:
+            return solve_policy(self.model, pi, self.gamma), 0
+        return iterate_policy(self.model, pi, self.gamma, V0=self.V, tol=self.dp_tol,
+                              backup=Backup(self.model, dense=False))
+
+    def update(self, s, a, r, s2, duration) -> dict:
+        _check_step(self.n_states, self.n_actions, s, a, s2)
+        self.model.update(s, a, s2, r, duration)
+        delta = r + self.gamma * self.V[s2] - self.V[s]
+        self.V, sweeps = self.evaluate()
+        self._actor_update(s, a, delta)
+        self.steps += 1
+        return {"td_error": float(delta), "dp_sweeps": sweeps}
+
+
+class ActorCritic(_PolicyGradientLearner):
+    """Baseline 'ac': the same actor with a TD(0) critic.
+
+    update order: model update (kept for snapshots, not used for learning); delta = r_t +
+    gamma V(s_t+1) - V(s_t) (eq. 1); V(s_t) += beta delta; then the actor as in `ModelAC`
+    steps 4-6.  Defaults gamma 0.9, alpha 0.02, beta 0.4, lambda 1, tau 1.
+    """
+
+    method = "ac"
+    _SCALARS = ("beta",)
+
+    def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, beta=0.4, lam=1.0,
+                 tau=1.0, trace_prune=TRACE_PRUNE, untried="optimistic",
+                 optimistic_reward=None, prior_count=1.0, theta=None):
+        super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
+                         trace_prune=trace_prune, untried=untried,
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta)
+        self.beta = float(beta)
+
+    def update(self, s, a, r, s2, duration) -> dict:
+        _check_step(self.n_states, self.n_actions, s, a, s2)
+        self.model.update(s, a, s2, r, duration)
+        delta = r + self.gamma * self.V[s2] - self.V[s]
+        self.V[s] += self.beta * delta
+        self._actor_update(s, a, delta)
+        self.steps += 1
+        return {"td_error": float(delta)}
+
+
+class RandomDP:
+    """Baseline 'rnd-dp': uniform random behaviour learns the model; the policy is greedy in
+    Q* from value iteration on it (recomputed lazily after the model changed).
+
+    update returns {} ; `finalize()` runs value iteration and returns (V*, Q*).
+    """
+
+    method = "rnd-dp"
+
+    def __init__(self, n_states, n_actions, *, gamma=0.9, vi_tol=1e-8, untried="optimistic",
+                 optimistic_reward=None, prior_count=1.0):
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        self.gamma, self.vi_tol = float(gamma), float(vi_tol)
+        self.model = TransitionModel(n_states, n_actions, untried=untried,
+                                     optimistic_reward=optimistic_reward, prior_count=prior_count)
+        self.steps = 0
+        self._plan = None  # (V*, Q*) valid for the current model
+
+    @property
+    def n_states(self) -> int:
+        return self.model.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self.model.n_actions
+
+    def act(self, s: int, rng) -> int:
+        """Uniform random action (one integer drawn from rng)."""
+        return int(rng.integers(self.n_actions))
+
+    def update(self, s, a, r, s2, duration) -> dict:
+        _check_step(self.n_states, self.n_actions, s, a, s2)
+        self.model.update(s, a, s2, r, duration)
+        self.steps += 1
+        self._plan = None
+        return {}
+
+    def finalize(self):
+        """(V* (S,), Q* (S, A)) by value iteration in the current model."""
+        if self._plan is None:
+            self._plan = value_iteration(self.model, self.gamma, tol=self.vi_tol)
+        return self._plan
+
+    def greedy_action(self, s: int) -> int:
+        return int(self.finalize()[1][s].argmax())
+
+    def policy(self):
+        """(S, A) deterministic greedy policy in Q* (one-hot rows, ties to the lowest index)."""
+        Q = self.finalize()[1]
+        pi = np.zeros_like(Q)
+        pi[np.arange(Q.shape[0]), greedy_policy(Q)] = 1.0
+        return pi
+
+    def end_episode(self) -> None:
+        pass
+
+    def grow(self, n_states: int) -> None:
+        self.model.grow(n_states)
+        self._plan = None
+
+    def state_dict(self) -> dict:
+        V, Q = self.finalize()
+        d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions,
+             "gamma": self.gamma, "vi_tol": self.vi_tol, "steps": self.steps,
+             "V": V.copy(), "Q": Q.copy()}
+        d.update(_model_state(self.model))
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d):
+        if str(d["method"]) != cls.method:
+            raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
+        self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
+                   vi_tol=float(d["vi_tol"]))
+        self.model = _model_from_state(d)
+        self.steps = int(d["steps"])
+        self._plan = (np.array(d["V"], dtype=np.float64), np.array(d["Q"], dtype=np.float64))
+        return self
+
+
+LEARNERS = {"modelac": ModelAC, "ac": ActorCritic, "rnd-dp": RandomDP}
+
+
+def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
+    """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters."""
+    try:
+        cls = LEARNERS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; choose from {sorted(LEARNERS)}") from None
+    return cls(n_states, n_actions, **kwargs)
+
+
+def learner_from_state_dict(d):
+    """Rebuild any learner from its `state_dict()`."""
+    method = str(d["method"])
+    if method not in LEARNERS:
+        raise ValueError(f"unknown method {method!r} in state dict")
+    return LEARNERS[method].from_state_dict(d)
