@@ -312,7 +312,10 @@ class CrawlerRobot:
 
     def __del__(self) -> None:
         if getattr(self, "_closed", True) is False:
-            self.close()
+            try:
+                self.close()
+            except Exception:  # interpreter shutdown: pybullet may already be gone
+                pass
 
     def _check_open(self) -> None:
         if self._closed:
