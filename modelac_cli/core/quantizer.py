@@ -21,7 +21,7 @@ import numpy as np
 # Its true error is about (D + 2) * 1.1e-16 * (|z|^2 + |p|^2); this keeps a wide margin.
 _FAST_REL_TOL = 1e-11
 _MIN_CHUNK_ROWS = 64
-_MAX_CHUNK_ROWS = 1 << 15
+_MAX_CHUNK_ROWS = 1 << 12  # keeps a chunk's (rows, points) block in cache
 
 
 def scale_observations(obs, center, scale):
@@ -58,20 +58,26 @@ def _sqdist_to(Z, p):
     return acc
 
 
-def _nearest_block(Z, zn, P, pn):
-    """Canonical nearest point of each row.  Z (m, D), zn (m,) = |z|^2, P (k, D) with k >= 1,
-    pn (k,) = |p|^2.  Returns (index (m,) int64, squared distance (m,) float64)."""
+def _augment(Z):
+    """(N, D+1) rows [z, 1], so that [z, 1] . [-2p, |p|^2] = |p|^2 - 2 z.p."""
+    return np.concatenate([Z, np.ones((Z.shape[0], 1))], axis=1)
+
+
+def _nearest_block(Z, Zaug, zn, P, Paug):
+    """Canonical nearest point of each row.  Z (m, D), Zaug (m, D+1) from `_augment`,
+    zn (m,) = |z|^2, P (k, D) with k >= 1, Paug (k, D+1) rows [-2p, |p|^2].
+    Returns (index (m,) int64, canonical squared distance (m,) float64)."""
     m, k = Z.shape[0], P.shape[0]
-    rows = np.arange(m)
     if k == 1:
         idx = np.zeros(m, dtype=np.int64)
     else:
-        approx = zn[:, None] + pn[None, :] - 2.0 * (Z @ P.T)
+        approx = Zaug @ Paug.T  # squared distance minus |z|^2
         idx = approx.argmin(axis=1)
+        rows = np.arange(m)
         best = approx[rows, idx]
         approx[rows, idx] = np.inf
         second = approx.min(axis=1)
-        tol = _FAST_REL_TOL * (zn + pn.max()) + 1e-300
+        tol = _FAST_REL_TOL * (zn + Paug[:, -1].max()) + 1e-300
         unsure = np.flatnonzero(second - best <= 2.0 * tol)
         if unsure.size:
             idx[unsure] = _sqdist(Z[unsure], P).argmin(axis=1)
@@ -102,8 +108,9 @@ class Quantizer:
         cap = max(16, 2 * self._n)
         self._buf = np.zeros((cap, self._dim))
         self._buf[: self._n] = pts
-        self._norms = np.zeros(cap)
-        self._norms[: self._n] = np.einsum("ij,ij->i", pts, pts)
+        self._aug = np.zeros((cap, self._dim + 1))  # rows [-2p, |p|^2] for the fast formula
+        self._aug[: self._n, :-1] = -2.0 * pts
+        self._aug[: self._n, -1] = np.einsum("ij,ij->i", pts, pts)
 
     @property
     def n_states(self) -> int:
@@ -124,9 +131,10 @@ class Quantizer:
         if self._n == self._buf.shape[0]:
             cap = 2 * self._buf.shape[0]
             self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])[:cap]
-            self._norms = np.concatenate([self._norms, np.zeros_like(self._norms)])[:cap]
+            self._aug = np.concatenate([self._aug, np.zeros_like(self._aug)])[:cap]
         self._buf[self._n] = z
-        self._norms[self._n] = float(z @ z)
+        self._aug[self._n, :-1] = -2.0 * z
+        self._aug[self._n, -1] = float(z @ z)
         self._n += 1
         return self._n - 1
 
@@ -144,7 +152,7 @@ class Quantizer:
         Z = self._check(np.asarray(z, dtype=np.float64)[None, :])
         if self._n == 0:
             return -1, float("inf")
-        idx, d2 = _nearest_block(Z, np.einsum("ij,ij->i", Z, Z), self._buf[: self._n], self._norms[: self._n])
+        idx, d2 = _nearest_block(Z, _augment(Z), np.einsum("ij,ij->i", Z, Z), self._buf[: self._n], self._aug[: self._n])
         return int(idx[0]), float(np.sqrt(d2[0]))
 
     def assign(self, z, grow: bool = True):
@@ -171,6 +179,7 @@ class Quantizer:
         if n == 0:
             return out
         zn = np.einsum("ij,ij->i", Z, Z)
+        Zaug = _augment(Z)
         thr2 = self.threshold * self.threshold
         start = 0
         if self._n == 0:
@@ -183,7 +192,8 @@ class Quantizer:
         chunk = _MIN_CHUNK_ROWS
         while start < n:
             stop = min(n, start + chunk)
-            idx, d2 = _nearest_block(Z[start:stop], zn[start:stop], self._buf[: self._n], self._norms[: self._n])
+            idx, d2 = _nearest_block(Z[start:stop], Zaug[start:stop], zn[start:stop],
+                                     self._buf[: self._n], self._aug[: self._n])
             created_here = 0
             if grow:
                 pos = 0
@@ -221,10 +231,10 @@ def count_points(Z, threshold: float, init_points=None, limit=None) -> int:
     """
     Z = np.asarray(Z, dtype=np.float64)
     init = np.zeros((0, Z.shape[1])) if init_points is None else np.asarray(init_points, dtype=np.float64)
-    return _count(Z, np.einsum("ij,ij->i", Z, Z), init, float(threshold), limit)
+    return _count(Z, _augment(Z), np.einsum("ij,ij->i", Z, Z), init, float(threshold), limit)
 
 
-def _count(Z, zn, init, threshold, limit):
+def _count(Z, Zaug, zn, init, threshold, limit):
     """Count-only generation; `limit` None means no early stop.
 
     Keeps per row an approximate nearest squared distance m with error <= tol; rows whose m
@@ -241,10 +251,10 @@ def _count(Z, zn, init, threshold, limit):
     chunk = _MIN_CHUNK_ROWS
     while start < n:
         stop = min(n, start + chunk)
-        P, pn = q._buf[: q._n], q._norms[: q._n]
+        P, Paug = q._buf[: q._n], q._aug[: q._n]
         Zc, znc = Z[start:stop], zn[start:stop]
-        m = (znc[:, None] + pn[None, :] - 2.0 * (Zc @ P.T)).min(axis=1)
-        tol = _FAST_REL_TOL * (znc + pn.max()) + 1e-300
+        m = (Zaug[start:stop] @ Paug.T).min(axis=1) + znc
+        tol = _FAST_REL_TOL * (znc + Paug[:, -1].max()) + 1e-300
         exact = np.abs(m - thr2) <= tol
         if exact.any():
             rows = np.flatnonzero(exact)
@@ -277,41 +287,60 @@ def find_threshold(Z, n_states: int, init_points=None, max_iter: int = 60) -> fl
     """Threshold that yields exactly `n_states` points when generating over Z in order.
 
     Z: (N, D) scaled observations in their recorded order; init_points: (K0, D) or None.
-    Bisection on the threshold (the count is non-increasing in the threshold on almost all
-    data).  When no threshold reaches the count exactly (non-monotone data, n_states < K0, or
-    more states than distinct observations), returns the threshold whose count was closest
-    (ties: the larger threshold); the caller should check the count with `count_points`.
+    Bisection on the threshold: the count is non-increasing in the threshold on the whole but
+    not strictly (a slightly larger threshold can move which observations become points, so
+    the count wobbles near a jump).  When plain bisection misses the count, thresholds within
+    1%, 3% and 10% of the crossing are sampled and every sampled interval whose ends lie on
+    both sides of n_states is bisected too.  When no threshold is found (n_states < K0, more
+    states than distinct observations, or a count that is jumped over), returns the threshold
+    whose count was closest (ties: the larger threshold); check it with `count_points`.
     """
     Z = np.asarray(Z, dtype=np.float64)
     if Z.ndim != 2 or Z.shape[0] == 0:
         raise ValueError("find_threshold needs a non-empty (N, D) array")
     init = np.zeros((0, Z.shape[1])) if init_points is None else np.asarray(init_points, dtype=np.float64)
     zn = np.einsum("ij,ij->i", Z, Z)
+    Zaug = _augment(Z)
     anchor = init[0] if init.shape[0] else Z[0]
+    # at or above hi every observation is within the threshold of the anchor: no new points
     hi = float(np.sqrt(_sqdist_to(Z, anchor).max())) * (1.0 + 1e-9) + 1e-12
-    lo = 0.0
-    best_thr, best_gap = hi, None
+    seen: dict[float, int] = {}
 
-    def consider(thr, count):
-        nonlocal best_thr, best_gap
-        gap = abs(count - n_states)
-        if best_gap is None or gap < best_gap or (gap == best_gap and thr > best_thr):
-            best_thr, best_gap = thr, gap
+    def count(t):
+        if t not in seen:
+            seen[t] = _count(Z, Zaug, zn, init, t, n_states)  # early stop: n_states + 1 means "more"
+        return seen[t]
 
-    c_hi = _count(Z, zn, init, hi, n_states)
-    consider(hi, c_hi)
-    if c_hi >= n_states:
+    def bisect(lo, hi, c_lo, c_hi):
+        # invariant: c_lo and c_hi lie on opposite sides of n_states
+        for _ in range(max_iter):
+            mid = 0.5 * (lo + hi)
+            if mid <= lo or mid >= hi:
+                return None
+            c = count(mid)
+            if c == n_states:
+                return mid
+            if (c > n_states) == (c_lo > n_states):
+                lo, c_lo = mid, c
+            else:
+                hi, c_hi = mid, c
+        return None
+
+    if count(hi) >= n_states:
         return hi
-    for _ in range(max_iter):
-        mid = 0.5 * (lo + hi)
-        if mid <= lo or mid >= hi:
-            break
-        c = _count(Z, zn, init, mid, n_states)
-        consider(mid, c)
-        if c == n_states:
-            return mid
-        if c > n_states:
-            lo = mid
-        else:
-            hi = mid
-    return best_thr
+    found = bisect(0.0, hi, n_states + 1, count(hi))
+    if found is not None:
+        return found
+    t_cross = min((t for t, c in seen.items() if c < n_states), default=hi)
+    for width in (0.01, 0.03, 0.1):
+        for t in np.linspace(t_cross * (1 - width), t_cross * (1 + width), 16):
+            if count(float(t)) == n_states:
+                return float(t)
+        ts = sorted(seen)
+        for t0, t1 in zip(ts[:-1], ts[1:]):
+            c0, c1 = seen[t0], seen[t1]
+            if (c0 - n_states) * (c1 - n_states) < 0:
+                found = bisect(t0, t1, c0, c1)
+                if found is not None:
+                    return found
+    return min(seen, key=lambda t: (abs(seen[t] - n_states), -t))
