@@ -12,6 +12,7 @@ from typing import Protocol
 import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec
+from modelac_cli.errors import InputError
 
 REACHED, TOUCH, STALL, TIMEOUT = 0, 1, 2, 3
 
@@ -63,6 +64,10 @@ def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str |
         from modelac_cli.backends.crawler import CrawlerRobot
 
         return CrawlerRobot(spec, seed=seed, gui=gui)
-    from modelac_cli.errors import InputError
+    if spec.backend == "serial":
+        if not port:
+            raise InputError(f"robot {spec.name!r} is driven over a serial link: give --port DEVICE or a pyserial URL")
+        from modelac_cli.backends.real4leg import Real4LegRobot
 
+        return Real4LegRobot(spec, port=port, seed=seed)
     raise InputError(f"robot {spec.name!r} has backend {spec.backend!r}, which this build cannot drive")

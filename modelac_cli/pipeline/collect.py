@@ -37,6 +37,8 @@ class CollectConfig:
     """Reset the robot every this many steps (a new episode); 0 keeps one episode."""
     gui: bool = False
     """Open the pybullet GUI (needs a screen)."""
+    port: str | None = None
+    """Serial link of a real robot (device path or pyserial URL); None for simulated robots."""
     flush_interval_s: float = 0.5
     """Wall-time seconds between flushes of the log; a killed run loses at most this much."""
 
@@ -69,7 +71,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     rng = np.random.default_rng(config.seed)
     policy = make_policy(config.policy, spec.poses.n_actions, rng)
     started = time.perf_counter()
-    robot = open_robot(spec, seed=config.seed, gui=config.gui)
+    robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
     try:
         with LogWriter(
             out,
