@@ -100,7 +100,7 @@ def solve_policy(model, pi, gamma: float):
     if S <= DENSE_SOLVE_MAX:
         P_pi = P_pi.toarray() if sp.issparse(P_pi) else P_pi
         return np.linalg.solve(np.eye(S) - gamma * P_pi, r_pi)
-    M = (sp.identity(S, format="csc") - gamma * P_pi).tocsc()
+    M = (sp.identity(S, format="csc") - gamma * sp.csr_matrix(P_pi)).tocsc()
     return spla.spsolve(M, r_pi)
 
 
