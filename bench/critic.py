@@ -35,9 +35,7 @@ REWARD_SD_MM = 5.0
 
 def bench_size(S, steps, cold_repeats, rng):
     coo = random_sparse_model(S, N_ACTIONS, rng, max_next=5)
-    learner = ModelAC(S, N_ACTIONS)
-    learner.model = TransitionModel.from_coo(S, N_ACTIONS, *coo)
-    learner.V, _ = learner.evaluate()
+    learner = ModelAC(S, N_ACTIONS, model=TransitionModel.from_coo(S, N_ACTIONS, *coo))
     rows = coo[0] * N_ACTIONS + coo[1]
     order = np.argsort(rows, kind="stable")
     starts = np.searchsorted(rows[order], np.arange(S * N_ACTIONS + 1))

@@ -32,7 +32,8 @@ import scipy.sparse.linalg as spla
 DENSE_MAX_STATES = 128  # 'auto' evaluation: exact dense solve up to here, warm iteration above
 DENSE_SOLVE_MAX = 6000  # exact solve: dense LAPACK up to here (faster than sparse LU on
 #                         model graphs, whose LU fills in), sparse LU above (memory)
-DEFAULT_MAX_SWEEPS = 100_000
+DEFAULT_MAX_SWEEPS = 10_000
+_ROUNDING_FLOOR = 64 * np.finfo(np.float64).eps  # tol is never asked below this, relative to max|V|
 
 
 class Backup:
@@ -109,7 +110,9 @@ def iterate_policy(model, pi, gamma: float, V0=None, tol: float = 1e-8,
     """Warm-started policy evaluation sweeps with MacQueen-Porteus stopping.
 
     Returns (V (S,), sweeps).  V0 (S,) or None (zeros).  Guarantee at return:
-    max_s |V(s) - V_pi(s)| <= tol (unless max_iter was hit).  backup: a prebuilt `Backup`.
+    max_s |V(s) - V_pi(s)| <= tol (unless max_iter was hit; tol is floored at the rounding level,
+    64 eps gamma/(1-gamma) max|V|, so a too small tol cannot loop forever).
+    backup: a prebuilt `Backup`.
     """
     pi = _check(model, pi, gamma)
     b = Backup(model) if backup is None else backup
@@ -126,7 +129,7 @@ def iterate_policy(model, pi, gamma: float, V0=None, tol: float = 1e-8,
         Vn = r_pi + gamma * ((pc * (counts @ V)).reshape(S, A).sum(axis=1) + ps * V)
         d = Vn - V
         lo, hi = d.min(), d.max()
-        if c * (hi - lo) <= 2.0 * tol:
+        if c * (hi - lo) <= 2.0 * max(tol, _ROUNDING_FLOOR * c * np.abs(Vn).max()):
             return Vn + c * 0.5 * (lo + hi), k
         V = Vn
     return V, max_iter
@@ -169,7 +172,7 @@ def value_iteration(model, gamma: float, tol: float = 1e-8, V0=None,
         d = Vn - V
         lo, hi = d.min(), d.max()
         V = Vn
-        if c * (hi - lo) <= 2.0 * tol:
+        if c * (hi - lo) <= 2.0 * max(tol, _ROUNDING_FLOOR * c * np.abs(Vn).max()):
             V = Vn + c * 0.5 * (lo + hi)
             break
     Q = b.q_values(V, gamma)

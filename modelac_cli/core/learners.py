@@ -14,7 +14,9 @@ Every learner has
 so the pipeline's loop and offline replay treat them alike.  `make_learner(method, ...)` and
 `learner_from_state_dict(d)` dispatch on the method name: 'modelac', 'ac', 'rnd-dp'.
 
-All three keep a `TransitionModel` (so any run can be snapshotted and planned from).
+All three keep a `TransitionModel` (so any run can be snapshotted and planned from).  Pass
+`model=` to start from a fitted one (its untried rule then applies; the untried keywords are
+ignored) and `theta=` to start the actor from a plan (`actor.theta_from_q`).
 """
 
 from __future__ import annotations
@@ -43,6 +45,15 @@ def _model_from_state(d):
         optimistic_reward=None if np.isnan(opt) else opt)
 
 
+def _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward, prior_count):
+    if model is None:
+        return TransitionModel(n_states, n_actions, untried=untried,
+                               optimistic_reward=optimistic_reward, prior_count=prior_count)
+    if (model.n_states, model.n_actions) != (n_states, n_actions):
+        raise ValueError(f"model is {model.n_states}x{model.n_actions}, learner {n_states}x{n_actions}")
+    return model
+
+
 def _check_step(S, A, s, a, s2):
     if not (0 <= s < S and 0 <= s2 < S):
         raise IndexError(f"state index out of range [0, {S}); call grow() first")
@@ -57,15 +68,15 @@ class _PolicyGradientLearner:
     _SCALARS: tuple[str, ...] = ()
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
-                 untried, optimistic_reward, prior_count, theta=None):
+                 untried, optimistic_reward, prior_count, theta=None, model=None):
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
         if not 0.0 <= lam <= 1.0:
             raise ValueError(f"lam must be in [0, 1], got {lam}")
         self.gamma, self.alpha, self.lam = float(gamma), float(alpha), float(lam)
         self.trace_prune = float(trace_prune)
-        self.model = TransitionModel(n_states, n_actions, untried=untried,
-                                     optimistic_reward=optimistic_reward, prior_count=prior_count)
+        self.model = _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward,
+                                         prior_count)
         self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
         self.V = np.zeros(n_states)
         self.steps = 0
@@ -154,11 +165,14 @@ class ModelAC(_PolicyGradientLearner):
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, lam=1.0, tau=1.0,
                  dp_tol=1e-8, trace_prune=TRACE_PRUNE, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0, theta=None):
+                 optimistic_reward=None, prior_count=1.0, theta=None, model=None):
         super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
                          trace_prune=trace_prune, untried=untried,
-                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta)
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta,
+                         model=model)
         self.dp_tol = float(dp_tol)
+        if model is not None and model.nnz:
+            self.V, _ = self.evaluate()  # the first TD error already uses the model's values
 
     def evaluate(self):
         """Run the critic's DP now (step 3) and return (V, sweeps)."""
@@ -191,10 +205,11 @@ class ActorCritic(_PolicyGradientLearner):
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, beta=0.4, lam=1.0,
                  tau=1.0, trace_prune=TRACE_PRUNE, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0, theta=None):
+                 optimistic_reward=None, prior_count=1.0, theta=None, model=None):
         super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
                          trace_prune=trace_prune, untried=untried,
-                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta)
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta,
+                         model=model)
         self.beta = float(beta)
 
     def update(self, s, a, r, s2, duration) -> dict:
@@ -217,12 +232,12 @@ class RandomDP:
     method = "rnd-dp"
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, vi_tol=1e-8, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0):
+                 optimistic_reward=None, prior_count=1.0, model=None):
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
         self.gamma, self.vi_tol = float(gamma), float(vi_tol)
-        self.model = TransitionModel(n_states, n_actions, untried=untried,
-                                     optimistic_reward=optimistic_reward, prior_count=prior_count)
+        self.model = _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward,
+                                         prior_count)
         self.steps = 0
         self._plan = None  # (V*, Q*) valid for the current model
 

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 UNTRIED_RULES = ("optimistic", "self-loop", "prior")
 _KEY_STRIDE = 1 << 32  # edge key = row * _KEY_STRIDE + s'
-_MIN_ROW_SLOTS = 4  # sparse cache: free slots per row so new edges rarely force a rebuild
+_MIN_FREE_SLOTS = 2  # sparse cache: free slots per row after a rebuild (at least half the fill)
 
 
 class TransitionModel:
@@ -102,6 +102,7 @@ class TransitionModel:
     def update(self, s: int, a: int, s2: int, r: float, dur: float) -> None:
         """Add one observed transition s --a--> s2 with reward r and duration dur (s)."""
         S, A = self._S, self._A
+        s, a, s2 = int(s), int(a), int(s2)
         if not (0 <= s < S and 0 <= s2 < S):
             raise IndexError(f"state index out of range [0, {S}); call grow() first")
         if not 0 <= a < A:
@@ -385,7 +386,7 @@ class _SlotMatrix:
 
     Each row keeps its edges in insertion order followed by free slots (value 0, column 0).
     A new edge takes a free slot of its row; a full row triggers a rebuild that gives every
-    row at least as many free slots as it has edges, so rebuilds are amortised.  Sums over a
+    row max(2, fill / 2) free slots, so rows grow geometrically and rebuilds are amortised.  Sums over a
     row therefore run in insertion order whatever the slot layout (adding 0 changes nothing).
     """
 
@@ -396,7 +397,7 @@ class _SlotMatrix:
     def _build(self, rows, cols, n, rsum):
         n_rows = self._S * self._A
         fill = np.bincount(rows, minlength=n_rows)
-        cap = np.maximum(_MIN_ROW_SLOTS, 2 * fill)
+        cap = fill + np.maximum(_MIN_FREE_SLOTS, fill // 2)
         indptr = np.zeros(n_rows + 1, dtype=np.int64)
         np.cumsum(cap, out=indptr[1:])
         order = np.argsort(rows, kind="stable")
@@ -463,9 +464,9 @@ class _SlotMatrix:
         extra_rows = (new_S - old_S) * A
         self._S = new_S
         base = int(self._indptr[-1])
-        add = np.arange(1, extra_rows + 1, dtype=np.int64) * _MIN_ROW_SLOTS + base
+        add = np.arange(1, extra_rows + 1, dtype=np.int64) * _MIN_FREE_SLOTS + base
         self._indptr = np.concatenate([np.asarray(self._mat.indptr, dtype=np.int64), add])
-        pad = extra_rows * _MIN_ROW_SLOTS
+        pad = extra_rows * _MIN_FREE_SLOTS
         self._data = np.concatenate([self._data, np.zeros(pad)])
         self._rdata = np.concatenate([self._rdata, np.zeros(pad)])
         self._indices = np.concatenate([np.asarray(self._indices, dtype=np.int64), np.zeros(pad, dtype=np.int64)])

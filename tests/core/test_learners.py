@@ -175,3 +175,18 @@ def test_unknown_method():
         make_learner("sarsa", 3, 2)
     with pytest.raises(ValueError):
         ModelAC.from_state_dict(_chain_run("ac", 0, 10).state_dict())
+
+
+def test_training_can_start_from_a_fitted_model_and_a_plan():
+    from modelac_cli.core.actor import theta_from_q
+
+    rng = np.random.default_rng(4)
+    planner = RandomDP(CHAIN.n_states, 2)
+    run(planner, CHAIN, 800, rng)
+    V, Q = planner.finalize()
+    theta = theta_from_q(Q, tau=1.0, greedy_prob=0.8)
+    learner = ModelAC(CHAIN.n_states, 2, model=planner.model, theta=theta)
+    np.testing.assert_allclose(learner.policy()[:, 1], 0.8)
+    np.testing.assert_allclose(learner.V, critic.solve_policy(planner.model, learner.policy(), 0.9))
+    with pytest.raises(ValueError):
+        ModelAC(3, 2, model=planner.model)
