@@ -2,6 +2,7 @@
 
 quantizer  generative representative points (states)
 model      maximum-likelihood transition model with an explicit untried-pair rule
+slotted_csr  the model's in-place sparse cache
 critic     dynamic programming in the model: policy evaluation, value iteration
 actor      softmax actor with eligibility traces, plan -> initial theta
 learners   'modelac', 'ac', 'rnd-dp' behind one step interface

@@ -161,3 +161,8 @@ def test_log_likelihood_by_hand():
     # additive smoothing: (n + k) / (N + k S)
     assert m.log_likelihood([0, 0], [1, 0], [0, 2], smoothing=0.5) == pytest.approx(
         np.log(0.5 / (2 + 1.5)) + np.log(0.5 / 1.5))
+
+
+def test_sparse_effective_transition_matrix_equals_dense():
+    m = _model(untried="prior", prior_count=0.5)
+    np.testing.assert_allclose(m.transition_csr().toarray(), m.P.reshape(6, 3))
