@@ -30,6 +30,12 @@ from .model import TransitionModel
 _MODEL_KEYS = ("model_s", "model_a", "model_s2", "model_n", "model_rsum", "model_dsum")
 
 
+def _text(x) -> str:
+    """A string from a state dict value (str, bytes or a 0-d array, as a file may give back)."""
+    x = x.item() if isinstance(x, np.ndarray) else x
+    return x.decode() if isinstance(x, bytes) else str(x)
+
+
 def _model_state(model):
     d = dict(zip(_MODEL_KEYS, model.to_coo()))
     d.update(untried=model.untried, prior_count=model.prior_count,
@@ -41,7 +47,7 @@ def _model_from_state(d):
     opt = float(d["optimistic_reward"])
     return TransitionModel.from_coo(
         int(d["n_states"]), int(d["n_actions"]), *(d[k] for k in _MODEL_KEYS),
-        untried=str(d["untried"]), prior_count=float(d["prior_count"]),
+        untried=_text(d["untried"]), prior_count=float(d["prior_count"]),
         optimistic_reward=None if np.isnan(opt) else opt)
 
 
@@ -129,7 +135,7 @@ class _PolicyGradientLearner:
 
     @classmethod
     def from_state_dict(cls, d):
-        if str(d["method"]) != cls.method:
+        if _text(d["method"]) != cls.method:
             raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
         kw = {k: float(d[k]) for k in cls._SCALARS}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
@@ -293,7 +299,7 @@ class RandomDP:
 
     @classmethod
     def from_state_dict(cls, d):
-        if str(d["method"]) != cls.method:
+        if _text(d["method"]) != cls.method:
             raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    vi_tol=float(d["vi_tol"]))
@@ -317,7 +323,7 @@ def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
 
 def learner_from_state_dict(d):
     """Rebuild any learner from its `state_dict()`."""
-    method = str(d["method"])
+    method = _text(d["method"])
     if method not in LEARNERS:
         raise ValueError(f"unknown method {method!r} in state dict")
     return LEARNERS[method].from_state_dict(d)

@@ -190,3 +190,27 @@ def test_training_can_start_from_a_fitted_model_and_a_plan():
     np.testing.assert_allclose(learner.V, critic.solve_policy(planner.model, learner.policy(), 0.9))
     with pytest.raises(ValueError):
         ModelAC(3, 2, model=planner.model)
+
+
+def test_state_dict_survives_a_file_like_round_trip():
+    """Values as a file gives them back: 0-d arrays for scalars, bytes for strings."""
+    learner = _chain_run("modelac", 1, 100)
+    stored = {k: (v.encode() if isinstance(v, str) else np.asarray(v)) for k, v in learner.state_dict().items()}
+    assert_same_state(learner_from_state_dict(stored).state_dict(), learner.state_dict())
+
+
+def test_online_growth_on_the_sparse_path_keeps_the_critic_exact():
+    world = SparseWorld(150, 4, seed=3)
+    learner = ModelAC(140, 4, dp_tol=1e-9)
+    rng = np.random.default_rng(0)
+    s = 0
+    for t in range(400):
+        a = learner.act(s, rng)
+        s2, r, d = world.step(s, a, rng)
+        if s2 >= learner.n_states:  # the quantiser created states mid-run
+            learner.grow(s2 + 1)
+        learner.update(s, a, r, s2, d)
+        s = s2
+    assert learner.n_states > 140
+    V, _ = learner.evaluate()
+    assert np.abs(V - critic.solve_policy(learner.model, learner.actor.pi, 0.9)).max() <= 1e-9
