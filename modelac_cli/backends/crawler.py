@@ -49,7 +49,11 @@ class CrawlerRobot:
     """A simulated crawler. Observation (J + 4,): joint angles in rad, then touch bits FL, FR, BL, BR.
 
     Reward: forward travel of the body base along the heading it had at reset (+x), in millimetres.
+    `deterministic`: the same resets and commands reproduce the same observations bit for bit, so
+    `train --resume` can bring a fresh robot back to a logged state by re-executing its actions.
     """
+
+    deterministic = True
 
     def __init__(self, spec: RobotSpec, *, seed: int = 0, gui: bool = False):
         self.spec = spec

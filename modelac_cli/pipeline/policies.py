@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from modelac_cli.backends.base import StepResult
@@ -50,9 +52,18 @@ def parse_cycle(text: str, n_actions: int) -> list[int]:
 
 
 def make_policy(spec: str, n_actions: int, rng: np.random.Generator):
-    """Build a behaviour policy from its command-line form: `random` or `cycle:I,J,K,...`."""
+    """Build a behaviour policy from its command-line form: `random`, `cycle:I,J,K,...` or a
+    snapshot file holding a policy (from plan or train)."""
     if spec == "random":
         return RandomPolicy(n_actions, rng)
     if spec.startswith("cycle:"):
         return CyclePolicy(parse_cycle(spec[len("cycle:"):], n_actions))
+    if spec.endswith(".h5") or Path(spec).is_file():
+        from modelac_cli.pipeline import snapshots
+        from modelac_cli.pipeline.evaluate import make_snapshot_policy
+
+        snap = snapshots.read(spec)
+        if snap.n_actions != n_actions:
+            raise InputError(f"{spec}: snapshot has {snap.n_actions} actions, the robot's pose set {n_actions}")
+        return make_snapshot_policy(snap, rng, None)[0]
     raise InputError(f"unknown policy {spec!r}: use random, cycle:I,J,K,... or a snapshot file")

@@ -65,10 +65,16 @@ def rollout(
     on_progress: ProgressFn | None = None,
     obs: np.ndarray | None = None,
     start_step: int = 0,
+    until_robot_time_s: float | None = None,
+    robot_time_before: float = 0.0,
+    reset_at_start: bool = False,
 ) -> RolloutStats:
     """Run `n_steps` decision steps; log each to `writer` (a LogWriter) when given.
 
-    episode_steps > 0 resets the robot every that many steps (a new episode id). Returns totals.
+    episode_steps > 0 resets the robot every that many steps (a new episode id; the controller's
+    `end_episode` is called when it has one). Step indices run from `start_step` (a resumed run);
+    `until_robot_time_s` stops early once `robot_time_before` plus this rollout's robot time reaches
+    it. `reset_at_start`: a resumed run whose first step starts a new episode. Returns totals.
     """
     stats = RolloutStats()
     episode = first_episode
@@ -76,8 +82,12 @@ def rollout(
         obs = robot.reset(seed)
     targets = robot.spec.poses.targets_u
     for i in range(start_step, start_step + n_steps):
-        if episode_steps and i > start_step and i % episode_steps == 0:
+        if until_robot_time_s is not None and robot_time_before + stats.robot_time_s >= until_robot_time_s:
+            break
+        if episode_steps and i > 0 and i % episode_steps == 0 and (i > start_step or reset_at_start):
             episode += 1
+            if hasattr(controller, "end_episode"):
+                controller.end_episode()
             obs = robot.reset(seed + episode)
         action = int(controller.act(obs, i))
         result = robot.execute(targets[action])
@@ -105,6 +115,8 @@ def rollout(
                 {
                     "done": stats.steps,
                     "total": n_steps,
+                    "step": i + 1,
+                    "robot_time_total_s": robot_time_before + stats.robot_time_s,
                     "robot_time_s": stats.robot_time_s,
                     "speed_mm_s": stats.speed,
                 }

@@ -1,0 +1,168 @@
+"""`modelac fit-model`, `plan`, `train` and `evaluate`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from modelac_cli.cli.app import app, command_line
+from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt
+from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
+
+UntriedOpt = Annotated[
+    str,
+    typer.Option(
+        "--untried",
+        help="Rule for state-action pairs never tried: optimistic (a self-loop earning the best mean reward seen: draws exploration), self-loop (reward 0: pessimistic) or prior (a pseudo-count on staying put).",
+    ),
+]
+
+
+def _show(summary: dict, json_out: bool, title: str) -> None:
+    if json_out:
+        print_json(summary)
+    else:
+        shown = {k: v for k, v in summary.items() if not isinstance(v, (list, dict)) or len(str(v)) < 200}
+        err_console.print(key_value_table(title, shown))
+
+
+@app.command("fit-model")
+def fit_model(
+    logs: Annotated[list[Path], typer.Argument(help="Experience logs of one robot and pose set.")],
+    out: Annotated[Path, typer.Option("--out", help="Snapshot to write (HDF5): representation and model.")],
+    threshold: Annotated[Optional[float], typer.Option("--threshold", help="Distance above which a new state is created (default 2.0, the paper's).")] = None,
+    states: Annotated[Optional[int], typer.Option("--states", help="Wanted number of states: the threshold is searched to give exactly N (the paper compares 13, 24, 46).")] = None,
+    init: Annotated[str, typer.Option("--init", help="Initial points: poses (the action poses), none, or a TOML file of [[point]] u=[...] touch=[...].")] = "poses",
+    untried: UntriedOpt = "optimistic",
+    adjust: Annotated[int, typer.Option("--adjust", help="Rounds of moving every point to the centre of gravity of its observations (Adj).")] = 0,
+    json_out: JsonOpt = False,
+) -> None:
+    """Quantise stored experience into states and count a transition model.
+
+    Observations are mapped to the scaled space (joints to [-1, 1], touch bits 0/1) and assigned
+    in recorded order to the nearest representative point; a point is created where the nearest
+    is farther than the threshold. Counts n(s,a,s'), reward and duration sums make the model.
+
+    Example: modelac fit-model data/random-s0.h5 --states 13 --out runs/m13/model.h5
+    """
+    from modelac_cli.pipeline.fit_model import FitConfig, fit_model as run
+
+    config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust)
+    _show(run(config, command_line=command_line()), json_out, f"model -> {out}")
+
+
+@app.command()
+def plan(
+    model: Annotated[Path, typer.Argument(help="Snapshot with a model (from fit-model, split or train).")],
+    out: Annotated[Path, typer.Option("--out", help="Snapshot to write: the model plus V*, Q* and actor parameters.")],
+    gamma: Annotated[float, typer.Option("--gamma", help="Discount per decision step.")] = 0.9,
+    temperature: Annotated[float, typer.Option("--temperature", help="Softmax temperature of the written actor.")] = 1.0,
+    greedy_prob: Annotated[float, typer.Option("--greedy-prob", help="Probability the written actor gives each state's planned action.")] = 0.7,
+    untried: Annotated[Optional[str], typer.Option("--untried", help="Override the model's rule for untried pairs.")] = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that
+    `train --init-policy` starts from the plan and revises only what the model got wrong.
+
+    Example: modelac plan runs/m13/model.h5 --out runs/m13/plan.h5
+    """
+    from modelac_cli.pipeline.plan import PlanConfig, plan as run
+
+    config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried)
+    _show(run(config, command_line=command_line()), json_out, f"plan -> {out}")
+
+
+@app.command()
+def train(
+    out: Annotated[Path, typer.Option("--out", help="Run folder: log.h5, snapshot.h5, checkpoints/, curve.csv/png, config.json.")],
+    robot: RobotOpt = "crawler",
+    method: Annotated[Optional[str], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration).")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Decision steps to run [default: 3000].")] = None,
+    minutes: Annotated[Optional[float], typer.Option("--minutes", help="Robot-time budget in minutes (stops at whichever of --steps and --minutes comes first).")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of the action draws and the robot [default: 0].")] = None,
+    model: Annotated[Optional[Path], typer.Option("--model", help="Snapshot giving the initial representation and transition counts.")] = None,
+    init_policy: Annotated[Optional[Path], typer.Option("--init-policy", help="Snapshot whose policy starts the actor (e.g. from plan).")] = None,
+    freeze_states: Annotated[bool, typer.Option("--freeze-states", help="Keep the representation of --model fixed (the paper's comparisons).")] = False,
+    fresh_model: Annotated[bool, typer.Option("--fresh-model", help="Take only the representation of --model; counts start at zero.")] = False,
+    threshold: Annotated[Optional[float], typer.Option("--threshold", help="New-state distance when no --model is given [default: 2.0].")] = None,
+    untried: Annotated[Optional[str], typer.Option("--untried", help="Rule for untried pairs: optimistic, self-loop or prior [default: optimistic].")] = None,
+    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.02].")] = None,
+    gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step [default: 0.9].")] = None,
+    lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
+    temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
+    beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
+    checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
+    episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run in --out from its last checkpoint and log.")] = False,
+    replay: Annotated[Optional[Path], typer.Option("--replay", help="Offline: feed this log's steps through the learner instead of a robot.")] = None,
+    gui: GuiOpt = False,
+    port: PortOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Learn a gait with a model-based actor-critic (or a baseline) on a robot, or offline.
+
+    Per step: observe the state, sample a pose from the softmax actor, execute it, observe the
+    reward (mm of forward travel) and next state, update the model, compute the TD error, update
+    V by dynamic programming in the model, and move the actor along its eligibility trace.
+
+    Examples:
+      modelac train --robot crawler --method modelac --model runs/m13/model.h5 --steps 3000 --seed 0 --out runs/train-s0
+      modelac train --resume --out runs/train-s0
+      modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
+    """
+    from dataclasses import replace
+
+    from modelac_cli.pipeline.train import TrainConfig, replay as run_replay, replay_config, train as run_train
+
+    given = {
+        "method": method, "steps": steps, "minutes": minutes, "seed": seed,
+        "model": str(model) if model else None, "init_policy": str(init_policy) if init_policy else None,
+        "threshold": threshold, "untried": untried, "alpha": alpha, "gamma": gamma, "lam": lam,
+        "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
+    }
+    given = {k: v for k, v in given.items() if v is not None}
+    flags = {"freeze_states": freeze_states, "fresh_model": fresh_model}
+    given.update({k: v for k, v in flags.items() if v})
+    if replay is not None:
+        if resume:
+            from modelac_cli.errors import InputError
+
+            raise InputError("--replay and --resume do not go together")
+        config = replay_config(str(replay), {**given, "out": str(out)})
+        with step_progress(f"replay {config.train.method}", 1) as progress:
+            summary = run_replay(config, command_line=command_line(), on_progress=progress)
+        _show(summary, json_out, f"replayed {replay} -> {out}")
+        return
+    config = replace(TrainConfig(robot=robot, out=str(out), gui=gui, port=port), **given)
+    with step_progress(f"train {config.method}", config.steps) as progress:
+        summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume)
+    _show(summary, json_out, f"trained {summary['method']} -> {out}")
+
+
+@app.command()
+def evaluate(
+    snapshot: Annotated[str, typer.Argument(help="Snapshot with a policy (from plan or train), or the word random.")],
+    robot: Annotated[Optional[str], typer.Option("--robot", help="Robot to run on [default: the snapshot's].")] = None,
+    steps: Annotated[int, typer.Option("--steps", help="Decision steps per trial.")] = 500,
+    trials: Annotated[int, typer.Option("--trials", help="Trials, each on a fresh robot with seed + k.")] = 5,
+    seed: SeedOpt = 0,
+    greedy: Annotated[Optional[bool], typer.Option("--greedy/--stochastic", help="Most probable action, or sample the softmax [default: greedy for plan and rnd-dp snapshots, stochastic for actor-critic ones].")] = None,
+    warmup_steps: Annotated[int, typer.Option("--warmup-steps", help="Random poses before each trial, so trials start from different postures.")] = 5,
+    port: PortOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Forward speed of a stored policy: per trial and mean/min/max (mm/s of robot time).
+
+    Example: modelac evaluate runs/train-s0/snapshot.h5 --robot crawler --steps 500 --json
+    """
+    from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate as run
+
+    config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, port=port)
+    with step_progress("evaluate", steps * trials) as progress:
+        summary = run(config, command_line=command_line(), on_progress=progress)
+    if json_out:
+        print_json(summary)
+    else:
+        out_console.print(key_value_table(f"evaluate {snapshot}", {k: v for k, v in summary.items() if k != "results"}))

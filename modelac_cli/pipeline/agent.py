@@ -1,0 +1,87 @@
+"""Controllers that put a representation in front of a learner or a stored policy, so the
+decision loop (`rollout`), offline replay and evaluation all drive them the same way."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modelac_cli.backends.base import StepResult
+from modelac_cli.core import softmax_rows
+from modelac_cli.pipeline.representation import Representation
+
+
+class StateCache:
+    """Quantise raw observations, growing the representation (and the learner) when allowed.
+    The last observation's state is cached: the loop asks for the same one twice per step."""
+
+    def __init__(self, rep: Representation, *, grow: bool, on_new_state=None):
+        self.rep = rep
+        self.grow = grow
+        self.on_new_state = on_new_state
+        self._last_obs = None
+        self._last_state = -1
+
+    def state(self, obs: np.ndarray) -> int:
+        if self._last_obs is not None and np.array_equal(obs, self._last_obs):
+            return self._last_state
+        s, created = self.rep.state(obs, grow=self.grow)
+        if created and self.on_new_state is not None:
+            self.on_new_state(self.rep.quantizer.n_states)
+        self._last_obs, self._last_state = np.array(obs, copy=True), s
+        return s
+
+
+class LearningController:
+    """A learner acting and learning on quantised observations (used by train and replay).
+
+    Per step (the order of DESIGN 1): s_t = state(obs_t); a_t = learner.act(s_t, rng);
+    execute; s_t+1 = state(obs_t+1) (may create a state; learner grows first); learner.update.
+    """
+
+    def __init__(self, learner, rep: Representation, rng: np.random.Generator, *, freeze_states: bool):
+        self.learner = learner
+        self.rng = rng
+        self.states = StateCache(rep, grow=not freeze_states, on_new_state=learner.grow)
+        self.last_info: dict = {}
+        self.hooks: list = []
+
+    @property
+    def rep(self) -> Representation:
+        return self.states.rep
+
+    def act(self, obs: np.ndarray, step: int) -> int:
+        return int(self.learner.act(self.states.state(obs), self.rng))
+
+    def learn(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, duration_s: float) -> None:
+        s = self.states.state(obs)
+        s2 = self.states.state(next_obs)
+        self.last_info = self.learner.update(s, int(action), float(reward), s2, float(duration_s))
+
+    def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
+        self.learn(obs, action, result.reward, result.obs, result.duration_s)
+        for hook in self.hooks:
+            hook(result)
+
+    def end_episode(self) -> None:
+        self.learner.end_episode()
+
+
+class PolicyController:
+    """A stored policy on a frozen representation: greedy argmax of theta, or a sample of
+    softmax(theta / temperature) drawn from rng."""
+
+    def __init__(self, theta: np.ndarray, temperature: float, rep: Representation, rng: np.random.Generator, *, greedy: bool):
+        self.pi = softmax_rows(np.array(theta, dtype=np.float64), temperature)
+        self.theta = theta
+        self.rng = rng
+        self.greedy = greedy
+        self.states = StateCache(rep, grow=False)
+
+    def act(self, obs: np.ndarray, step: int) -> int:
+        s = self.states.state(obs)
+        if self.greedy:
+            return int(np.argmax(self.theta[s]))
+        return int(np.searchsorted(np.cumsum(self.pi[s]), self.rng.random() * self.pi[s].sum(), side="right").clip(0, self.pi.shape[1] - 1))
+
+    def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
+        pass

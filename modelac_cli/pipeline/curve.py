@@ -1,0 +1,89 @@
+"""Learning curves: running forward speed against decision steps and robot time."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+CURVE_COLUMNS = ("step", "robot_time_s", "n_states", "speed_window_mm_s", "speed_total_mm_s")
+
+
+class CurveRecorder:
+    """One row every `every` steps: the speed over those steps (window) and since the start."""
+
+    def __init__(self, every: int, rows: list[dict] | None = None):
+        self.every = max(1, int(every))
+        self.rows = list(rows or [])
+        last = self.rows[-1] if self.rows else None
+        self.step = int(last["step"]) if last else 0
+        self.robot_time = float(last["robot_time_s"]) if last else 0.0
+        self.travel = float(last["speed_total_mm_s"]) * self.robot_time if last else 0.0
+        self._w_travel = 0.0
+        self._w_time = 0.0
+
+    def add(self, reward: float, duration_s: float, n_states: int) -> None:
+        self.step += 1
+        self.robot_time += duration_s
+        self.travel += reward
+        self._w_travel += reward
+        self._w_time += duration_s
+        if self.step % self.every == 0:
+            self.rows.append(
+                {
+                    "step": self.step,
+                    "robot_time_s": round(self.robot_time, 6),
+                    "n_states": int(n_states),
+                    "speed_window_mm_s": self._w_travel / self._w_time if self._w_time > 0 else 0.0,
+                    "speed_total_mm_s": self.travel / self.robot_time if self.robot_time > 0 else 0.0,
+                }
+            )
+            self._w_travel = self._w_time = 0.0
+
+    @property
+    def window_speed(self) -> float:
+        return float(self.rows[-1]["speed_window_mm_s"]) if self.rows else 0.0
+
+    def write_csv(self, path: Path) -> None:
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=CURVE_COLUMNS)
+            writer.writeheader()
+            for row in self.rows:
+                writer.writerow(row)
+        tmp.replace(path)
+
+
+def read_curve(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def plot_curve(rows: list[dict], path: Path, title: str) -> bool:
+    """PNG of the running speed against robot time (and steps on a second axis). False when
+    matplotlib is missing or there is nothing to plot."""
+    if not rows:
+        return False
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    minutes = [r["robot_time_s"] / 60.0 for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(minutes, [r["speed_window_mm_s"] for r in rows], lw=1, alpha=0.6, label="window")
+    ax.plot(minutes, [r["speed_total_mm_s"] for r in rows], lw=2, label="since start")
+    ax.set_xlabel("robot time (min)")
+    ax.set_ylabel("forward speed (mm/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    top = ax.secondary_xaxis("top", functions=(lambda m: m, lambda m: m))
+    top.set_xticks(minutes[:: max(1, len(minutes) // 5)])
+    top.set_xticklabels([str(int(r["step"])) for r in rows[:: max(1, len(rows) // 5)]])
+    top.set_xlabel("decision steps")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return True

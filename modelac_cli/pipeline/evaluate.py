@@ -1,0 +1,112 @@
+"""`modelac evaluate`: forward speed of a stored policy on a robot, over several trials."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.spec import RobotSpec
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.agent import PolicyController
+from modelac_cli.pipeline.policies import RandomPolicy
+from modelac_cli.pipeline.rollout import ProgressFn, rollout
+from modelac_cli.store.snapshot import Snapshot
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """Resolved settings of one `evaluate` run."""
+
+    snapshot: str = "snapshot.h5"
+    """Snapshot holding a policy (from plan or train), or `random` for the uniform random policy."""
+    robot: str | None = None
+    """Robot to run on (default: the snapshot's robot)."""
+    steps: int = 500
+    """Decision steps per trial."""
+    trials: int = 5
+    """Independent trials, each from a fresh robot."""
+    seed: int = 0
+    """Trial k uses seed + k for its action draws and warm-up."""
+    greedy: bool | None = None
+    """Take the most probable action; None: the snapshot's default (greedy for plan and rnd-dp)."""
+    warmup_steps: int = 5
+    """Random poses before each trial's measured steps, so trials start from different postures."""
+    port: str | None = None
+    """Serial link of a real robot."""
+
+
+def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray, float, bool]:
+    if "policy" not in snap.groups:
+        raise InputError(f"{snap.path}: snapshot has no policy (stage {snap.attrs.get('stage')}); run plan or train first")
+    pol = snap.groups["policy"]
+    use_greedy = bool(int(pol.get("greedy_default", 0))) if greedy is None else greedy
+    return pol["theta"], float(pol.get("temperature", 1.0)), use_greedy
+
+
+def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None):
+    theta, tau, use_greedy = policy_of(snap, greedy)
+    return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy), use_greedy
+
+
+def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:
+    """Run `config.trials` trials; make_controller(rng) builds the policy of one trial."""
+    results = []
+    for k in range(config.trials):
+        seed = config.seed + k
+        rng = np.random.default_rng(seed)
+        robot = open_robot(spec, seed=seed, port=config.port)
+        try:
+            obs = robot.reset(seed)
+            if config.warmup_steps:
+                warm = rollout(robot, RandomPolicy(spec.poses.n_actions, rng), config.warmup_steps, obs=obs)
+                obs = robot.observe()
+                del warm
+            controller = make_controller(rng)
+
+            def progress(info, k=k):
+                if on_progress is not None:
+                    on_progress({**info, "done": k * config.steps + info["done"], "total": config.trials * config.steps, "extra": f"trial {k + 1}/{config.trials}"})
+
+            stats = rollout(robot, controller, config.steps, obs=obs, on_progress=progress)
+        finally:
+            robot.close()
+        results.append({"trial": k, "seed": seed, **stats.summary()})
+    return results
+
+
+def summarise(results: list[dict]) -> dict:
+    speeds = np.array([r["forward_speed_mm_s"] for r in results])
+    return {
+        "forward_speed_mm_s": float(speeds.mean()),
+        "min": float(speeds.min()),
+        "max": float(speeds.max()),
+        "std": float(speeds.std()),
+        "trials": len(results),
+        "per_trial_mm_s": speeds.tolist(),
+    }
+
+
+def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
+    if config.steps <= 0 or config.trials <= 0:
+        raise InputError("--steps and --trials must be positive")
+    if config.warmup_steps < 0:
+        raise InputError("--warmup-steps must be zero or positive")
+    started = time.perf_counter()
+    if config.snapshot == "random":
+        from modelac_cli.backends.spec import load_robot
+
+        spec = load_robot(config.robot or "crawler")
+        results = run_trials(spec, lambda rng: RandomPolicy(spec.poses.n_actions, rng), config, on_progress)
+        info = {"policy": "random", "n_states": 0, "greedy": False}
+    else:
+        snap = snapshots.read(config.snapshot)
+        spec = snapshots.robot_of(snap, config.robot)
+        _, _, use_greedy = policy_of(snap, config.greedy)
+        results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy)[0], config, on_progress)
+        info = {"policy": str(Path(config.snapshot)), "n_states": snap.n_states, "greedy": use_greedy, "stage": snap.attrs.get("stage")}
+    return {**info, "robot": spec.name, **summarise(results), "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}

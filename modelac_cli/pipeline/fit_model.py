@@ -1,0 +1,176 @@
+"""`modelac fit-model`: quantise stored experience into states and count a transition model."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.spec import RobotSpec, load_robot
+from modelac_cli.core import TransitionModel, UNTRIED_RULES, count_points, find_threshold
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.representation import Representation, new_representation
+from modelac_cli.store.episode_log import ExperienceLog, read_log
+from modelac_cli.store.h5io import check_output_path
+
+DEFAULT_THRESHOLD = 2.0
+"""The paper's distance threshold for generating a new state."""
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Resolved settings of one `fit-model` run; stored in the snapshot."""
+
+    logs: tuple[str, ...] = ()
+    """Experience logs, quantised in the order given."""
+    out: str = "model.h5"
+    """Snapshot to write."""
+    threshold: float | None = None
+    """Distance above which a new state is created (default 2.0 unless `states` is given)."""
+    states: int | None = None
+    """Wanted number of states: the threshold is searched so that exactly this many arise."""
+    init: str = "poses"
+    """Initial points: poses (the action poses), none, or a TOML file of points."""
+    untried: str = "optimistic"
+    """Rule for untried state-action pairs: optimistic, self-loop or prior."""
+    adjust: int = 0
+    """Rounds of moving every point to the centre of gravity of its observations."""
+    extra: dict = field(default_factory=dict)
+
+
+def read_logs(paths, spec: RobotSpec | None = None) -> tuple[RobotSpec, list[ExperienceLog]]:
+    """Read logs that share one robot and pose set; return the robot's spec and the logs."""
+    if not paths:
+        raise InputError("give at least one experience log")
+    logs = [read_log(p) for p in paths]
+    first = logs[0]
+    for log in logs[1:]:
+        for key in ("robot", "poses"):
+            if log.attrs.get(key) != first.attrs.get(key):
+                raise InputError(f"{log.path}: {key} {log.attrs.get(key)!r} differs from {first.path}'s {first.attrs.get(key)!r}")
+    spec = spec or load_robot(str(first.attrs["robot"]))
+    if ",".join(spec.poses.patterns()) != first.attrs.get("poses"):
+        raise InputError(f"{first.path}: the log's poses differ from robot {spec.name!r}'s pose set")
+    for log in logs:
+        if int(log.attrs["obs_dim"]) != spec.obs_dim:
+            raise InputError(f"{log.path}: observations have {log.attrs['obs_dim']} dimensions, robot {spec.name!r} has {spec.obs_dim}")
+    return spec, logs
+
+
+def concat_steps(logs: list[ExperienceLog], keys=("obs", "next_obs", "action", "reward", "duration_s", "episode")) -> dict:
+    """One step table over several logs; episode ids are made distinct across logs."""
+    out = {k: np.concatenate([log.steps[k] for log in logs]) for k in keys if k != "episode"}
+    if "episode" in keys:
+        episodes, offset = [], 0
+        for log in logs:
+            ep = log.steps["episode"].astype(np.int64) + offset
+            episodes.append(ep)
+            offset = int(ep.max()) + 1 if len(ep) else offset
+        out["episode"] = np.concatenate(episodes)
+    return out
+
+
+def observation_sequence(obs: np.ndarray, next_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The observations in the order a learner meets them, without repeats: obs_t is left out
+    where it equals next_obs_{t-1} (the same moment). Returns (Z_raw (M, D), i_obs (N,),
+    i_next (N,)) with obs == Z_raw[i_obs] and next_obs == Z_raw[i_next]. Quantising Z_raw in order
+    gives exactly the states of quantising every obs_t, next_obs_t in turn."""
+    n = len(obs)
+    fresh = np.ones(n, dtype=bool)
+    if n > 1:
+        fresh[1:] = np.any(obs[1:] != next_obs[:-1], axis=1)
+    # position of each row in the interleaved sequence: fresh obs rows take a slot, every next_obs one
+    slots = fresh.astype(np.int64) + 1
+    ends = np.cumsum(slots)
+    i_next = ends - 1
+    i_obs = np.where(fresh, ends - 2, np.r_[-1, i_next[:-1]])
+    Z = np.empty((int(ends[-1]) if n else 0, obs.shape[1]))
+    Z[i_next] = next_obs
+    Z[i_obs[fresh]] = obs[fresh]
+    return Z, i_obs, i_next
+
+
+def quantise_steps(rep: Representation, obs: np.ndarray, next_obs: np.ndarray, *, grow: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    Z, i_obs, i_next = observation_sequence(obs, next_obs)
+    idx = rep.quantizer.assign_many(rep.scaled(Z), grow=grow)
+    return idx[i_obs], idx[i_next]
+
+
+def build_model(n_states: int, n_actions: int, s, a, s2, r, dur, untried: str) -> TransitionModel:
+    model = TransitionModel(n_states, n_actions, untried=untried)
+    model.add_batch(s, a, s2, r, dur)
+    return model
+
+
+def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation, TransitionModel, np.ndarray, np.ndarray]:
+    """Representation and model from a step table (pure of files)."""
+    rep = new_representation(spec, config.init, DEFAULT_THRESHOLD)
+    threshold = config.threshold
+    if config.states is not None:
+        Z, _, _ = observation_sequence(steps["obs"], steps["next_obs"])
+        Zs, init = rep.scaled(Z), rep.quantizer.points
+        threshold = find_threshold(Zs, config.states, init_points=init if len(init) else None)
+        got = count_points(Zs, threshold, init_points=init if len(init) else None)
+        if got != config.states:
+            raise InputError(
+                f"no threshold gives exactly {config.states} states on this data (closest: {got} at threshold {threshold:.4g})"
+            )
+    rep.quantizer.threshold = float(DEFAULT_THRESHOLD if threshold is None else threshold)
+    s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"])
+    model = build_model(rep.quantizer.n_states, spec.poses.n_actions, s, steps["action"], s2, steps["reward"], steps["duration_s"], config.untried)
+    return rep, model, s, s2
+
+
+def check_config(config: FitConfig) -> None:
+    if config.threshold is not None and config.states is not None:
+        raise InputError("give --threshold or --states, not both")
+    if config.threshold is not None and not config.threshold > 0:
+        raise InputError(f"--threshold must be positive, got {config.threshold}")
+    if config.states is not None and config.states < 1:
+        raise InputError(f"--states must be at least 1, got {config.states}")
+    if config.untried not in UNTRIED_RULES:
+        raise InputError(f"--untried must be one of {', '.join(UNTRIED_RULES)}, got {config.untried!r}")
+    if config.adjust < 0:
+        raise InputError(f"--adjust must be zero or positive, got {config.adjust}")
+    if config.init not in ("poses", "none") and not Path(config.init).is_file():
+        raise InputError(f"--init {config.init}: give poses, none, or an existing points file")
+
+
+def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict:
+    visits = np.bincount(s, minlength=rep.quantizer.n_states)
+    ll = model.log_likelihood(s, a, s2) if len(s) else 0.0
+    return {
+        "n_states": rep.quantizer.n_states,
+        "n_actions": model.n_actions,
+        "threshold": rep.quantizer.threshold,
+        "n_transitions": int(len(s)),
+        "visits": visits.tolist(),
+        "tried_pairs": int((model.visits() > 0).sum()),
+        "log_likelihood_per_transition": float(ll / len(s)) if len(s) else 0.0,
+    }
+
+
+def fit_model(config: FitConfig, *, command_line: str = "", on_progress=None) -> dict:
+    check_config(config)
+    out = check_output_path(config.out, overwrite=True)
+    started = time.perf_counter()
+    spec, logs = read_logs(config.logs)
+    steps = concat_steps(logs)
+    if len(steps["action"]) == 0:
+        raise InputError("the logs hold no steps")
+    rep, model, s, s2 = fit(config, spec, steps)
+    summary = model_summary(rep, model, s, steps["action"], s2)
+    snapshots.save(
+        out,
+        stage="fit-model",
+        spec=spec,
+        config=config,
+        seed=-1,
+        command_line=command_line,
+        inputs=[snapshots.input_record(p) for p in config.logs],
+        groups={"representation": snapshots.representation_group(rep, spec), "model": snapshots.model_group(model)},
+    )
+    return {"out": str(out), "robot": spec.name, "n_steps": int(len(s)), **summary, "wall_time_s": round(time.perf_counter() - started, 3)}

@@ -1,0 +1,90 @@
+"""From raw observations to discrete states: scaling, initial points, quantising stored logs."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.spec import N_TOUCH, RobotSpec
+from modelac_cli.core import Quantizer, scale_observations
+from modelac_cli.errors import InputError
+from modelac_cli.store.episode_log import ExperienceLog
+
+
+@dataclass
+class Representation:
+    """A quantiser plus the scaling that maps raw observations (N, D) into its space."""
+
+    quantizer: Quantizer
+    center: np.ndarray
+    scale: np.ndarray
+    init: str
+
+    def scaled(self, obs: np.ndarray) -> np.ndarray:
+        return scale_observations(np.atleast_2d(obs), self.center, self.scale)
+
+    def state(self, obs: np.ndarray, *, grow: bool) -> tuple[int, bool]:
+        """State index of one raw observation (D,); with grow, a far observation creates one."""
+        s, created = self.quantizer.assign(self.scaled(obs)[0], grow=grow)
+        return int(s), created
+
+    def states_of_log(self, log: ExperienceLog, *, grow: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(s, s2) (N,) int64 for every step of a log, quantised in recorded order."""
+        return self.states_of(log.steps["obs"], log.steps["next_obs"], grow=grow)
+
+    def states_of(self, obs: np.ndarray, next_obs: np.ndarray, *, grow: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        n = len(obs)
+        both = np.empty((2 * n, obs.shape[1]))
+        both[0::2], both[1::2] = obs, next_obs
+        idx = self.quantizer.assign_many(self.scaled(both), grow=grow)
+        return idx[0::2].copy(), idx[1::2].copy()
+
+
+def pose_points(spec: RobotSpec) -> np.ndarray:
+    """The action poses as observations (A, D): joints at their targets and, for the touch bits,
+    a foot touching exactly when its knee is planted (knee bit 0). Raw units (rad, bits)."""
+    q = spec.u_to_angle(spec.poses.targets_u)
+    knee_bits = spec.poses.bits[:, 1::2][:, :N_TOUCH]
+    return np.concatenate([q, 1.0 - knee_bits.astype(np.float64)], axis=1)
+
+
+def points_file(path: Path, spec: RobotSpec) -> np.ndarray:
+    """Designer-given points (StateNet style) from TOML: `[[point]] u = [J numbers] touch = [4 bits]`.
+    Raw units (rad, bits), shape (K, D)."""
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such points file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a TOML points file ({exc})") from None
+    rows = []
+    for i, entry in enumerate(doc.get("point", [])):
+        u, touch = entry.get("u"), entry.get("touch")
+        if u is None or touch is None or len(u) != spec.n_joints or len(touch) != N_TOUCH:
+            raise InputError(f"{path}: point {i} needs u ({spec.n_joints} numbers) and touch ({N_TOUCH} bits)")
+        rows.append(np.concatenate([spec.u_to_angle(np.asarray(u, dtype=np.float64)), np.asarray(touch, dtype=np.float64)]))
+    if not rows:
+        raise InputError(f"{path}: no [[point]] entries")
+    points = np.array(rows)
+    if not np.all(np.isfinite(points)):
+        raise InputError(f"{path}: points hold NaN or infinite values")
+    return points
+
+
+def initial_points(init: str, spec: RobotSpec) -> np.ndarray:
+    """Raw initial points for `--init poses|none|FILE`."""
+    if init == "poses":
+        return pose_points(spec)
+    if init == "none":
+        return np.zeros((0, spec.obs_dim))
+    return points_file(Path(init), spec)
+
+
+def new_representation(spec: RobotSpec, init: str, threshold: float) -> Representation:
+    center, scale = spec.obs_center_scale()
+    raw = initial_points(init, spec)
+    points = scale_observations(raw, center, scale) if len(raw) else np.zeros((0, spec.obs_dim))
+    return Representation(Quantizer(points, threshold), center, scale, init)

@@ -1,0 +1,128 @@
+"""Between in-memory learning objects and snapshot files: what a snapshot holds and how it
+comes back (format: store/schema.py SNAPSHOT_GROUPS)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.spec import RobotSpec, load_robot
+from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline.representation import Representation
+from modelac_cli.store.h5io import file_kind, file_sha256, to_json
+from modelac_cli.store.snapshot import Snapshot, read_snapshot, write_snapshot
+
+
+def input_record(path: str | Path) -> dict:
+    path = Path(path)
+    return {"path": str(path), "sha256": file_sha256(path), "kind": file_kind(path)}
+
+
+def representation_group(rep: Representation, spec: RobotSpec) -> dict:
+    return {
+        "points": rep.quantizer.points,
+        "center": rep.center,
+        "scale": rep.scale,
+        "poses_u": spec.poses.targets_u,
+        "threshold": rep.quantizer.threshold,
+        "init": rep.init,
+    }
+
+
+def model_group(model: TransitionModel) -> dict:
+    s, a, s2, n, rsum, dsum = model.to_coo()
+    return {
+        "s": np.asarray(s, dtype=np.int64),
+        "a": np.asarray(a, dtype=np.int64),
+        "s2": np.asarray(s2, dtype=np.int64),
+        "n": np.asarray(n, dtype=np.int64),
+        "reward_sum": np.asarray(rsum, dtype=np.float64),
+        "duration_sum": np.asarray(dsum, dtype=np.float64),
+        "n_states": model.n_states,
+        "n_actions": model.n_actions,
+        "untried": model.untried,
+        "prior_count": model.prior_count,
+        "optimistic_reward": np.nan if model.optimistic_reward is None else model.optimistic_reward,
+    }
+
+
+def learner_group(state: dict) -> dict:
+    """A learner's state_dict as a snapshot group: arrays become datasets, the rest attributes."""
+    return {k: (np.asarray(v) if isinstance(v, np.ndarray) else v) for k, v in state.items()}
+
+
+def load_representation(snap: Snapshot) -> Representation:
+    rep = snap.groups["representation"]
+    return Representation(Quantizer(rep["points"], float(rep["threshold"])), rep["center"], rep["scale"], str(rep.get("init", "")))
+
+
+def load_model(snap: Snapshot, **rule) -> TransitionModel:
+    m = snap.groups["model"]
+    opt = float(m.get("optimistic_reward", np.nan))
+    kwargs = {
+        "untried": str(m.get("untried", "optimistic")),
+        "prior_count": float(m.get("prior_count", 1.0)),
+        "optimistic_reward": None if np.isnan(opt) else opt,
+    }
+    kwargs.update({k: v for k, v in rule.items() if v is not None})
+    return TransitionModel.from_coo(
+        int(m["n_states"]), int(m["n_actions"]), m["s"], m["a"], m["s2"], m["n"], m["reward_sum"], m["duration_sum"], **kwargs
+    )
+
+
+def load_learner(snap: Snapshot):
+    if "learner" not in snap.groups:
+        raise InputError(f"{snap.path}: snapshot holds no learner state (written by {snap.attrs.get('stage')})")
+    return learner_from_state_dict(snap.groups["learner"])
+
+
+def robot_of(snap: Snapshot, robot: str | None = None) -> RobotSpec:
+    """The robot a snapshot belongs to, checked against `robot` when given and against the pose set."""
+    name = str(snap.attrs.get("robot", ""))
+    if robot is not None and robot != name:
+        raise InputError(f"{snap.path}: snapshot is of robot {name!r}, not {robot!r}")
+    spec = load_robot(name)
+    check_poses(snap, spec)
+    return spec
+
+
+def check_poses(snap: Snapshot, spec: RobotSpec) -> None:
+    poses = snap.groups["representation"]["poses_u"]
+    if poses.shape != spec.poses.targets_u.shape or not np.allclose(poses, spec.poses.targets_u):
+        raise InputError(f"{snap.path}: snapshot's poses differ from robot {spec.name!r}'s pose set")
+    if snap.groups["representation"]["points"].shape[1] != spec.obs_dim:
+        raise InputError(f"{snap.path}: snapshot's points have {snap.groups['representation']['points'].shape[1]} dimensions, robot {spec.name!r} has {spec.obs_dim}")
+
+
+def save(
+    path: str | Path,
+    *,
+    stage: str,
+    spec: RobotSpec,
+    config,
+    seed: int,
+    command_line: str,
+    inputs: list[dict],
+    groups: dict,
+) -> Path:
+    attrs = {
+        **spec.to_attrs(),
+        "stage": stage,
+        "seed": seed,
+        "command_line": command_line,
+        "config": to_json(asdict(config) if hasattr(config, "__dataclass_fields__") else config),
+        "inputs": to_json(inputs),
+    }
+    return write_snapshot(path, attrs, groups)
+
+
+def read(path: str | Path) -> Snapshot:
+    return read_snapshot(path)
+
+
+def config_of(snap: Snapshot) -> dict:
+    return json.loads(snap.attrs.get("config", "{}"))
