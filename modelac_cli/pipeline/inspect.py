@@ -11,6 +11,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import file_kind, file_sha256
+from modelac_cli.store.snapshot import read_snapshot
 
 INSPECTORS = {}
 
@@ -55,6 +56,46 @@ def inspect_log(path: Path) -> dict:
         f"forward_speed_{unit}_s": reward / robot_time if robot_time > 0 else 0.0,
         "action_counts": np.bincount(steps["action"], minlength=int(log.attr("n_actions"))).tolist(),
     }
+
+
+@inspector(schema.SNAPSHOT_KIND)
+def inspect_snapshot(path: Path) -> dict:
+    snap = read_snapshot(path)
+    model = snap.groups["model"]
+    S, A = snap.n_states, snap.n_actions
+    visits = np.bincount(model["s"], weights=model["n"], minlength=S).astype(np.int64) if S else np.zeros(0, np.int64)
+    info = {
+        "kind": schema.SNAPSHOT_KIND,
+        "schema_version": int(snap.attrs.get("schema_version")),
+        "path": str(path),
+        "sha256": file_sha256(path),
+        "stage": str(snap.attrs.get("stage", "")),
+        "robot": str(snap.attrs.get("robot", "")),
+        "modelac_version": str(snap.attrs.get("modelac_version", "")),
+        "n_states": S,
+        "n_actions": A,
+        "threshold": float(snap.groups["representation"]["threshold"]),
+        "init": str(snap.groups["representation"].get("init", "")),
+        "untried": str(model.get("untried", "")),
+        "n_transitions": int(model["n"].sum()),
+        "visits": visits.tolist(),
+        "tried_pairs": int(len(set(zip(model["s"].tolist(), model["a"].tolist())))),
+        "has_policy": "policy" in snap.groups,
+        "has_values": "values" in snap.groups,
+        "has_learner": "learner" in snap.groups,
+        "seed": int(snap.attrs.get("seed", -1)),
+        "command_line": str(snap.attrs.get("command_line", "")),
+        "created_utc": str(snap.attrs.get("created_utc", "")),
+        "inputs": json.loads(snap.attrs.get("inputs", "[]")),
+    }
+    if "policy" in snap.groups:
+        info["greedy_actions"] = np.argmax(snap.groups["policy"]["theta"], axis=1).tolist()
+    if "progress" in snap.groups:
+        info["train_step"] = int(snap.groups["progress"]["step"])
+        info["robot_time_s"] = float(snap.groups["progress"]["robot_time_s"])
+    if "history" in snap.groups:
+        info["history"] = json.loads(snap.groups["history"].get("rounds", "[]"))
+    return info
 
 
 def inspect_file(path: str | Path) -> dict:
