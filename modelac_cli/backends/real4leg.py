@@ -137,7 +137,8 @@ class Real4LegRobot:
         self._parser = P.FrameParser()
         self._seq = 0
         self._closed = False
-        self._stop_sent = False
+        self._link_lost = False
+        self._faulted = False  # a fault was raised and its message already says whether STOP got through
         self._last_traffic = time.monotonic()
         self._ratio = 1.0  # robot seconds per wall second, estimated from the polls
         self.retries = 0
@@ -164,6 +165,7 @@ class Real4LegRobot:
             self._state = self._read_state()
             self._time_s = 0.0
         except _LinkFailure as exc:
+            self._faulted = True
             self.close()
             raise RobotFault(f"{port}: {exc}") from None
         except BaseException:
@@ -178,6 +180,7 @@ class Real4LegRobot:
         try:
             self._ser.write(frame)
         except (serial.SerialException, OSError) as exc:
+            self._link_lost = True
             raise _LinkFailure(f"serial link lost: {exc}") from None
 
     def _await_reply(self, seq: int, until: float) -> P.Frame | None:
@@ -188,6 +191,7 @@ class Real4LegRobot:
                 waiting = ser.in_waiting
                 data = ser.read(waiting if waiting else 1)
             except (serial.SerialException, OSError) as exc:
+                self._link_lost = True
                 raise _LinkFailure(f"serial link lost: {exc}") from None
             if data:
                 for frame in parser.feed(data):
@@ -271,20 +275,22 @@ class Real4LegRobot:
             finally:
                 self._lock.release()
 
-    def send_stop(self, mode: int | None = None) -> bool:
+    def send_stop(self, mode: int | None = None) -> str | None:
         """Send STOP (default: the configured stop_mode) and wait for its acknowledgement.
 
-        Never raises; returns whether the robot acknowledged. Bounded by STOP_BUDGET_S."""
+        Never raises (a stop must not mask the error that caused it); bounded by STOP_BUDGET_S.
+        Returns None when the robot acknowledged, else why not."""
         mode = self.settings.stop_mode if mode is None else mode
+        if self._link_lost:
+            return "the link is lost"
         try:
             if self._ser is None or not self._ser.is_open:
-                return False
+                return "the port is closed"
             self._call(P.STOP, bytes((mode,)), P.STOPPED, deadline=time.monotonic() + STOP_BUDGET_S)
-            self._stop_sent = True
-            return True
-        except BaseException as exc:  # noqa: BLE001 - a stop must never mask the original error
-            log.warning("could not stop the robot on %s: %s", self.port, exc)
-            return False
+            return None
+        except BaseException as exc:  # noqa: BLE001 - includes a second Ctrl-C during the stop
+            log.debug("could not stop the robot on %s: %s", self.port, exc)
+            return str(exc) or type(exc).__name__
 
     # -------------------------------------------------------------- protocol
 
@@ -425,7 +431,10 @@ class Real4LegRobot:
         if ser is None:
             return
         try:
-            self.send_stop()
+            failed = self.send_stop()
+            if failed and not self._faulted:
+                log.warning("could not stop the robot on %s: %s; its firmware watchdog relaxes it within %.1f s",
+                            self.port, failed, self.settings.firmware_watchdog_s)
         finally:
             try:
                 ser.close()
@@ -457,7 +466,13 @@ class _StopOnError:
         if exc_type is None:
             return False
         robot = self.robot
-        robot.send_stop()
+        failed = robot.send_stop()
         if issubclass(exc_type, _LinkFailure):
-            raise RobotFault(f"{robot.port}: {exc}") from None
+            robot._faulted = True
+            why = "link lost" if robot._link_lost else "no reply"
+            outcome = "robot stopped" if failed is None else (
+                f"STOP not acknowledged ({why}): the firmware watchdog relaxes the robot within "
+                f"{robot.settings.firmware_watchdog_s:.1f} s"
+            )
+            raise RobotFault(f"{robot.port}: {exc}; {outcome}") from None
         return False

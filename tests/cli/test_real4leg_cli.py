@@ -83,9 +83,8 @@ def test_a_link_too_noisy_to_use_is_a_robot_fault_in_one_line(tmp_path):
     with Emulator(tmp_path, "--corrupt-rate", 0.9, "--seed", 2) as emu:
         result = run_modelac("collect", "--robot", "real4leg", "--port", emu.port, "--steps", 200, "--out", out, timeout=120)
     assert result.returncode == 3, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(error_lines(result.stderr)) == 1 and lines[-1].startswith("modelac: error: robot fault:")
-    assert "corrupted frames" in lines[-1] and "Traceback" not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("modelac: error: robot fault:") and "corrupted frames" in line
 
 
 @pytest.mark.parametrize("how", ["killed", "silent"])
@@ -107,6 +106,8 @@ def test_an_emulator_that_dies_mid_run_stops_the_driver_in_time_and_the_log_keep
     assert took < SETTINGS.state_deadline_s + 1.5, f"collect took {took:.2f} s to stop after the robot died"
     (line,) = error_lines(stderr)
     assert line.startswith("modelac: error: robot fault:")
+    assert ("serial link lost" if how == "killed" else "no valid reply") in line
+    assert "Traceback" not in stderr and "WARNING" not in stderr
     info = run_modelac("inspect", out, "--json")
     assert info.returncode == 0, info.stderr
     flushed = flushed_counts(stderr)
