@@ -5,6 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
 .PHONY: setup test demo bench clean
+.DELETE_ON_ERROR:
 
 setup: $(STAMP)
 
@@ -18,18 +19,40 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 # The demo pipeline, as file targets: each stage's output depends on its inputs, so a change
-# reruns only what is downstream of it. `make -n demo` prints the commands.
-DEMO := runs/demo
+# reruns only what is downstream of it. `make -n demo` prints the commands to copy.
+DEMO    := runs/demo
+MODELAC := $(BIN)/modelac
+EVAL    := --robot crawler --steps 300 --trials 3 --seed 100 --json
 
-$(DEMO):
-	mkdir -p $(DEMO)
+$(DEMO)/.dir:
+	mkdir -p $(DEMO) && touch $@
 
-$(DEMO)/random.h5: $(STAMP) | $(DEMO)
+$(DEMO)/random.h5: $(STAMP) | $(DEMO)/.dir
 	rm -f $@
-	$(BIN)/modelac collect --robot crawler --policy random --steps 2000 --seed 0 --out $@
+	$(MODELAC) collect --robot crawler --policy random --steps 3000 --seed 0 --out $@
 
-demo: $(DEMO)/random.h5
-	$(BIN)/modelac inspect $(DEMO)/random.h5
+$(DEMO)/model.h5: $(DEMO)/random.h5
+	$(MODELAC) fit-model $< --states 13 --out $@
+
+$(DEMO)/plan.h5: $(DEMO)/model.h5
+	$(MODELAC) plan $< --out $@
+
+$(DEMO)/train/snapshot.h5: $(DEMO)/model.h5
+	rm -rf $(DEMO)/train
+	$(MODELAC) train --robot crawler --method modelac --model $< --minutes 5 --steps 100000 --seed 0 --out $(DEMO)/train
+
+$(DEMO)/eval-random.json: $(STAMP) | $(DEMO)/.dir
+	$(MODELAC) evaluate random $(EVAL) > $@
+
+$(DEMO)/eval-plan.json: $(DEMO)/plan.h5
+	$(MODELAC) evaluate $< $(EVAL) > $@
+
+$(DEMO)/eval-train.json: $(DEMO)/train/snapshot.h5
+	$(MODELAC) evaluate $< $(EVAL) > $@
+
+demo: $(DEMO)/eval-random.json $(DEMO)/eval-plan.json $(DEMO)/eval-train.json
+	$(MODELAC) inspect $(DEMO)/random.h5
+	$(BIN)/python tools/demo_table.py random=$(DEMO)/eval-random.json planned=$(DEMO)/eval-plan.json trained=$(DEMO)/eval-train.json
 
 bench: setup
 	$(BIN)/python bench/sim_speed.py
