@@ -232,3 +232,19 @@ def test_a_socket_url_works_like_a_pty(tmp_path):
         robot.close()
         assert len(results) == 10 and any(r.end_reason != REACHED or r.duration_s >= SETTINGS.min_step_s for r in results)
         assert emu.events("client") and emu.events("stop")
+
+
+def test_a_program_that_exits_without_close_still_stops_the_robot(emulator):
+    script = (
+        "import sys\n"
+        "from modelac_cli.backends.spec import load_robot\n"
+        "from modelac_cli.backends.real4leg import Real4LegRobot\n"
+        "spec = load_robot('real4leg')\n"
+        "robot = Real4LegRobot(spec, port=sys.argv[1])\n"
+        "robot.execute(spec.poses.targets_u[2])\n"
+        "sys.exit(0)  # no close(): atexit must stop the robot\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    done = subprocess.run([sys.executable, "-c", script, emulator.port], env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert [e["event"] for e in events_after_last(emulator, "targets")] == ["stop"]
