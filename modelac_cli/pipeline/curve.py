@@ -39,6 +39,20 @@ class CurveRecorder:
             )
             self._w_travel = self._w_time = 0.0
 
+    def state(self) -> dict:
+        """The exact running totals, for checkpoints: the rows alone round robot time and lose
+        the steps of an unfinished window."""
+        return {"step": self.step, "robot_time": self.robot_time, "travel": self.travel, "w_travel": self._w_travel, "w_time": self._w_time}
+
+    @classmethod
+    def restore(cls, every: int, rows: list[dict], state: dict | None = None) -> "CurveRecorder":
+        """A recorder continuing from checkpointed rows and, when stored, its exact `state()`."""
+        rec = cls(every, rows)
+        if state:
+            rec.step, rec.robot_time, rec.travel = int(state["step"]), float(state["robot_time"]), float(state["travel"])
+            rec._w_travel, rec._w_time = float(state["w_travel"]), float(state["w_time"])
+        return rec
+
     @property
     def window_speed(self) -> float:
         return float(self.rows[-1]["speed_window_mm_s"]) if self.rows else 0.0

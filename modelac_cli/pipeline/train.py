@@ -203,6 +203,7 @@ class Run:
             "rng_state": rng_state(self.controller.rng),
             "robot_time_s": self.curve.robot_time,
             "curve": json.dumps(self.curve.rows),
+            "curve_state": json.dumps(self.curve.state()),
         }
         return groups
 
@@ -331,9 +332,12 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
             )
             start = int(snap.groups["progress"]["step"])
             run.step = start
-            run.curve = CurveRecorder(config.curve_every, json.loads(snap.groups["progress"]["curve"]))
+            progress = snap.groups["progress"]
+            run.curve = CurveRecorder.restore(config.curve_every, json.loads(progress["curve"]), json.loads(progress.get("curve_state", "null")))
             run.curve.step = start
         replay_steps(run, replay_log.steps, start, done, check_actions=True)
+        if done:
+            run.episode = int(replay_log.steps["episode"][-1])  # the checkpoint may sit on the last logged step
     if done >= config.steps:
         return _finish(run, {"n_steps": 0, "note": "nothing left to run"}, started)
     folder.mkdir(exist_ok=True)
@@ -378,6 +382,8 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
 
 def _after_step(run: Run, result) -> None:
     run.record(result.reward, result.duration_s)
+    if run.config.episode_steps:
+        run.episode = (run.step - 1) // run.config.episode_steps  # rollout's numbering of step run.step - 1
     if run.step % run.config.checkpoint_every == 0:
         run.checkpoint()
 

@@ -1,0 +1,233 @@
+"""train on the real pybullet crawler: determinism, resume after SIGKILL, online growth, replay,
+and --init-policy, each checked against an answer computed here (another run, a hand count, the
+actor's update rule)."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from modelac_cli.backends.spec import load_robot
+from modelac_cli.core import Quantizer, scale_observations, softmax_rows, solve_policy
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.fit_model import FitConfig, fit_model
+from modelac_cli.pipeline.plan import PlanConfig, plan
+from modelac_cli.pipeline.representation import pose_points
+from modelac_cli.pipeline.train import TrainConfig, train
+from modelac_cli.store.episode_log import read_log
+from modelac_cli.store.snapshot import read_snapshot
+from tests.conftest import REPO, run_modelac
+from tests.h5data import assert_same_datasets, datasets, differs
+
+SPEC = load_robot("crawler")
+A = SPEC.poses.n_actions
+
+
+@pytest.fixture(scope="module")
+def model13(random_log, tmp_path_factory):
+    out = tmp_path_factory.mktemp("fit") / "m13.h5"
+    fit_model(FitConfig(logs=(str(random_log),), out=str(out), states=13))
+    return out
+
+
+def assert_same_steps(log_a, log_b):
+    a, b = read_log(log_a), read_log(log_b)
+    assert a.n_steps == b.n_steps
+    for name in a.steps:
+        if name != "wall_time":
+            np.testing.assert_array_equal(a.steps[name], b.steps[name], err_msg=name)
+
+
+def assert_same_run(run_a, run_b):
+    assert_same_datasets(run_a / "snapshot.h5", run_b / "snapshot.h5")
+    assert_same_steps(run_a / "log.h5", run_b / "log.h5")
+    assert (run_a / "curve.csv").read_text() == (run_b / "curve.csv").read_text()
+
+
+def test_same_seed_gives_identical_run(model13, tmp_path):
+    runs = {}
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+        runs[name] = tmp_path / name
+        train(TrainConfig(model=str(model13), steps=150, seed=seed, out=str(runs[name]), checkpoint_every=50, curve_every=25))
+    assert_same_run(runs["a"], runs["b"])
+    assert_same_datasets(runs["a"] / "checkpoints" / "step-0000100.h5", runs["b"] / "checkpoints" / "step-0000100.h5")
+    assert differs(runs["a"] / "snapshot.h5", runs["c"] / "snapshot.h5")
+    assert not np.array_equal(read_log(runs["a"] / "log.h5").steps["action"], read_log(runs["c"] / "log.h5").steps["action"])
+
+
+# --- resume ---------------------------------------------------------------------------------
+
+RESUME_STEPS = 500
+
+
+def train_args(out, extra):
+    return ["train", "--steps", RESUME_STEPS, "--seed", 2, "--checkpoint-every", 50, "--out", out, *extra]
+
+
+def kill_after_first_checkpoint(out, extra, delay_s):
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "modelac_cli", *map(str, train_args(out, extra))]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    deadline = time.monotonic() + 60
+    while not list((out / "checkpoints").glob("step-*.h5")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.002)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, "train finished before it could be killed"
+
+
+RESUME_CASES = {
+    "grow": lambda m: [],
+    "frozen": lambda m: ["--model", m, "--freeze-states"],
+    "episodes": lambda m: ["--threshold", "1.5", "--episode-steps", "40"],
+}
+
+
+@pytest.mark.parametrize("case", list(RESUME_CASES))
+def test_resume_after_sigkill_equals_an_uninterrupted_run(model13, tmp_path, case):
+    extra = RESUME_CASES[case](str(model13))
+    whole = tmp_path / "whole"
+    result = run_modelac(*train_args(whole, extra))
+    assert result.returncode == 0, result.stderr
+    killed = tmp_path / "killed"
+    kill_after_first_checkpoint(killed, extra, delay_s=0.15)
+    assert not (killed / "snapshot.h5").exists()
+    n_killed = read_log(killed / "log.h5").n_steps
+    assert 50 <= n_killed < RESUME_STEPS
+    resumed = run_modelac("train", "--resume", "--out", killed)
+    assert resumed.returncode == 0, resumed.stderr
+    assert_same_run(whole, killed)
+    if case == "frozen":
+        assert read_snapshot(killed / "snapshot.h5").n_states == 13
+    else:
+        assert read_snapshot(killed / "snapshot.h5").n_states > A  # states were created online
+
+
+def cut_run(src, dst, checkpoint_step, log_steps):
+    """A copy of a finished run as if killed at `log_steps` with checkpoints up to `checkpoint_step`."""
+    shutil.copytree(src, dst)
+    for name in ("snapshot.h5", "curve.png"):
+        (dst / name).unlink(missing_ok=True)
+    for ckpt in (dst / "checkpoints").glob("step-*.h5"):
+        if int(ckpt.stem.split("-")[1]) > checkpoint_step:
+            ckpt.unlink()
+    with h5py.File(dst / "log.h5", "r+") as f:
+        f["meta/n_committed"][0] = log_steps
+
+
+def test_resume_replays_the_steps_after_the_checkpoint(tmp_path):
+    """Exactly 37 logged steps after the checkpoint, in the middle of an episode: they are
+    replayed through the learner and re-executed on the simulator before training continues."""
+    whole = tmp_path / "whole"
+    train(TrainConfig(steps=240, seed=5, out=str(whole), checkpoint_every=50, episode_steps=60, threshold=1.5))
+    cut = tmp_path / "cut"
+    cut_run(whole, cut, checkpoint_step=150, log_steps=187)
+    assert read_log(cut / "log.h5").n_steps == 187
+    summary = train(TrainConfig(out=str(cut)), resume=True)
+    assert summary["steps"] == 240
+    assert_same_run(whole, cut)
+
+
+def test_resume_refuses_a_log_the_learner_did_not_write(tmp_path):
+    run = tmp_path / "run"
+    train(TrainConfig(steps=60, seed=5, out=str(run), checkpoint_every=20))
+    cut = tmp_path / "cut"
+    cut_run(run, cut, checkpoint_step=20, log_steps=50)
+    with h5py.File(cut / "log.h5", "r+") as f:
+        actions = f["steps/action"]
+        actions[30] = (int(actions[30]) + 1) % A  # no longer what the learner draws
+    result = run_modelac("train", "--resume", "--out", cut)
+    assert result.returncode == 2 and "step 30" in result.stderr, result.stderr
+    assert not (cut / "snapshot.h5").exists()
+
+
+# --- online growth --------------------------------------------------------------------------
+
+
+def test_online_growth_only_appends_states(tmp_path):
+    run = tmp_path / "run"
+    threshold = 1.0
+    train(TrainConfig(steps=300, seed=1, out=str(run), checkpoint_every=50, threshold=threshold))
+    early = read_snapshot(run / "checkpoints" / "step-0000050.h5")
+    final = read_snapshot(run / "snapshot.h5")
+    p_early, p_final = early.groups["representation"]["points"], final.groups["representation"]["points"]
+    assert len(p_final) > len(p_early) > A
+    np.testing.assert_array_equal(p_final[: len(p_early)], p_early)
+    # counts only grow where the early checkpoint had them: no state was renumbered
+    S0, S1 = len(p_early), len(p_final)
+    n_early, n_final = np.zeros((S0, A, S0), np.int64), np.zeros((S1, A, S1), np.int64)
+    for snap, n in ((early, n_early), (final, n_final)):
+        m = snap.groups["model"]
+        np.add.at(n, (m["s"], m["a"], m["s2"]), m["n"])
+    assert np.all(n_final[:S0, :, :S0] >= n_early)
+    assert n_early.sum() == 50 and n_final.sum() == 300
+    # and the grown representation is exactly what assigning the log's observations in order gives
+    log = read_log(run / "log.h5")
+    center, scale = SPEC.obs_center_scale()
+    q = Quantizer(scale_observations(pose_points(SPEC), center, scale), threshold)
+    states = []
+    for o, o2 in zip(log.steps["obs"], log.steps["next_obs"]):
+        states.append((q.assign(scale_observations(o, center, scale))[0], q.assign(scale_observations(o2, center, scale))[0]))
+    np.testing.assert_array_equal(q.points, p_final)
+    hand = np.zeros((S1, A, S1), np.int64)
+    st = np.array(states)
+    np.add.at(hand, (st[:, 0], log.steps["action"], st[:, 1]), 1)
+    np.testing.assert_array_equal(n_final, hand)
+
+
+# --- replay ---------------------------------------------------------------------------------
+
+
+def test_replay_with_the_runs_method_and_seed_reproduces_its_snapshot(model13, tmp_path):
+    run = tmp_path / "run"
+    train(TrainConfig(model=str(model13), steps=200, seed=4, out=str(run), checkpoint_every=100))
+    again = tmp_path / "again"
+    result = run_modelac("train", "--replay", run / "log.h5", "--out", again, "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"same_run": true' in result.stdout
+    assert_same_datasets(run / "snapshot.h5", again / "snapshot.h5")
+    ac = tmp_path / "ac"
+    result = run_modelac("train", "--replay", run / "log.h5", "--method", "ac", "--out", ac, "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"same_run": false' in result.stdout
+    mine, other = datasets(run / "snapshot.h5"), datasets(ac / "snapshot.h5")
+    for key in ("representation/points", "model/s", "model/a", "model/s2", "model/n"):
+        np.testing.assert_array_equal(mine[key], other[key], err_msg=key)  # same data, same model
+    assert not np.array_equal(mine["policy/theta"], other["policy/theta"])  # another critic
+    assert read_snapshot(ac / "snapshot.h5").groups["learner"]["method"] == "ac"
+
+
+# --- init policy ----------------------------------------------------------------------------
+
+
+def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
+    plan_path = tmp_path / "plan.h5"
+    plan(PlanConfig(model=str(model13), out=str(plan_path)))
+    theta_plan = read_snapshot(plan_path).groups["policy"]["theta"]
+    run = tmp_path / "run"
+    alpha, gamma = 0.02, 0.9
+    train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma))
+    theta = read_snapshot(run / "snapshot.h5").groups["policy"]["theta"]
+    # the one step: s0 -a0-> s1 with reward r0, on the frozen 13-state representation
+    snap = read_snapshot(model13)
+    rep = snapshots.load_representation(snap)
+    log = read_log(run / "log.h5")
+    s0, _ = rep.state(log.steps["obs"][0], grow=False)
+    s1, _ = rep.state(log.steps["next_obs"][0], grow=False)
+    a0, r0 = int(log.steps["action"][0]), float(log.steps["reward"][0])
+    others = np.arange(13) != s0
+    np.testing.assert_array_equal(theta[others], theta_plan[others])
+    # theta[s0] += alpha delta (onehot(a0) - pi(s0)), delta from V of the plan's policy in the model
+    pi = softmax_rows(theta_plan, 1.0)
+    V = solve_policy(snapshots.load_model(snap), pi, gamma)
+    delta = r0 + gamma * V[s1] - V[s0]
+    expected = theta_plan[s0] + alpha * delta * (np.eye(A)[a0] - pi[s0])
+    np.testing.assert_allclose(theta[s0], expected, rtol=1e-9, atol=1e-12)
+    assert np.abs(theta_plan).max() > 0  # the plan was informative, so the test could fail
