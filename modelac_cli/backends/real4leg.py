@@ -186,6 +186,7 @@ class Real4LegRobot:
     def _await_reply(self, seq: int, until: float) -> P.Frame | None:
         """The first valid frame answering `seq` before the monotonic time `until`, else None."""
         ser, parser = self._ser, self._parser
+        bad_before = parser.bad_frames
         while True:
             try:
                 waiting = ser.in_waiting
@@ -198,6 +199,8 @@ class Real4LegRobot:
                     if frame.seq == seq:
                         return frame
                     log.debug("discarded a stale %s (seq %d, waiting for %d)", frame.name, frame.seq, seq)
+                if parser.bad_frames > bad_before and parser.pending == 0:
+                    return None  # the one reply to this request arrived damaged: resend now
             if time.monotonic() >= until:
                 return None
 
