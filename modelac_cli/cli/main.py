@@ -19,6 +19,7 @@ from modelac_cli.cli import collect as _collect  # noqa: F401  (registers the co
 from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
+from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app
 from modelac_cli.errors import InputError, RobotFault
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec, load_robot
-from modelac_cli.core import TransitionModel, UNTRIED_RULES, count_points, find_threshold
+from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_points, find_threshold
+from modelac_cli.core.refine import adjust_points
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.representation import Representation, new_representation
@@ -105,6 +106,14 @@ def build_model(n_states: int, n_actions: int, s, a, s2, r, dur, untried: str) -
     return model
 
 
+def adjust_representation(rep: Representation, steps: dict, rounds: int) -> Representation:
+    """Adj (paper 3.4): `rounds` rounds of moving every point to the centre of gravity of the
+    scaled observations nearest to it (each moment once, no growth); the threshold is kept."""
+    Z, _, _ = observation_sequence(steps["obs"], steps["next_obs"])
+    points, _ = adjust_points(rep.quantizer.points, rep.scaled(Z), rounds=rounds)
+    return replace(rep, quantizer=Quantizer(points, rep.quantizer.threshold))
+
+
 def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation, TransitionModel, np.ndarray, np.ndarray]:
     """Representation and model from a step table (pure of files)."""
     rep = new_representation(spec, config.init, DEFAULT_THRESHOLD)
@@ -120,6 +129,9 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
             )
     rep.quantizer.threshold = float(DEFAULT_THRESHOLD if threshold is None else threshold)
     s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"])
+    if config.adjust > 0:
+        rep = adjust_representation(rep, steps, config.adjust)
+        s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"], grow=False)
     model = build_model(rep.quantizer.n_states, spec.poses.n_actions, s, steps["action"], s2, steps["reward"], steps["duration_s"], config.untried)
     return rep, model, s, s2
 
