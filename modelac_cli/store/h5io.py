@@ -79,7 +79,7 @@ def file_sha256(path: str | Path) -> str:
 
 def require_finite(name: str, array: np.ndarray, path: str | Path) -> None:
     if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
-        bad = int(np.argmax(~np.isfinite(array.reshape(len(array), -1)).any(axis=1))) if array.ndim else 0
+        bad = int(np.argmax((~np.isfinite(array.reshape(len(array), -1))).any(axis=1))) if array.ndim else 0
         raise InputError(f"{path}: {name} holds NaN or infinite values (first at row {bad})")
 
 
