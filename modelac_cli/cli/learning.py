@@ -88,6 +88,7 @@ def train(
     fresh_model: Annotated[bool, typer.Option("--fresh-model", help="Take only the representation of --model; counts start at zero.")] = False,
     threshold: Annotated[Optional[float], typer.Option("--threshold", help="New-state distance when no --model is given [default: 2.0].")] = None,
     untried: Annotated[Optional[str], typer.Option("--untried", help="Rule for untried pairs: optimistic, self-loop or prior [default: optimistic].")] = None,
+    held_pose: Annotated[Optional[str], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.02].")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step [default: 0.9].")] = None,
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
@@ -119,7 +120,7 @@ def train(
     given = {
         "method": method, "steps": steps, "minutes": minutes, "seed": seed,
         "model": str(model) if model else None, "init_policy": str(init_policy) if init_policy else None,
-        "threshold": threshold, "untried": untried, "alpha": alpha, "gamma": gamma, "lam": lam,
+        "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
     }
     given = {k: v for k, v in given.items() if v is not None}
@@ -150,6 +151,7 @@ def evaluate(
     seed: SeedOpt = 0,
     greedy: Annotated[Optional[bool], typer.Option("--greedy/--stochastic", help="Most probable action, or sample the softmax [default: greedy for plan and rnd-dp snapshots, stochastic for actor-critic ones].")] = None,
     warmup_steps: Annotated[int, typer.Option("--warmup-steps", help="Random poses before each trial, so trials start from different postures.")] = 5,
+    held_pose: Annotated[str, typer.Option("--held-pose", help="exclude: never command the pose the robot already holds; allow: the policy as stored.")] = "exclude",
     port: PortOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
@@ -159,7 +161,7 @@ def evaluate(
     """
     from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate as run
 
-    config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, port=port)
+    config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, held_pose=held_pose, port=port)
     with step_progress("evaluate", steps * trials) as progress:
         summary = run(config, command_line=command_line(), on_progress=progress)
     if json_out:

@@ -58,27 +58,43 @@ class SoftmaxActor:
         """(S, A) the whole stochastic policy (a copy)."""
         return self.pi.copy()
 
-    def sample(self, s: int, rng) -> int:
-        """Draw a ~ pi(.|s) with one uniform from rng (inverse CDF)."""
+    def row(self, s: int, allowed=None):
+        """(A,) pi(.|s), or with allowed ((A,) bool) the softmax restricted to the allowed
+        actions: pi(a|s) / sum_{b allowed} pi(b|s), 0 for the others."""
+        if allowed is None:
+            return self.pi[s]
+        p = np.where(allowed, self.pi[s], 0.0)
+        return p / p.sum()
+
+    def sample(self, s: int, rng, allowed=None) -> int:
+        """Draw a ~ pi(.|s) (restricted to `allowed` when given) with one uniform from rng
+        (inverse CDF)."""
+        p = self.row(s, allowed)
         u = rng.random()
-        a = int(np.searchsorted(np.cumsum(self.pi[s]), u, side="right"))
-        return min(a, self.n_actions - 1)
+        a = int(np.searchsorted(np.cumsum(p), u, side="right"))
+        a = min(a, self.n_actions - 1)
+        if allowed is not None and not allowed[a]:  # u beyond the rounded cumulative sum
+            a = int(np.flatnonzero(allowed)[-1])
+        return a
 
-    def greedy(self, s: int) -> int:
-        """argmax_a theta[s, a] (lowest index on ties)."""
-        return int(self.theta[s].argmax())
+    def greedy(self, s: int, allowed=None) -> int:
+        """argmax_a theta[s, a] over the (allowed) actions (lowest index on ties)."""
+        if allowed is None:
+            return int(self.theta[s].argmax())
+        return int(np.where(allowed, self.theta[s], -np.inf).argmax())
 
-    def grad_log_pi(self, s: int, a: int):
-        """(A,) row s of d log pi(a|s) / d theta: (onehot(a) - pi(.|s)) / tau (eq. 2).
+    def grad_log_pi(self, s: int, a: int, allowed=None):
+        """(A,) row s of d log pi(a|s) / d theta: (onehot(a) - pi(.|s)) / tau (eq. 2), with the
+        restricted softmax when `allowed` is given (then 0 on the actions not allowed).
 
         All other rows of the gradient are zero."""
-        g = -self.pi[s].copy()
+        g = -self.row(s, allowed).copy()
         g[a] += 1.0
         return g / self.tau
 
-    def accumulate(self, s: int, a: int) -> None:
+    def accumulate(self, s: int, a: int, allowed=None) -> None:
         """e <- e + d log pi(a_t|s_t) / d theta, at the current policy."""
-        self.trace[s] += self.grad_log_pi(s, a)
+        self.trace[s] += self.grad_log_pi(s, a, allowed)
         self.active[s] = True
 
     def step(self, delta: float, alpha: float):

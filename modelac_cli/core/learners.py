@@ -1,9 +1,11 @@
 """The three learners behind one step interface (paper section 3.3 and its baselines).
 
 Every learner has
-    act(s, rng) -> a                      behaviour action in state s
-    update(s, a, r, s2, duration) -> dict after executing a in s: reward r (reward unit),
-                                          next state s2, step duration (s)
+    act(s, rng, allowed=None) -> a        behaviour action in state s (among `allowed`, an
+                                          (A,) bool mask of the actions this observation offers)
+    update(s, a, r, s2, duration, allowed=None) -> dict
+                                          after executing a in s: reward r (reward unit),
+                                          next state s2, step duration (s); `allowed` as at act
     greedy_action(s) -> a                 action of the learned policy for evaluation
     policy() -> (S, A)                    the learned policy as probabilities
     grow(n_states)                        append states (quantiser created points); no renumbering
@@ -95,9 +97,10 @@ class _PolicyGradientLearner:
     def n_actions(self) -> int:
         return self.model.n_actions
 
-    def act(self, s: int, rng) -> int:
-        """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng)."""
-        return self.actor.sample(s, rng)
+    def act(self, s: int, rng, allowed=None) -> int:
+        """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng); `allowed` ((A,) bool) restricts
+        the softmax to the actions available in this observation."""
+        return self.actor.sample(s, rng, allowed)
 
     def greedy_action(self, s: int) -> int:
         return self.actor.greedy(s)
@@ -117,9 +120,9 @@ class _PolicyGradientLearner:
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(extra)])
 
-    def _actor_update(self, s, a, delta):
+    def _actor_update(self, s, a, delta, allowed=None):
         """e <- e + grad log pi(a|s) (eq. 2); theta += alpha delta e; e <- gamma lambda e (eq. 3)."""
-        self.actor.accumulate(s, a)
+        self.actor.accumulate(s, a, allowed)
         self.actor.step(delta, self.alpha)
         self.actor.decay(self.gamma * self.lam, self.trace_prune)
 
@@ -188,12 +191,12 @@ class ModelAC(_PolicyGradientLearner):
         return iterate_policy(self.model, pi, self.gamma, V0=self.V, tol=self.dp_tol,
                               backup=Backup(self.model, dense=False))
 
-    def update(self, s, a, r, s2, duration) -> dict:
+    def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         delta = r + self.gamma * self.V[s2] - self.V[s]
         self.V, sweeps = self.evaluate()
-        self._actor_update(s, a, delta)
+        self._actor_update(s, a, delta, allowed)
         self.steps += 1
         return {"td_error": float(delta), "dp_sweeps": sweeps}
 
@@ -218,12 +221,12 @@ class ActorCritic(_PolicyGradientLearner):
                          model=model)
         self.beta = float(beta)
 
-    def update(self, s, a, r, s2, duration) -> dict:
+    def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         delta = r + self.gamma * self.V[s2] - self.V[s]
         self.V[s] += self.beta * delta
-        self._actor_update(s, a, delta)
+        self._actor_update(s, a, delta, allowed)
         self.steps += 1
         return {"td_error": float(delta)}
 
@@ -255,11 +258,14 @@ class RandomDP:
     def n_actions(self) -> int:
         return self.model.n_actions
 
-    def act(self, s: int, rng) -> int:
-        """Uniform random action (one integer drawn from rng)."""
-        return int(rng.integers(self.n_actions))
+    def act(self, s: int, rng, allowed=None) -> int:
+        """Uniform random action (one integer drawn from rng), among the allowed ones if given."""
+        if allowed is None:
+            return int(rng.integers(self.n_actions))
+        choices = np.flatnonzero(allowed)
+        return int(choices[rng.integers(choices.size)])
 
-    def update(self, s, a, r, s2, duration) -> dict:
+    def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         self.steps += 1

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from modelac_cli.backends.base import StepResult
-from modelac_cli.core import softmax_rows
+from modelac_cli.core import SoftmaxActor
 from modelac_cli.pipeline.representation import Representation
 
 
@@ -31,6 +31,35 @@ class StateCache:
         return s
 
 
+HELD_POSE_RULES = ("exclude", "allow")
+
+
+class HeldPose:
+    """Which poses an observation offers as actions (DESIGN 7: commanding the pose the robot
+    already holds is a no-op that makes standing still cheap). With rule "exclude", a pose whose
+    every joint target lies within `tolerance_rad` of the current joint angles is not offered:
+    actions are moves to *other* poses, as in the paper and StateNet. "allow" offers all."""
+
+    def __init__(self, targets_q: np.ndarray, tolerance_rad: float, rule: str = "exclude"):
+        if rule not in HELD_POSE_RULES:
+            raise ValueError(f"held-pose rule must be one of {HELD_POSE_RULES}, got {rule!r}")
+        self.targets_q = np.asarray(targets_q, dtype=np.float64)
+        self.tolerance = float(tolerance_rad)
+        self.rule = rule
+
+    @classmethod
+    def of(cls, spec, rule: str = "exclude") -> "HeldPose":
+        return cls(spec.u_to_angle(spec.poses.targets_u), float(spec.step.get("tolerance_rad", 0.03)), rule)
+
+    def allowed(self, obs: np.ndarray) -> np.ndarray | None:
+        """(A,) bool, or None when every action is offered."""
+        if self.rule == "allow":
+            return None
+        q = obs[: self.targets_q.shape[1]]
+        held = np.all(np.abs(self.targets_q - q) <= self.tolerance, axis=1)
+        return None if not held.any() else ~held
+
+
 class LearningController:
     """A learner acting and learning on quantised observations (used by train and replay).
 
@@ -38,9 +67,10 @@ class LearningController:
     execute; s_t+1 = state(obs_t+1) (may create a state; learner grows first); learner.update.
     """
 
-    def __init__(self, learner, rep: Representation, rng: np.random.Generator, *, freeze_states: bool):
+    def __init__(self, learner, rep: Representation, rng: np.random.Generator, *, freeze_states: bool, held: HeldPose | None = None):
         self.learner = learner
         self.rng = rng
+        self.held = held
         self.states = StateCache(rep, grow=not freeze_states, on_new_state=learner.grow)
         self.last_info: dict = {}
         self.hooks: list = []
@@ -49,13 +79,16 @@ class LearningController:
     def rep(self) -> Representation:
         return self.states.rep
 
+    def allowed(self, obs: np.ndarray):
+        return None if self.held is None else self.held.allowed(obs)
+
     def act(self, obs: np.ndarray, step: int) -> int:
-        return int(self.learner.act(self.states.state(obs), self.rng))
+        return int(self.learner.act(self.states.state(obs), self.rng, self.allowed(obs)))
 
     def learn(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, duration_s: float) -> None:
         s = self.states.state(obs)
         s2 = self.states.state(next_obs)
-        self.last_info = self.learner.update(s, int(action), float(reward), s2, float(duration_s))
+        self.last_info = self.learner.update(s, int(action), float(reward), s2, float(duration_s), self.allowed(obs))
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
         self.learn(obs, action, result.reward, result.obs, result.duration_s)
@@ -70,18 +103,19 @@ class PolicyController:
     """A stored policy on a frozen representation: greedy argmax of theta, or a sample of
     softmax(theta / temperature) drawn from rng."""
 
-    def __init__(self, theta: np.ndarray, temperature: float, rep: Representation, rng: np.random.Generator, *, greedy: bool):
-        self.pi = softmax_rows(np.array(theta, dtype=np.float64), temperature)
-        self.theta = theta
+    def __init__(self, theta: np.ndarray, temperature: float, rep: Representation, rng: np.random.Generator, *, greedy: bool, held: HeldPose | None = None):
+        self.actor = SoftmaxActor(theta.shape[0], theta.shape[1], tau=temperature, theta=theta)
         self.rng = rng
         self.greedy = greedy
+        self.held = held
         self.states = StateCache(rep, grow=False)
 
     def act(self, obs: np.ndarray, step: int) -> int:
         s = self.states.state(obs)
+        allowed = None if self.held is None else self.held.allowed(obs)
         if self.greedy:
-            return int(np.argmax(self.theta[s]))
-        return int(np.searchsorted(np.cumsum(self.pi[s]), self.rng.random() * self.pi[s].sum(), side="right").clip(0, self.pi.shape[1] - 1))
+            return self.actor.greedy(s, allowed)
+        return self.actor.sample(s, self.rng, allowed)
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
         pass

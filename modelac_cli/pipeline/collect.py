@@ -69,7 +69,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     else:
         check_output_path(out, hint="use --append to add to it, or choose another name")
     rng = np.random.default_rng(config.seed)
-    policy = make_policy(config.policy, spec.poses.n_actions, rng)
+    policy = make_policy(config.policy, spec.poses.n_actions, rng, spec)
     started = time.perf_counter()
     robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
     try:

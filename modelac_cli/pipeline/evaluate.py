@@ -12,7 +12,7 @@ from modelac_cli.backends.base import open_robot
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.agent import PolicyController
+from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, PolicyController
 from modelac_cli.pipeline.policies import RandomPolicy
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
 from modelac_cli.store.snapshot import Snapshot
@@ -34,6 +34,8 @@ class EvaluateConfig:
     """Trial k uses seed + k for its action draws and warm-up."""
     greedy: bool | None = None
     """Take the most probable action; None: the snapshot's default (greedy for plan and rnd-dp)."""
+    held_pose: str = "exclude"
+    """exclude: never command the pose the robot already holds; allow: the policy as stored."""
     warmup_steps: int = 5
     """Random poses before each trial's measured steps, so trials start from different postures."""
     port: str | None = None
@@ -48,9 +50,10 @@ def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray, float, b
     return pol["theta"], float(pol.get("temperature", 1.0)), use_greedy
 
 
-def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None):
+def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None, spec: RobotSpec, held_pose: str = "exclude"):
     theta, tau, use_greedy = policy_of(snap, greedy)
-    return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy), use_greedy
+    held = HeldPose.of(spec, held_pose)
+    return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy, held=held), use_greedy
 
 
 def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:
@@ -94,6 +97,8 @@ def summarise(results: list[dict]) -> dict:
 def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
     if config.steps <= 0 or config.trials <= 0:
         raise InputError("--steps and --trials must be positive")
+    if config.held_pose not in HELD_POSE_RULES:
+        raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
     if config.warmup_steps < 0:
         raise InputError("--warmup-steps must be zero or positive")
     started = time.perf_counter()
@@ -107,6 +112,6 @@ def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: Pro
         snap = snapshots.read(config.snapshot)
         spec = snapshots.robot_of(snap, config.robot)
         _, _, use_greedy = policy_of(snap, config.greedy)
-        results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy)[0], config, on_progress)
+        results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy, spec, config.held_pose)[0], config, on_progress)
         info = {"policy": str(Path(config.snapshot)), "n_states": snap.n_states, "greedy": use_greedy, "stage": snap.attrs.get("stage")}
     return {**info, "robot": spec.name, **summarise(results), "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}

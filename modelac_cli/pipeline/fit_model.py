@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec, load_robot
-from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_points, find_threshold
+from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, find_threshold
 from modelac_cli.core.refine import adjust_points
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
@@ -42,11 +42,16 @@ class FitConfig:
     extra: dict = field(default_factory=dict)
 
 
-def read_logs(paths, spec: RobotSpec | None = None) -> tuple[RobotSpec, list[ExperienceLog]]:
-    """Read logs that share one robot and pose set; return the robot's spec and the logs."""
+STEP_KEYS = ("obs", "next_obs", "action", "reward", "duration_s", "episode")
+"""The step fields a model is fitted from."""
+
+
+def read_logs(paths, spec: RobotSpec | None = None, fields=None) -> tuple[RobotSpec, list[ExperienceLog]]:
+    """Read logs that share one robot and pose set; return the robot's spec and the logs.
+    fields: read only these step fields (default all)."""
     if not paths:
         raise InputError("give at least one experience log")
-    logs = [read_log(p) for p in paths]
+    logs = [read_log(p, fields=fields) for p in paths]
     first = logs[0]
     for log in logs[1:]:
         for key in ("robot", "poses"):
@@ -61,9 +66,10 @@ def read_logs(paths, spec: RobotSpec | None = None) -> tuple[RobotSpec, list[Exp
     return spec, logs
 
 
-def concat_steps(logs: list[ExperienceLog], keys=("obs", "next_obs", "action", "reward", "duration_s", "episode")) -> dict:
-    """One step table over several logs; episode ids are made distinct across logs."""
-    out = {k: np.concatenate([log.steps[k] for log in logs]) for k in keys if k != "episode"}
+def concat_steps(logs: list[ExperienceLog], keys=STEP_KEYS) -> dict:
+    """One step table over several logs; episode ids are made distinct across logs. A single
+    log's arrays are used as they are (not copied)."""
+    out = {k: logs[0].steps[k] if len(logs) == 1 else np.concatenate([log.steps[k] for log in logs]) for k in keys if k != "episode"}
     if "episode" in keys:
         episodes, offset = [], 0
         for log in logs:
@@ -118,17 +124,21 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
     """Representation and model from a step table (pure of files)."""
     rep = new_representation(spec, config.init, DEFAULT_THRESHOLD)
     threshold = config.threshold
+    # the observation sequence is built and scaled once, for the threshold search and the states
+    Z, i_obs, i_next = observation_sequence(steps["obs"], steps["next_obs"])
+    Zs = rep.scaled(Z)
+    del Z
     if config.states is not None:
-        Z, _, _ = observation_sequence(steps["obs"], steps["next_obs"])
-        Zs, init = rep.scaled(Z), rep.quantizer.points
+        init = rep.quantizer.points
         threshold = find_threshold(Zs, config.states, init_points=init if len(init) else None)
-        got = count_points(Zs, threshold, init_points=init if len(init) else None)
-        if got != config.states:
-            raise InputError(
-                f"no threshold gives exactly {config.states} states on this data (closest: {got} at threshold {threshold:.4g})"
-            )
     rep.quantizer.threshold = float(DEFAULT_THRESHOLD if threshold is None else threshold)
-    s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"])
+    idx = rep.quantizer.assign_many(Zs)  # the same decisions as count_points: this checks the search
+    if config.states is not None and rep.quantizer.n_states != config.states:
+        raise InputError(
+            f"no threshold gives exactly {config.states} states on this data (closest: {rep.quantizer.n_states} at threshold {threshold:.4g})"
+        )
+    s, s2 = idx[i_obs], idx[i_next]
+    del Zs, idx
     if config.adjust > 0:
         rep = adjust_representation(rep, steps, config.adjust)
         s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"], grow=False)
@@ -169,7 +179,7 @@ def fit_model(config: FitConfig, *, command_line: str = "", on_progress=None) ->
     check_config(config)
     out = check_output_path(config.out, overwrite=True)
     started = time.perf_counter()
-    spec, logs = read_logs(config.logs)
+    spec, logs = read_logs(config.logs, fields=STEP_KEYS)
     steps = concat_steps(logs)
     if len(steps["action"]) == 0:
         raise InputError("the logs hold no steps")

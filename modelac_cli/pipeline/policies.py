@@ -51,7 +51,7 @@ def parse_cycle(text: str, n_actions: int) -> list[int]:
     return sequence
 
 
-def make_policy(spec: str, n_actions: int, rng: np.random.Generator):
+def make_policy(spec: str, n_actions: int, rng: np.random.Generator, robot=None):
     """Build a behaviour policy from its command-line form: `random`, `cycle:I,J,K,...` or a
     snapshot file holding a policy (from plan or train)."""
     if spec == "random":
@@ -65,5 +65,5 @@ def make_policy(spec: str, n_actions: int, rng: np.random.Generator):
         snap = snapshots.read(spec)
         if snap.n_actions != n_actions:
             raise InputError(f"{spec}: snapshot has {snap.n_actions} actions, the robot's pose set {n_actions}")
-        return make_snapshot_policy(snap, rng, None)[0]
+        return make_snapshot_policy(snap, rng, None, robot or snapshots.robot_of(snap))[0]
     raise InputError(f"unknown policy {spec!r}: use random, cycle:I,J,K,... or a snapshot file")

@@ -24,7 +24,7 @@ from modelac_cli.backends.spec import END_REASONS, RobotSpec, load_robot
 from modelac_cli.core import UNTRIED_RULES, make_learner, theta_from_q
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.agent import LearningController
+from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, LearningController
 from modelac_cli.pipeline.curve import CurveRecorder, plot_curve, read_curve
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
 from modelac_cli.pipeline.representation import Representation, new_representation
@@ -64,6 +64,9 @@ class TrainConfig:
     """Initial points when no `model` is given: poses, none or a TOML points file."""
     untried: str = "optimistic"
     """Rule for untried state-action pairs: optimistic, self-loop or prior."""
+    held_pose: str = "exclude"
+    """exclude: the pose the robot already holds is not offered as an action (no standing still
+    by commanding it); allow: every pose is always offered."""
     gamma: float = 0.9
     """Discount per decision step."""
     alpha: float = 0.02
@@ -95,6 +98,8 @@ def check_config(config: TrainConfig) -> None:
         raise InputError(f"--minutes must be positive, got {config.minutes}")
     if config.untried not in UNTRIED_RULES:
         raise InputError(f"--untried must be one of {', '.join(UNTRIED_RULES)}, got {config.untried!r}")
+    if config.held_pose not in HELD_POSE_RULES:
+        raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
     if not 0.0 <= config.gamma < 1.0:
         raise InputError(f"--gamma must be in [0, 1), got {config.gamma}")
     if not 0.0 <= config.lam <= 1.0:
@@ -181,7 +186,7 @@ class Run:
 
     def __init__(self, config: TrainConfig, spec: RobotSpec, learner, rep: Representation, rng, inputs, command_line: str, folder: Path | None):
         self.config, self.spec, self.inputs, self.command_line, self.folder = config, spec, inputs, command_line, folder
-        self.controller = LearningController(learner, rep, rng, freeze_states=config.freeze_states)
+        self.controller = LearningController(learner, rep, rng, freeze_states=config.freeze_states, held=HeldPose.of(spec, config.held_pose))
         self.curve = CurveRecorder(config.curve_every)
         self.step = 0
         self.episode = 0
@@ -328,7 +333,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
             snap = snapshots.read(ckpt)
             run.controller = LearningController(
                 snapshots.load_learner(snap), snapshots.load_representation(snap), rng_from_state(snap.groups["progress"]["rng_state"]),
-                freeze_states=config.freeze_states,
+                freeze_states=config.freeze_states, held=HeldPose.of(spec, config.held_pose),
             )
             start = int(snap.groups["progress"]["step"])
             run.step = start
