@@ -158,18 +158,30 @@ class LogWriter:
         if time.monotonic() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
+    def add_batch(self, **columns) -> None:
+        """Many decision steps at once (synthetic or converted data): every step field as an
+        (n, ...) array. Buffered rows are written first; the batch is committed at once."""
+        self.flush()
+        n = len(columns["action"])
+        if n:
+            self._write({name: columns[name] for name in self.fields}, n)
+
     def flush(self) -> None:
         """Write buffered rows, flush them to disk, then advance meta/n_committed and flush again."""
         pending = len(self._buffer["action"])
         self._last_flush = time.monotonic()
         if pending == 0:
             return
+        self._write(self._buffer, pending)
+        for rows in self._buffer.values():
+            rows.clear()
+
+    def _write(self, columns: dict, pending: int) -> None:
         n0 = self.n_written
         for name, (shape, dtype, _) in self.fields.items():
             ds = self._steps[name]
             ds.resize(n0 + pending, axis=0)
-            ds[n0:] = np.asarray(self._buffer[name], dtype=dtype).reshape(pending, *shape)
-            self._buffer[name].clear()
+            ds[n0:] = np.asarray(columns[name], dtype=dtype).reshape(pending, *shape)
         self._file.flush()
         self.n_written = n0 + pending
         self._committed[0] = self.n_written
@@ -196,9 +208,10 @@ def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
-def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | None = None) -> ExperienceLog:
+def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | None = None, fields=None) -> ExperienceLog:
     """Read and check an experience log: kind, version, complete datasets, finite values, ranges,
-    and (when given) the robot's observation dimension and number of actions."""
+    and (when given) the robot's observation dimension and number of actions. `fields`: read
+    only these step fields (and `action`), e.g. to quantise a large log without its poses."""
     path = Path(path)
     with open_h5(path) as f:
         check_kind(f, path, schema.LOG_KIND, schema.LOG_SCHEMA_VERSION, "an experience log")
@@ -212,7 +225,10 @@ def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | N
             raise InputError(f"{path}: experience log lacks its steps")
         n = int(f[schema.COMMITTED][0])
         steps = {}
+        wanted = None if fields is None else {"action", *fields}
         for name, (shape, dtype, _) in schema.step_fields(n_joints, file_obs_dim).items():
+            if wanted is not None and name not in wanted:
+                continue
             if name not in f[schema.STEPS_GROUP]:
                 raise InputError(f"{path}: experience log lacks steps/{name}")
             ds = f[schema.STEPS_GROUP][name]
@@ -224,9 +240,10 @@ def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | N
     if n_actions is not None and n_actions != file_actions:
         raise InputError(f"{path}: log has {file_actions} actions, the pose set has {n_actions}")
     for name in ("obs", "next_obs", "reward", "duration_s", "target_u"):
-        require_finite(name, steps[name], path)
+        if name in steps:
+            require_finite(name, steps[name], path)
     if n and (steps["action"].min() < 0 or steps["action"].max() >= file_actions):
         raise InputError(f"{path}: action index out of range [0, {file_actions})")
-    if n and (steps["duration_s"].min() < 0):
+    if n and "duration_s" in steps and steps["duration_s"].min() < 0:
         raise InputError(f"{path}: negative step duration")
     return ExperienceLog(path, attrs, steps)
