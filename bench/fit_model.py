@@ -16,6 +16,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # as the modelac command line does (cli/main.py), before numpy loads
 import tempfile
 import time
 from pathlib import Path

@@ -7,8 +7,15 @@ with --debug (anywhere on the command line) or MODELAC_DEBUG=1.
 
 from __future__ import annotations
 
-import logging
 import os
+
+# One BLAS thread unless the user asks for more (before numpy loads): modelac's matrix products are
+# tall and thin (observations x points, S x S with S small); OpenBLAS threads gain nothing on them
+# and, on a busy machine, spin-wait so that fit-model's quantiser ran 5-10x slower.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import logging  # noqa: E402
 import signal
 import sys
 from typing import Optional

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec, load_robot
-from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, find_threshold
+from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_points, find_threshold
 from modelac_cli.core.refine import adjust_points
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
@@ -130,13 +130,18 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
     del Z
     if config.states is not None:
         init = rep.quantizer.points
+        if config.states > len(init) + len(Zs):  # every observation a state is the most there can be
+            raise InputError(f"no threshold gives exactly {config.states} states on this data: it holds {len(Zs)} observations")
         threshold = find_threshold(Zs, config.states, init_points=init if len(init) else None)
+        init = init if len(init) else None
+        got = count_points(Zs, threshold, init_points=init, limit=config.states)  # stops early when far off
+        if got != config.states:
+            closest = got if got <= config.states else f"more than {config.states}"
+            raise InputError(
+                f"no threshold gives exactly {config.states} states on this data (closest: {closest} at threshold {threshold:.4g})"
+            )
     rep.quantizer.threshold = float(DEFAULT_THRESHOLD if threshold is None else threshold)
-    idx = rep.quantizer.assign_many(Zs)  # the same decisions as count_points: this checks the search
-    if config.states is not None and rep.quantizer.n_states != config.states:
-        raise InputError(
-            f"no threshold gives exactly {config.states} states on this data (closest: {rep.quantizer.n_states} at threshold {threshold:.4g})"
-        )
+    idx = rep.quantizer.assign_many(Zs)
     s, s2 = idx[i_obs], idx[i_next]
     del Zs, idx
     if config.adjust > 0:

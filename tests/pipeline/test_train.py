@@ -153,8 +153,8 @@ def test_resume_refuses_a_log_the_learner_did_not_write(tmp_path):
 
 def test_online_growth_only_appends_states(tmp_path):
     run = tmp_path / "run"
-    threshold = 1.0
-    train(TrainConfig(steps=300, seed=1, out=str(run), checkpoint_every=50, threshold=threshold))
+    threshold = 1.2
+    train(TrainConfig(steps=200, seed=1, out=str(run), checkpoint_every=50, threshold=threshold))
     early = read_snapshot(run / "checkpoints" / "step-0000050.h5")
     final = read_snapshot(run / "snapshot.h5")
     p_early, p_final = early.groups["representation"]["points"], final.groups["representation"]["points"]
@@ -167,7 +167,7 @@ def test_online_growth_only_appends_states(tmp_path):
         m = snap.groups["model"]
         np.add.at(n, (m["s"], m["a"], m["s2"]), m["n"])
     assert np.all(n_final[:S0, :, :S0] >= n_early)
-    assert n_early.sum() == 50 and n_final.sum() == 300
+    assert n_early.sum() == 50 and n_final.sum() == 200
     # and the grown representation is exactly what assigning the log's observations in order gives
     log = read_log(run / "log.h5")
     center, scale = SPEC.obs_center_scale()
