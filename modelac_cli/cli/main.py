@@ -24,6 +24,7 @@ import typer
 
 from modelac_cli.cli import collect as _collect  # noqa: F401  (registers the command)
 from modelac_cli.cli import emulate as _emulate  # noqa: F401
+from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
