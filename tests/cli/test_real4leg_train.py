@@ -64,7 +64,7 @@ def test_a_short_train_run_through_the_emulator_writes_the_whole_run_folder(tmp_
 
 
 def test_a_run_whose_robot_dies_resumes_on_a_fresh_robot_to_the_full_budget(tmp_path):
-    out, steps = tmp_path / "run", 400
+    out, steps = tmp_path / "run", 1000
     log_path = out / "log.h5"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     with Emulator(tmp_path, speed=SPEED) as emu:
@@ -73,10 +73,11 @@ def test_a_run_whose_robot_dies_resumes_on_a_fresh_robot_to_the_full_budget(tmp_
         # kill between checkpoints, so the resume must replay logged steps after the checkpoint
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None:
-            n = flushed_steps(log_path) if (out / "checkpoints").is_dir() and checkpoint_steps(out) else 0
-            if n >= CHECKPOINT_EVERY and 5 <= n % CHECKPOINT_EVERY <= 25:
+            saved = checkpoint_steps(out) if (out / "checkpoints").is_dir() else []
+            n = flushed_steps(log_path) if saved else 0
+            if saved and n > saved[-1]:
                 break
-            time.sleep(0.05)
+            time.sleep(0.02)
         assert proc.poll() is None, f"train ended before the robot could be killed: {proc.stderr.read()}"
         emu.kill(signal.SIGKILL)
         _, stderr = proc.communicate(timeout=30)
@@ -105,7 +106,7 @@ def test_a_run_whose_robot_dies_resumes_on_a_fresh_robot_to_the_full_budget(tmp_
     for name in COMPARED:
         np.testing.assert_array_equal(resumed.steps[name][:n], broken.steps[name], err_msg=name)
     assert checkpoint_steps(out)[-1] == steps
-    # the resumed learner is the one that saw all 400 steps in one go: replaying the log offline
+    # the resumed learner is the one that saw all the steps in one go: replaying the log offline
     # (every drawn action checked against the logged one) gives the same snapshot
     again = tmp_path / "replayed"
     result = run_modelac("train", "--replay", log_path, "--out", again, "--json")
