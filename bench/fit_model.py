@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from modelac_cli.backends.spec import END_REASONS, N_TOUCH, load_robot  # noqa: E402
 from modelac_cli.pipeline import fit_model as fm  # noqa: E402
-from modelac_cli.store.episode_log import LogWriter  # noqa: E402
+from modelac_cli.pipeline.rollout import open_log  # noqa: E402
 
 TARGET_STEPS_PER_S = 200_000
 EPISODE_STEPS = 1000
@@ -80,14 +80,10 @@ def synthetic_steps(spec, n: int, rng: np.random.Generator) -> dict:
 
 
 def write_log(path: Path, spec, n: int, rng: np.random.Generator) -> None:
-    with LogWriter(
+    with open_log(
         path,
-        robot_attrs=spec.to_attrs(),
-        n_joints=spec.n_joints,
-        obs_dim=spec.obs_dim,
-        n_actions=spec.poses.n_actions,
-        end_reasons=END_REASONS,
-        run={"seed": 0, "policy": "synthetic", "command_line": "bench/fit_model.py", "config": {"steps": n}},
+        spec,
+        {"seed": 0, "policy": "synthetic", "command_line": "bench/fit_model.py", "config": {"steps": n}},
     ) as writer:
         for start in range(0, n, BATCH_STEPS):
             writer.add_batch(**synthetic_steps(spec, min(BATCH_STEPS, n - start), rng))

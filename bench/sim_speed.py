@@ -20,10 +20,9 @@ import numpy as np
 import pybullet as pb
 
 from modelac_cli.backends.crawler import CrawlerRobot
-from modelac_cli.backends.spec import END_REASONS, load_robot
+from modelac_cli.backends.spec import load_robot
 from modelac_cli.pipeline.policies import RandomPolicy
-from modelac_cli.pipeline.rollout import rollout
-from modelac_cli.store.episode_log import LogWriter
+from modelac_cli.pipeline.rollout import open_log, rollout
 
 
 class Recorder(RandomPolicy):
@@ -42,14 +41,10 @@ def loop_rate(spec, steps: int, seed: int, folder: Path) -> tuple[float, list[in
     robot = CrawlerRobot(spec, seed=seed)
     policy = Recorder(spec.poses.n_actions, np.random.default_rng(seed))
     out = folder / f"bench-{seed}.h5"
-    writer = LogWriter(
+    writer = open_log(
         out,
-        robot_attrs=spec.to_attrs(),
-        n_joints=spec.n_joints,
-        obs_dim=spec.obs_dim,
-        n_actions=spec.poses.n_actions,
-        end_reasons=END_REASONS,
-        run={"seed": seed, "policy": "random", "command_line": "bench", "config": {}},
+        spec,
+        {"seed": seed, "policy": "random", "command_line": "bench", "config": {}},
     )
     obs = robot.reset(seed)
     t0 = time.perf_counter()

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.base import open_robot
-from modelac_cli.backends.spec import END_REASONS, load_robot
+from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.policies import make_policy
-from modelac_cli.pipeline.rollout import ProgressFn, rollout
-from modelac_cli.store.episode_log import LogWriter, read_log
+from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
+from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_output_path
 
 
@@ -73,14 +73,10 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     started = time.perf_counter()
     robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
     try:
-        with LogWriter(
+        with open_log(
             out,
-            robot_attrs=spec.to_attrs(),
-            n_joints=spec.n_joints,
-            obs_dim=spec.obs_dim,
-            n_actions=spec.poses.n_actions,
-            end_reasons=END_REASONS,
-            run={"seed": config.seed, "policy": config.policy, "command_line": command_line, "config": asdict(config)},
+            spec,
+            {"seed": config.seed, "policy": config.policy, "command_line": command_line, "config": asdict(config)},
             append=config.append,
             flush_interval_s=config.flush_interval_s,
         ) as writer:

@@ -66,9 +66,8 @@ def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_prog
         try:
             obs = robot.reset(seed)
             if config.warmup_steps:
-                warm = rollout(robot, RandomPolicy(spec.poses.n_actions, rng), config.warmup_steps, obs=obs)
+                rollout(robot, RandomPolicy(spec.poses.n_actions, rng), config.warmup_steps, obs=obs)
                 obs = robot.observe()
-                del warm
             controller = make_controller(rng)
 
             def progress(info, k=k):

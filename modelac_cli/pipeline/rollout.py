@@ -10,10 +10,26 @@ from typing import Callable, Protocol
 import numpy as np
 
 from modelac_cli.backends.base import Robot, StepResult
-from modelac_cli.backends.spec import END_REASONS, N_TOUCH
+from modelac_cli.backends.spec import END_REASONS, N_TOUCH, RobotSpec
+from modelac_cli.store.episode_log import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 
 ProgressFn = Callable[[dict], None]
 """Progress callback: receives {done, total, robot_time_s, speed_mm_s, ...} after every step."""
+
+
+def open_log(path, spec: RobotSpec, run: dict, *, append: bool = False, flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S) -> LogWriter:
+    """An experience-log writer for this robot's steps; run: seed, policy, command_line, config."""
+    return LogWriter(
+        path,
+        robot_attrs=spec.to_attrs(),
+        n_joints=spec.n_joints,
+        obs_dim=spec.obs_dim,
+        n_actions=spec.poses.n_actions,
+        end_reasons=END_REASONS,
+        run=run,
+        append=append,
+        flush_interval_s=flush_interval_s,
+    )
 
 
 class Controller(Protocol):

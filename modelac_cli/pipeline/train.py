@@ -20,16 +20,16 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.base import open_robot
-from modelac_cli.backends.spec import END_REASONS, RobotSpec, load_robot
+from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import UNTRIED_RULES, make_learner, theta_from_q
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, LearningController
-from modelac_cli.pipeline.curve import CurveRecorder, plot_curve, read_curve
+from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.pipeline.rollout import ProgressFn, rollout
-from modelac_cli.store.episode_log import LogWriter, read_log
+from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
+from modelac_cli.store.episode_log import read_log
 
 METHODS = ("modelac", "ac", "rnd-dp")
 
@@ -353,14 +353,10 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         if replay_log is not None and done:
             obs = _restore_robot(robot, replay_log, config.seed)
         run.controller.hooks.append(lambda result: _after_step(run, result))
-        with LogWriter(
+        with open_log(
             log_path,
-            robot_attrs=spec.to_attrs(),
-            n_joints=spec.n_joints,
-            obs_dim=spec.obs_dim,
-            n_actions=spec.poses.n_actions,
-            end_reasons=END_REASONS,
-            run={"seed": config.seed, "policy": f"train:{config.method}", "command_line": command_line, "config": asdict(config)},
+            spec,
+            {"seed": config.seed, "policy": f"train:{config.method}", "command_line": command_line, "config": asdict(config)},
             append=resume,
         ) as writer:
             run.writer = writer
