@@ -11,8 +11,9 @@ Trial kinds (`payload["kind"]`):
 - `random`: the uniform random policy evaluated (a floor for every table).
 
 The random data set of trial seed k is `collect --policy random --steps random_steps --seed
-data_seed + k`: every method and every stage of seed k starts from the same data, hence (for one
-state count) from the same representation. Same payload, same numbers.
+data_seed + k` (or the next one, see `shared_representation`): every method and every stage of
+seed k with one state count starts from the same data, hence from the same representation.
+Same payload, same numbers.
 """
 
 from __future__ import annotations
@@ -33,12 +34,19 @@ TIMING_KEYS = ("wall_s",)
 """Result fields that depend on the machine, not on the payload."""
 
 
-def random_data(payload: dict, folder: Path, cache: Path | None) -> Path:
-    """The trial's random data set; built once per (robot, steps, seed) when `cache` is given.
-    Written under a temporary name and renamed, so concurrent trials never see half a file."""
+DATA_ATTEMPTS = 5
+"""Random data sets tried per trial seed until one yields exactly the wanted number of states."""
+
+DATA_SEED_STRIDE = 10_000
+"""Attempt j of trial seed k collects with seed data_seed + k + j * DATA_SEED_STRIDE."""
+
+
+def random_data(payload: dict, seed: int, folder: Path, cache: Path | None) -> Path:
+    """A random data set of `random_steps` steps collected with `seed`; built once per (robot,
+    steps, seed) when `cache` is given. Written under a temporary name and renamed, so concurrent
+    trials never see half a file."""
     from modelac_cli.pipeline.collect import CollectConfig, collect
 
-    seed = payload["data_seed"] + payload["seed"]
     name = f"random-{payload['robot']}-{payload['random_steps']}-s{seed}.h5"
     target = (cache or folder) / name
     if target.exists():
@@ -55,6 +63,22 @@ def fit_representation(log: Path, states: int, out: Path, adjust: int = 0) -> Pa
 
     fit_model(FitConfig(logs=(str(log),), out=str(out), states=states, adjust=adjust))
     return out
+
+
+def shared_representation(payload: dict, states: int, out: Path, folder: Path, cache: Path | None) -> tuple[Path, Path, int]:
+    """The representation every method of this trial seed shares: `fit-model --states N` on the
+    seed's random data set. Some data sets hold no threshold that gives exactly N states (the
+    count jumps from N-1 to N+1); then the next data set of the seed is tried, up to
+    DATA_ATTEMPTS. Returns (snapshot, log, data seed used)."""
+    first = payload["data_seed"] + payload["seed"]
+    for attempt in range(DATA_ATTEMPTS):
+        seed = first + attempt * DATA_SEED_STRIDE
+        log = random_data(payload, seed, folder, cache)
+        try:
+            return fit_representation(log, states, out), log, seed
+        except InputError as exc:
+            if "no threshold gives exactly" not in str(exc) or attempt == DATA_ATTEMPTS - 1:
+                raise
 
 
 def evaluate_snapshot(snapshot: str, payload: dict, seed: int, greedy: bool | None) -> dict:
@@ -87,8 +111,7 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     from modelac_cli.pipeline.curve import read_curve
     from modelac_cli.pipeline.train import TrainConfig, train
 
-    log = random_data(payload, folder, cache)
-    model = fit_representation(log, payload["states"], folder / "representation.h5")
+    model, _, data_seed = shared_representation(payload, payload["states"], folder / "representation.h5", folder, cache)
     every = checkpoint_interval(payload["minutes"], payload["curve_points"])
     run = folder / "run"
     config = TrainConfig(robot=payload["robot"], method=payload["method"], seed=payload["seed"], steps=10**8,
@@ -106,6 +129,7 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     curve.append({"fraction": 1.0, "step": summary["steps"], "robot_time_s": summary["robot_time_s"], **final})
     greedy = final if final["greedy"] else evaluate_snapshot(str(run / "snapshot.h5"), payload, eval_seed, True)
     return {
+        "data_seed": data_seed,
         "final": final,
         "final_greedy": greedy,
         "curve": curve,
@@ -135,8 +159,8 @@ def plan_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
 
     stages = list(payload["stages"])
     rounds = stage_chain(stages)
-    log = random_data(payload, folder, cache)
-    models = {"base": fit_representation(log, payload["states"], folder / "base.h5")}
+    base, log, data_seed = shared_representation(payload, payload["states"], folder / "base.h5", folder, cache)
+    models = {"base": base}
     models["Adj"] = fit_representation(log, payload["states"], folder / "adj.h5", adjust=payload["adjust"])
     splits_done = {}
     previous = models["Adj"]
@@ -153,7 +177,7 @@ def plan_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
         p = plan(PlanConfig(model=str(models[name]), out=str(planned)))
         ev = evaluate_snapshot(str(planned), payload, eval_seed, True)
         out_stages[name] = {"n_states": p["n_states"], "split_accepted": splits_done.get(name), "model_speed_mm_s": p["model_speed_mm_s"], **ev}
-    return {"stages": out_stages}
+    return {"data_seed": data_seed, "stages": out_stages}
 
 
 def random_trial(payload: dict, folder: Path, cache: Path | None) -> dict:

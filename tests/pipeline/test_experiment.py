@@ -132,3 +132,16 @@ def test_grid_refusals(tmp_path):
     (tmp_path / "other" / "x").write_text("")
     with pytest.raises(InputError, match="not an experiment folder"):
         run_experiment(ExperimentConfig(preset="fig4", out=str(tmp_path / "other")))
+
+
+def test_a_data_set_without_exactly_n_states_falls_back_to_the_next(tmp_path):
+    """Trial seed 0's 300 random steps (seed 1000) hold no threshold giving exactly 26 states;
+    the trial takes the seed's next data set (seed 11000) instead of failing."""
+    from modelac_cli.pipeline.experiment_trial import run_trial
+
+    grid = tmp_path / "grid.toml"
+    grid.write_text(TINY.replace("states = [13]", "states = [26]").replace('methods = ["modelac", "rnd-dp"]', 'methods = ["rnd-dp"]'))
+    payload = next(p for p in expand(resolve_grid(ExperimentConfig(preset=None, grid_file=str(grid), trials=1, minutes=0.02))) if p["kind"] == "train")
+    out = run_trial(payload, str(tmp_path / "run"), str(tmp_path / "cache"))
+    assert out["result"]["data_seed"] == 11_000 and out["result"]["train"]["n_states"] == 26
+    assert sorted(p.name for p in (tmp_path / "cache").glob("*.h5")) == ["random-crawler-300-s1000.h5", "random-crawler-300-s11000.h5"]
