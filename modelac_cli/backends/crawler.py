@@ -23,11 +23,36 @@ without perturbation). It is accepted for the protocol's sake and kept as `self.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 
 import numpy as np
-import pybullet as pb
-import pybullet_data
+
+
+def _import_pybullet():
+    """Import pybullet without its build-time banner on stderr, so that a command's stderr holds
+    only what modelac says (one line for an error)."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # stderr replaced (e.g. captured in tests)
+        import pybullet
+
+        return pybullet
+    sys.stderr.flush()
+    saved, devnull = os.dup(fd), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        import pybullet
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
+pb = _import_pybullet()
+import pybullet_data  # noqa: E402
 
 from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, StepResult
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
