@@ -1,12 +1,14 @@
 """Best open-loop gait: exhaustive search over cycles of up to 4 poses on the crawler.
 
-    .venv/bin/python bench/best_gait.py [--max-length 4] [--screen-steps 100] [--steps 300] [--finalists 30] [--jobs 2] [--write]
+    .venv/bin/python bench/best_gait.py [--max-length 4] [--steps 300] [--screen-steps N --finalists K] [--jobs 2] [--write]
 
 A cycle is a sequence of pose indices repeated from the reset posture. Cycles that command the
 pose just held (a repeat, also across the wrap-around) are left out, and so are rotations of the
 same cycle (kept once, smallest rotation first) and repetitions of a shorter cycle (6,7,6,7 is
-6,7). Every cycle runs --screen-steps decision steps; the --finalists fastest run again for
---steps steps. Prints the top 10 with forward speeds (mm/s of robot time). --write stores the
+6,7): 728 cycles for 8 poses. By default every cycle runs --steps decision steps from the reset
+posture (about 4 minutes on 2 cores). A quicker screen (--screen-steps 100 --finalists 30) runs
+every cycle for fewer steps and only the fastest for --steps, but the first ~100 steps are a
+transient (cycle:6,7 makes 229 mm/s over 100 steps and 371 over 300), so it can miss the best. Prints the top 10 with forward speeds (mm/s of robot time). --write stores the
 fastest as robots/crawler/best_gait.json: the reference `modelac experiment` divides every
 method's speed by.
 """
@@ -69,24 +71,29 @@ def speed(job: tuple[tuple[int, ...], int]) -> tuple[tuple[int, ...], float, flo
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--max-length", type=int, default=4)
-    ap.add_argument("--screen-steps", type=int, default=100)
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--finalists", type=int, default=30)
+    ap.add_argument("--steps", type=int, default=300, help="decision steps a cycle is measured over")
+    ap.add_argument("--screen-steps", type=int, default=None, help="screen every cycle over fewer steps first")
+    ap.add_argument("--finalists", type=int, default=30, help="cycles measured over --steps after a screen")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--write", action="store_true", help="store the best as robots/crawler/best_gait.json")
     args = ap.parse_args()
     started = time.perf_counter()
     n_poses = load_robot(ROBOT).poses.n_actions
     candidates = cycles(n_poses, args.max_length)
+    screen_steps = args.screen_steps or args.steps
     with ProcessPoolExecutor(args.jobs) as pool:
-        screened = list(pool.map(speed, [(c, args.screen_steps) for c in candidates], chunksize=8))
+        screened = list(pool.map(speed, [(c, screen_steps) for c in candidates], chunksize=8))
         screened.sort(key=lambda r: -r[1])
-        finals = list(pool.map(speed, [(c, args.steps) for c, _, _ in screened[: args.finalists]]))
+        if screen_steps == args.steps:
+            finals = screened
+        else:
+            finals = list(pool.map(speed, [(c, args.steps) for c, _, _ in screened[: args.finalists]]))
     finals.sort(key=lambda r: -r[1])
     wall = time.perf_counter() - started
-    print(f"{ROBOT}: {len(candidates)} cycles of 2..{args.max_length} poses screened over {args.screen_steps} steps, "
-          f"the {len(finals)} fastest over {args.steps} steps from the reset posture (seed {SEED}); {wall:.0f} s wall\n")
-    print(f"| rank | cycle | pose names | mm/s over {args.steps} steps | mm/s over {args.screen_steps} steps |")
+    how = (f"every one over {args.steps} steps" if screen_steps == args.steps else
+           f"screened over {screen_steps} steps, the {len(finals)} fastest over {args.steps} steps")
+    print(f"{ROBOT}: {len(candidates)} cycles of 2..{args.max_length} poses, {how}, from the reset posture (seed {SEED}); {wall:.0f} s wall\n")
+    print(f"| rank | cycle | pose names | mm/s over {args.steps} steps | mm/s over {screen_steps} steps |")
     print("|---:|---|---|---:|---:|")
     names = load_robot(ROBOT).poses.names
     screen = {c: v for c, v, _ in screened}

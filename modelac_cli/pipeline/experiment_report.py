@@ -88,7 +88,8 @@ def _pyplot():
 
 
 def plot_curves(curves: dict, n: int, grid, ref: float | None, path: Path) -> None:
-    """Mean with min/max bars per method against robot minutes (left) and decision steps (right)."""
+    """Mean with min/max bars per method (dots: the trials) against robot minutes (left) and
+    decision steps (right)."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     for i, (method, points) in enumerate(curves.items()):
@@ -96,7 +97,9 @@ def plot_curves(curves: dict, n: int, grid, ref: float | None, path: Path) -> No
         err = [mean - np.array([p["min"] for p in points]), np.array([p["max"] for p in points]) - mean]
         for ax, key in zip(axes, ("minutes", "step")):
             x = np.array([p[key] for p in points]) * (1.0 + 0.01 * (i - 1))  # small offset keeps bars apart
-            ax.errorbar(x, mean, yerr=err, marker="o", capsize=3, label=method)
+            line = ax.errorbar(x, mean, yerr=err, marker="o", capsize=3, label=method)
+            xs = np.concatenate([[xi] * len(p["values"]) for xi, p in zip(x, points)])
+            ax.plot(xs, np.concatenate([p["values"] for p in points]), ".", ms=3, alpha=0.5, color=line[0].get_color())
     for ax, label in zip(axes, ("robot time (min)", "decision steps (mean over trials)")):
         ax.set_xlabel(label)
         ax.axhline(0.0, color="k", lw=0.5)
@@ -119,6 +122,8 @@ def plot_stages(stages: list[dict], grid, ref: float | None, path: Path) -> None
     ax.bar(x, mean, color="#7a9cc6")
     ax.errorbar(x, mean, yerr=[mean - [s["speed"]["min"] for s in stages], np.array([s["speed"]["max"] for s in stages]) - mean],
                 fmt="none", ecolor="k", capsize=4)
+    for j, st in enumerate(stages):
+        ax.plot([j] * len(st["speed"]["values"]), st["speed"]["values"], "o", ms=3, color="#333", alpha=0.6)
     if ref:
         ax.axhline(ref, color="#999", ls="--", lw=1, label="best open-loop gait")
         ax.legend(fontsize=8)

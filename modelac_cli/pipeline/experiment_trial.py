@@ -113,7 +113,7 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
 
     model, _, data_seed = shared_representation(payload, payload["states"], folder / "representation.h5", folder, cache)
     every = checkpoint_interval(payload["minutes"], payload["curve_points"])
-    run = folder / "run"
+    run = folder / "train"
     config = TrainConfig(robot=payload["robot"], method=payload["method"], seed=payload["seed"], steps=10**8,
                          minutes=payload["minutes"], out=str(run), model=str(model), freeze_states=True,
                          checkpoint_every=every, curve_every=every, **payload.get("train", {}))
@@ -128,6 +128,10 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     final = evaluate_snapshot(str(run / "snapshot.h5"), payload, eval_seed, None)
     curve.append({"fraction": 1.0, "step": summary["steps"], "robot_time_s": summary["robot_time_s"], **final})
     greedy = final if final["greedy"] else evaluate_snapshot(str(run / "snapshot.h5"), payload, eval_seed, True)
+    kept = {f"step-{p['step']:07d}.h5" for p in curve}
+    for path in (run / "checkpoints").glob("step-*.h5"):
+        if path.name not in kept:
+            path.unlink()  # only the evaluated checkpoints stay: ~60 per run would be most of the folder
     return {
         "data_seed": data_seed,
         "final": final,
