@@ -6,7 +6,7 @@ A cycle is a sequence of pose indices repeated from the reset posture. Cycles th
 pose just held (a repeat, also across the wrap-around) are left out, and so are rotations of the
 same cycle (kept once, smallest rotation first) and repetitions of a shorter cycle (6,7,6,7 is
 6,7): 728 cycles for 8 poses. By default every cycle runs --steps decision steps from the reset
-posture (about 4 minutes on 2 cores). A quicker screen (--screen-steps 100 --finalists 30) runs
+posture (2-4 minutes on 2 cores). A quicker screen (--screen-steps 100 --finalists 30) runs
 every cycle for fewer steps and only the fastest for --steps, but the first ~100 steps are a
 transient (cycle:6,7 makes 229 mm/s over 100 steps and 371 over 300), so it can miss the best. Prints the top 10 with forward speeds (mm/s of robot time). --write stores the
 fastest as robots/crawler/best_gait.json: the reference `modelac experiment` divides every
@@ -93,17 +93,20 @@ def main() -> None:
     how = (f"every one over {args.steps} steps" if screen_steps == args.steps else
            f"screened over {screen_steps} steps, the {len(finals)} fastest over {args.steps} steps")
     print(f"{ROBOT}: {len(candidates)} cycles of 2..{args.max_length} poses, {how}, from the reset posture (seed {SEED}); {wall:.0f} s wall\n")
-    print(f"| rank | cycle | pose names | mm/s over {args.steps} steps | mm/s over {screen_steps} steps |")
-    print("|---:|---|---|---:|---:|")
+    screen_col = screen_steps != args.steps
+    print(f"| rank | cycle | pose names | mm/s over {args.steps} steps |" + (f" mm/s over {screen_steps} steps |" if screen_col else ""))
+    print("|---:|---|---|---:|" + ("---:|" if screen_col else ""))
     names = load_robot(ROBOT).poses.names
     screen = {c: v for c, v, _ in screened}
     for rank, (c, v, _) in enumerate(finals[:10], 1):
-        print(f"| {rank} | cycle:{','.join(map(str, c))} | {' > '.join(names[i] for i in c)} | {v:.1f} | {screen[c]:.1f} |")
+        extra = f" {screen[c]:.1f} |" if screen_col else ""
+        print(f"| {rank} | cycle:{','.join(map(str, c))} | {' > '.join(names[i] for i in c)} | {v:.1f} |{extra}")
     if args.write:
         best, v, robot_time = finals[0]
-        command = "python bench/best_gait.py " + " ".join(sys.argv[1:])
+        command = ".venv/bin/python bench/best_gait.py " + " ".join(sys.argv[1:])
         record = {"robot": ROBOT, "cycle": ",".join(map(str, best)), "speed_mm_s": round(v, 2), "steps": args.steps,
                   "robot_time_s": round(robot_time, 3), "seed": SEED, "cycles_searched": len(candidates), "max_length": args.max_length,
+                  "screen_steps": screen_steps,
                   "command": command.strip(),
                   "note": "forward speed of the open-loop cycle from the reset posture; modelac experiment divides speeds by it"}
         path = load_robot(ROBOT).folder / "best_gait.json"
