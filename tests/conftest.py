@@ -21,6 +21,17 @@ def run_modelac(*args, cwd=None, timeout=300, env=None):
     )
 
 
+def assert_one_line_error(result, *needles):
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("modelac: error:"), lines[0]
+    assert "Traceback" not in result.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    assert result.stdout == ""
+
+
 @pytest.fixture(scope="session")
 def random_log(tmp_path_factory):
     """A 2000-step random log of the crawler, seed 0, shared by the tests that only read it."""

@@ -56,6 +56,9 @@ def main(argv: Optional[list[str]] = None) -> None:
     if level:
         logging.basicConfig(level=level.upper(), stream=sys.stderr, format="%(name)s: %(message)s")
     signal.signal(signal.SIGTERM, _on_sigterm)
+    # Ctrl-C must stop a robot even when the shell started us with SIGINT ignored (a background
+    # job of a non-interactive shell inherits SIG_IGN, and Python then keeps it).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         result = app(args=args, prog_name="modelac", standalone_mode=False)
     except typer.Exit as exc:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.store.episode_log import read_log
-from tests.conftest import run_modelac
+from tests.conftest import assert_one_line_error, run_modelac
 
 LOG_KEYS = {"kind", "schema_version", "robot", "n_steps", "n_episodes", "reward_unit", "seed", "end_reasons", "forward_speed_mm_s"}
 
@@ -47,17 +47,6 @@ def test_collect_json_summary_and_append(tmp_path):
     assert json.loads(second.stdout)["n_steps_in_log"] == 30
     info = json.loads(run_modelac("inspect", out, "--json").stdout)
     assert info["n_steps"] == 30 and info["n_episodes"] == 2 and info["n_runs"] == 2
-
-
-def assert_one_line_error(result, *needles):
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("modelac: error:"), lines[0]
-    assert "Traceback" not in result.stderr
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    assert result.stdout == ""
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ from modelac_cli.pipeline.plan import PlanConfig, plan
 from modelac_cli.pipeline.train import TrainConfig, train
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.snapshot import read_snapshot
-from tests.cli.test_collect_inspect import assert_one_line_error
+from tests.conftest import assert_one_line_error
 from tests.conftest import run_modelac
 
 EVALUATE_KEYS = {"forward_speed_mm_s", "min", "max", "trials", "n_states"}

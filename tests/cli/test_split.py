@@ -10,14 +10,11 @@ import pytest
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import quantise_steps
 from modelac_cli.store.episode_log import read_log
-from tests.conftest import run_modelac
+from tests.conftest import assert_one_line_error, run_modelac
 
 
 def one_line_error(result, needle, out):
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("modelac: error:"), result.stderr
-    assert needle in lines[0], lines[0]
+    assert_one_line_error(result, needle)
     assert not out.exists()
     assert not list(out.parent.glob(f".{out.name}*"))  # no temporary file left either
 
