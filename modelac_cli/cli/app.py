@@ -7,7 +7,6 @@ import sys
 
 import typer
 
-from modelac_cli import __version__
 
 app = typer.Typer(
     name="modelac",
@@ -26,9 +25,3 @@ app = typer.Typer(
 def command_line() -> str:
     """The command as the user typed it, for provenance."""
     return shlex.join(["modelac", *sys.argv[1:]])
-
-
-@app.command()
-def version() -> None:
-    """Print the modelac version."""
-    typer.echo(__version__)

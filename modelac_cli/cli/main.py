@@ -29,7 +29,14 @@ from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app
+from modelac_cli import __version__
 from modelac_cli.errors import InputError, RobotFault
+
+
+@app.command()
+def version() -> None:
+    """Print the modelac version."""
+    typer.echo(__version__)
 
 
 class Terminated(Exception):
