@@ -69,24 +69,18 @@ def _check_step(S, A, s, a, s2):
         raise IndexError(f"action {a} out of range [0, {A})")
 
 
-class _PolicyGradientLearner:
-    """Shared actor bookkeeping for 'modelac' and 'ac' (not a public base class)."""
+class _ModelLearner:
+    """What every learner has: a transition model (sizes come from it), the discount, a step
+    count, and the check that a state dict is its own (not a public base class)."""
 
     method = ""
-    _SCALARS: tuple[str, ...] = ()
 
-    def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
-                 untried, optimistic_reward, prior_count, theta=None, model=None):
+    def __init__(self, n_states, n_actions, *, gamma, untried, optimistic_reward, prior_count, model=None):
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
-        if not 0.0 <= lam <= 1.0:
-            raise ValueError(f"lam must be in [0, 1], got {lam}")
-        self.gamma, self.alpha, self.lam = float(gamma), float(alpha), float(lam)
-        self.trace_prune = float(trace_prune)
+        self.gamma = float(gamma)
         self.model = _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward,
                                          prior_count)
-        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
-        self.V = np.zeros(n_states)
         self.steps = 0
 
     @property
@@ -96,6 +90,28 @@ class _PolicyGradientLearner:
     @property
     def n_actions(self) -> int:
         return self.model.n_actions
+
+    @classmethod
+    def _check_method(cls, d) -> None:
+        if _text(d["method"]) != cls.method:
+            raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
+
+
+class _PolicyGradientLearner(_ModelLearner):
+    """Shared actor bookkeeping for 'modelac' and 'ac' (not a public base class)."""
+
+    _SCALARS: tuple[str, ...] = ()
+
+    def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
+                 untried, optimistic_reward, prior_count, theta=None, model=None):
+        super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model)
+        if not 0.0 <= lam <= 1.0:
+            raise ValueError(f"lam must be in [0, 1], got {lam}")
+        self.alpha, self.lam = float(alpha), float(lam)
+        self.trace_prune = float(trace_prune)
+        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
+        self.V = np.zeros(n_states)
 
     def act(self, s: int, rng, allowed=None) -> int:
         """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng); `allowed` ((A,) bool) restricts
@@ -138,8 +154,7 @@ class _PolicyGradientLearner:
 
     @classmethod
     def from_state_dict(cls, d):
-        if _text(d["method"]) != cls.method:
-            raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
+        cls._check_method(d)
         kw = {k: float(d[k]) for k in cls._SCALARS}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
@@ -231,7 +246,7 @@ class ActorCritic(_PolicyGradientLearner):
         return {"td_error": float(delta)}
 
 
-class RandomDP:
+class RandomDP(_ModelLearner):
     """Baseline 'rnd-dp': uniform random behaviour learns the model; the policy is greedy in
     Q* from value iteration on it (recomputed lazily after the model changed).
 
@@ -242,21 +257,10 @@ class RandomDP:
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, vi_tol=1e-8, untried="optimistic",
                  optimistic_reward=None, prior_count=1.0, model=None):
-        if not 0.0 <= gamma < 1.0:
-            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
-        self.gamma, self.vi_tol = float(gamma), float(vi_tol)
-        self.model = _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward,
-                                         prior_count)
-        self.steps = 0
+        super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model)
+        self.vi_tol = float(vi_tol)
         self._plan = None  # (V*, Q*) valid for the current model
-
-    @property
-    def n_states(self) -> int:
-        return self.model.n_states
-
-    @property
-    def n_actions(self) -> int:
-        return self.model.n_actions
 
     def act(self, s: int, rng, allowed=None) -> int:
         """Uniform random action (one integer drawn from rng), among the allowed ones if given."""
@@ -305,8 +309,7 @@ class RandomDP:
 
     @classmethod
     def from_state_dict(cls, d):
-        if _text(d["method"]) != cls.method:
-            raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
+        cls._check_method(d)
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    vi_tol=float(d["vi_tol"]))
         self.model = _model_from_state(d)
