@@ -58,6 +58,24 @@ class Robot(Protocol):
         """Stop the robot and release it (idempotent)."""
 
 
+class RobotLifecycle:
+    """What every backend does alike around `close()`: a context manager, and a refusal to act
+    once closed. A backend sets `self._closed = False` once it is open and implements `close()`;
+    until then it counts as closed."""
+
+    _closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"this {type(self).__name__} is closed")
+
+
 def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> Robot:
     """Build the backend named by the spec. Backends are imported here only, on demand."""
     if spec.backend == "pybullet":

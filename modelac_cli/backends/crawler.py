@@ -54,7 +54,7 @@ def _import_pybullet():
 pb = _import_pybullet()
 import pybullet_data  # noqa: E402
 
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, StepResult
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError
 
@@ -70,7 +70,7 @@ def _per_joint(value, n_joints: int, key: str) -> list[float]:
     return [float(v) for v in value]
 
 
-class CrawlerRobot:
+class CrawlerRobot(RobotLifecycle):
     """A simulated crawler. Observation (J + 4,): joint angles in rad, then touch bits FL, FR, BL, BR.
 
     Reward: forward travel of the body base along the heading it had at reset (+x), in millimetres.
@@ -333,12 +333,6 @@ class CrawlerRobot:
             except pb.error:
                 pass
 
-    def __enter__(self) -> CrawlerRobot:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
     def __del__(self) -> None:
         if getattr(self, "_closed", True) is False:
             try:
@@ -346,6 +340,3 @@ class CrawlerRobot:
             except Exception:  # interpreter shutdown: pybullet may already be gone
                 pass
 
-    def _check_open(self) -> None:
-        if self._closed:
-            raise RuntimeError("this CrawlerRobot is closed")

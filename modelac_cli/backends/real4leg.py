@@ -37,7 +37,7 @@ import numpy as np
 import serial
 
 from modelac_cli.backends import protocol as P
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, StepResult
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError, RobotFault
 
@@ -121,7 +121,7 @@ def _close_at_exit(ref: weakref.ref) -> None:
         robot.close()
 
 
-class Real4LegRobot:
+class Real4LegRobot(RobotLifecycle):
     """The serial robot. Observation (J + 4,): joint angles in rad from the servo counts, then the
     debounced touch bits FL, FR, BL, BR. Robot time: the firmware clock, seconds since reset."""
 
@@ -444,15 +444,6 @@ class Real4LegRobot:
             except Exception:
                 pass
 
-    def __enter__(self) -> Real4LegRobot:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise RuntimeError("this Real4LegRobot is closed")
 
 
 class _StopOnError:
