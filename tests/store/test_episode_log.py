@@ -7,7 +7,8 @@ import pytest
 from modelac_cli.backends.spec import END_REASONS, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
-from modelac_cli.store.episode_log import LogWriter, read_log
+from modelac_cli.pipeline.rollout import open_log
+from modelac_cli.store.episode_log import read_log
 
 SPEC = load_robot("crawler")
 
@@ -32,16 +33,7 @@ def fake_row(i, rng):
 
 
 def writer(path, **kw):
-    return LogWriter(
-        path,
-        robot_attrs=SPEC.to_attrs(),
-        n_joints=SPEC.n_joints,
-        obs_dim=SPEC.obs_dim,
-        n_actions=SPEC.poses.n_actions,
-        end_reasons=END_REASONS,
-        run={"seed": 7, "policy": "test", "command_line": "pytest", "config": {"a": 1}},
-        **kw,
-    )
+    return open_log(path, SPEC, {"seed": 7, "policy": "test", "command_line": "pytest", "config": {"a": 1}}, **kw)
 
 
 def test_round_trip_keeps_every_field(tmp_path):
