@@ -97,9 +97,12 @@ def events_after_last(emu: Emulator, kind: str) -> list[dict]:
 
 
 def test_a_gait_through_the_emulator_moves_forward_by_its_wheels(robot, emulator):
+    # 150 steps (about 5 s of robot time): over 40 steps (1.5 s) the start-up transient and the
+    # wall-clock jitter of a real-time link left 39-314 mm/s on a loaded machine; over 150 steps
+    # 20 runs, half of them beside two CPU hogs, gave 290-497 mm/s.
     robot.reset(0)
     n_before = len(emulator.events("targets"))
-    results = [robot.execute(TARGETS[GAIT[i % 2]]) for i in range(40)]
+    results = [robot.execute(TARGETS[GAIT[i % 2]]) for i in range(150)]
     robot.close()
     for r in results:
         assert r.obs.shape == (SPEC.obs_dim,)
