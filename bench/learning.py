@@ -84,7 +84,8 @@ def table(results: list[dict]) -> str:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--minutes", type=float, default=15.0, help="robot-time budget per training run")
-    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--seeds", type=int, default=5, help="number of seeds")
+    p.add_argument("--first-seed", type=int, default=0, help="seeds run from this one up")
     p.add_argument("--states", type=int, default=13)
     p.add_argument("--random-steps", type=int, default=3000)
     p.add_argument("--eval-steps", type=int, default=500)
@@ -100,19 +101,20 @@ def main() -> None:
         k, v = item.split("=", 1)
         overrides[k] = type(getattr(TrainConfig(), k))(v) if getattr(TrainConfig(), k) is not None else float(v)
     model = shared_model(folder, args.random_steps, args.states)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     jobs = [
         {"method": m, "seed": s, "minutes": args.minutes, "model": str(model), "folder": str(folder), "eval_steps": args.eval_steps, "overrides": overrides}
-        for s in range(args.seeds) for m in args.methods.split(",")
+        for s in seeds for m in args.methods.split(",")
     ]
     started = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(trial, jobs))
-        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps} for s in range(args.seeds)]))
+        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps} for s in seeds]))
     for r in results:
         print(json.dumps(r))
     print()
     print(f"crawler, {args.states} shared states (fit from {args.random_steps} random steps), {args.minutes:g} min of robot time per run, "
-          f"{args.seeds} seeds, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
+          f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results))
 
 
