@@ -4,6 +4,7 @@ failing trial is recorded with its error while the others finish; grid and resum
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -145,3 +146,15 @@ def test_a_data_set_without_exactly_n_states_falls_back_to_the_next(tmp_path):
     out = run_trial(payload, str(tmp_path / "run"), str(tmp_path / "cache"))
     assert out["result"]["data_seed"] == 11_000 and out["result"]["train"]["n_states"] == 26
     assert sorted(p.name for p in (tmp_path / "cache").glob("*.h5")) == ["random-crawler-300-s1000.h5", "random-crawler-300-s11000.h5"]
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[2] / "grids").glob("*.toml")), ids=lambda p: p.name)
+def test_the_grid_files_shipped_in_grids_resolve(path):
+    """The grids a user starts from must resolve; lambda-0.8 is figures 4-6 of modelac and ac at lambda 0.8."""
+    grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(path)))
+    payloads = expand(grid)
+    train = [p for p in payloads if p["kind"] == "train"]
+    assert len(train) == len(grid.methods) * len(grid.states) * grid.trials > 0
+    if path.name == "lambda-0.8.toml":
+        assert {p["method"] for p in train} == {"modelac", "ac"} and sorted({p["states"] for p in train}) == [13, 24, 46]
+        assert all(p["train"] == {"lam": 0.8} for p in train) and grid.trials == 5
