@@ -76,6 +76,20 @@ class RobotLifecycle:
             raise RuntimeError(f"this {type(self).__name__} is closed")
 
 
+def debounce_touch(raw: int, touch: int, candidate: int, held: int) -> tuple[int, int]:
+    """One reading of the touch debounce both backends share: returns the new (candidate, held).
+
+    `touch` is the debounced vector the step started from, `candidate` a different raw vector
+    seen `held` readings in a row. A reading equal to `touch` clears the count; a new vector
+    restarts it at 1. The caller ends the step with TOUCH once `held` reaches its debounce
+    length (substeps on the crawler, polls on real4leg)."""
+    if raw == touch:
+        return candidate, 0
+    if raw == candidate:
+        return candidate, held + 1
+    return raw, 1
+
+
 def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> Robot:
     """Build the backend named by the spec. Backends are imported here only, on demand."""
     if spec.backend == "pybullet":

@@ -54,7 +54,7 @@ def _import_pybullet():
 pb = _import_pybullet()
 import pybullet_data  # noqa: E402
 
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError
 
@@ -258,12 +258,7 @@ class CrawlerRobot(RobotLifecycle):
                 elif k == 3:
                     f3 += cp[9]
             raw = (f0 > th) | ((f1 > th) << 1) | ((f2 > th) << 2) | ((f3 > th) << 3)
-            if raw == touch:
-                held = 0
-            elif raw == candidate:
-                held += 1
-            else:
-                candidate, held = raw, 1
+            candidate, held = debounce_touch(raw, touch, candidate, held)
             at_target = True
             for s, q in zip(states, qt):
                 if abs(s[0] - q) > tol:

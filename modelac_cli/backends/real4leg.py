@@ -37,7 +37,7 @@ import numpy as np
 import serial
 
 from modelac_cli.backends import protocol as P
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError, RobotFault
 
@@ -383,12 +383,7 @@ class Real4LegRobot(RobotLifecycle):
                 q = self._q
                 elapsed = P.wrap_diff(state.time_us, start.time_us, 32) / 1e6
                 raw = state.touch
-                if raw == touch:
-                    held = 0
-                elif raw == candidate:
-                    held += 1
-                else:
-                    candidate, held = raw, 1
+                candidate, held = debounce_touch(raw, touch, candidate, held)
                 at_target = bool(np.all(np.abs(q - q_target) <= s.tolerance_rad))
                 speed = np.abs(q - prev_q) / (dt_us / 1e6)
                 still_us = 0 if at_target or np.any(speed > s.stall_velocity) else still_us + dt_us
