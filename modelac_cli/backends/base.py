@@ -22,7 +22,11 @@ class StepResult:
     """The outcome of one decision step.
 
     obs: (J + 4,) observation after the step: joint angles in radians, then touch bits.
-    reward: forward travel of the body during the step, in the spec's reward unit (mm by default).
+    reward: the learning signal of the step, in the spec's reward unit (mm by default): forward
+        travel of the body (crawler: along its heading at the step's start, minus a turning penalty;
+        real4leg: mean wheel travel minus the wheels' difference).
+    progress: forward travel during the step along the heading the robot had at reset (mm), the
+        measure every reported speed is made of (real4leg: the mean wheel travel).
     duration_s: robot time the step took, seconds.
     end_reason: REACHED, TOUCH, STALL or TIMEOUT (see spec.END_REASONS).
     body_pose: (7,) x, y, z in metres and quaternion x, y, z, w; NaN where the robot cannot know it.
@@ -32,6 +36,7 @@ class StepResult:
 
     obs: np.ndarray
     reward: float
+    progress: float
     duration_s: float
     end_reason: int
     body_pose: np.ndarray

@@ -70,10 +70,19 @@ def _per_joint(value, n_joints: int, key: str) -> list[float]:
     return [float(v) for v in value]
 
 
+def _yaw(quaternion) -> float:
+    """Heading (rad) of a body orientation quaternion (x, y, z, w): its rotation about z."""
+    x, y, z, w = quaternion
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 class CrawlerRobot(RobotLifecycle):
     """A simulated crawler. Observation (J + 4,): joint angles in rad, then touch bits FL, FR, BL, BR.
 
-    Reward: forward travel of the body base along the heading it had at reset (+x), in millimetres.
+    Reward (mm): forward travel of the body base during a step along the heading it had at the
+    step's start (spec.reward_frame "step") or at reset ("reset"), minus
+    spec.turn_penalty_mm_per_rad times the step's absolute change of heading. Progress (mm): the
+    travel along the reset heading, the measure of reported speeds.
     `deterministic`: the same resets and commands reproduce the same observations bit for bit, so
     `train --resume` can bring a fresh robot back to a logged state by re-executing its actions.
     """
@@ -158,7 +167,7 @@ class CrawlerRobot(RobotLifecycle):
         self._q = self._read_joints()[0]
         self._time_s = 0.0
         pos, orn = pb.getBasePositionAndOrientation(r, physicsClientId=c)
-        yaw = pb.getEulerFromQuaternion(orn)[2]
+        yaw = _yaw(orn)
         self._heading = (math.cos(yaw), math.sin(yaw))
 
     @property
@@ -228,7 +237,7 @@ class CrawlerRobot(RobotLifecycle):
         c, r = self._client, self._robot
         q_target = self.spec.u_to_angle(np.clip(np.asarray(target_u, dtype=np.float64), 0.0, 1.0))
         qt = [float(q) for q in q_target]
-        start_pos = pb.getBasePositionAndOrientation(r, physicsClientId=c)[0]
+        start_pos, start_orn = pb.getBasePositionAndOrientation(r, physicsClientId=c)
         self.command(q_target)
 
         step, get_states, get_contacts = pb.stepSimulation, pb.getJointStates, pb.getContactPoints
@@ -290,13 +299,22 @@ class CrawlerRobot(RobotLifecycle):
         self._touch = touch
         self._q = [s[0] for s in states]
         pos, orn = pb.getBasePositionAndOrientation(r, physicsClientId=c)
+        dx, dy = pos[0] - start_pos[0], pos[1] - start_pos[1]
         hx, hy = self._heading
-        reward_mm = 1000.0 * ((pos[0] - start_pos[0]) * hx + (pos[1] - start_pos[1]) * hy)
+        progress_mm = 1000.0 * (dx * hx + dy * hy)
+        yaw0, yaw1 = _yaw(start_orn), _yaw(orn)
+        if self.spec.reward_frame == "reset":
+            reward_mm = progress_mm
+        else:
+            reward_mm = 1000.0 * (dx * math.cos(yaw0) + dy * math.sin(yaw0))
+        turn = abs(math.remainder(yaw1 - yaw0, math.tau))
+        reward_mm -= self.spec.turn_penalty_mm_per_rad * turn
         duration = n * self._dt
         self._time_s += duration
         return StepResult(
             obs=self._obs(),
             reward=reward_mm,
+            progress=progress_mm,
             duration_s=duration,
             end_reason=reason,
             body_pose=np.array([*pos, *orn], dtype=np.float64),

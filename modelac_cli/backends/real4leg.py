@@ -338,12 +338,14 @@ class Real4LegRobot(RobotLifecycle):
         mm = cal.mm_per_wheel_count
         d_left = P.wrap_diff(end.wheel_left, start.wheel_left, 32) * mm
         d_right = P.wrap_diff(end.wheel_right, start.wheel_right, 32) * mm
-        reward = 0.5 * (d_left + d_right) - abs(d_left - d_right)
+        travel = 0.5 * (d_left + d_right)
+        reward = travel - abs(d_left - d_right)
         duration = P.wrap_diff(end.time_us, start.time_us, 32) / 1e6
         self._time_s += duration
         return StepResult(
             obs=self._obs(),
             reward=float(reward),
+            progress=float(travel),
             duration_s=duration,
             end_reason=reason,
             body_pose=self.body_pose(),

@@ -64,6 +64,9 @@ class PoseSet:
         return ["".join(str(int(b)) for b in row) for row in self.bits]
 
 
+REWARD_FRAMES = ("step", "reset")
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """Everything the algorithm and the stores need to know about one robot.
@@ -79,6 +82,11 @@ class RobotSpec:
     u1: np.ndarray
     reward_unit: str
     poses: PoseSet
+    reward_frame: str = "step"
+    """Which heading the reward measures forward travel along: "step" (the body's heading at the
+    start of each decision step, as wheels on the body would) or "reset" (the heading at reset)."""
+    turn_penalty_mm_per_rad: float = 0.0
+    """mm subtracted from a step's reward per radian the body turned during it (crawler)."""
     physics: dict = field(default_factory=dict)
     step: dict = field(default_factory=dict)
     digest: str = ""
@@ -115,6 +123,8 @@ class RobotSpec:
             "robot_digest": self.digest,
             "joint_names": ",".join(self.joint_names),
             "reward_unit": self.reward_unit,
+            "reward_frame": self.reward_frame,
+            "turn_penalty_mm_per_rad": self.turn_penalty_mm_per_rad,
             "poses": ",".join(self.poses.patterns()),
             "pose_names": ",".join(self.poses.names),
             "pose_margin": self.poses.margin,
@@ -169,14 +179,26 @@ def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
     if not (len(names) == len(u0) == len(u1)) or np.any(u0 == u1):
         raise InputError(f"{folder / 'robot.toml'}: joints names/u0/u1 must match and u0 != u1")
     poses = load_poses(poses_file or folder / "poses.toml", len(names))
+    reward = doc.get("reward", {})
+    frame = str(reward.get("frame", "step"))
+    if frame not in REWARD_FRAMES:
+        raise InputError(f"{folder / 'robot.toml'}: [reward] frame must be one of {', '.join(REWARD_FRAMES)}, got {frame!r}")
+    try:
+        turn_penalty = float(reward.get("turn_penalty_mm_per_rad", 0.0))
+    except (TypeError, ValueError):
+        turn_penalty = float("nan")
+    if not (np.isfinite(turn_penalty) and turn_penalty >= 0.0):
+        raise InputError(f"{folder / 'robot.toml'}: [reward] turn_penalty_mm_per_rad must be a number >= 0")
     return RobotSpec(
         name=name,
         backend=str(doc.get("backend", name)),
         joint_names=names,
         u0=u0,
         u1=u1,
-        reward_unit=str(doc.get("reward", {}).get("unit", "mm")),
+        reward_unit=str(reward.get("unit", "mm")),
         poses=poses,
+        reward_frame=frame,
+        turn_penalty_mm_per_rad=turn_penalty,
         physics=dict(doc.get("physics", {})),
         step=dict(doc.get("step", {})),
         digest=digest,

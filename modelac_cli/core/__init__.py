@@ -12,13 +12,13 @@ toyworlds  tiny worlds with known answers
 from .actor import SoftmaxActor, softmax_rows, theta_from_q
 from .critic import (Backup, evaluate_policy, greedy_policy, iterate_policy, q_values, solve_policy,
                      value_iteration)
-from .learners import ActorCritic, ModelAC, RandomDP, learner_from_state_dict, make_learner
+from .learners import TD_SCALES, ActorCritic, ModelAC, RandomDP, learner_from_state_dict, make_learner
 from .model import UNTRIED_RULES, TransitionModel
 from .quantizer import Quantizer, count_points, find_threshold, scale_observations
 from .toyworlds import ChainWorld, random_sparse_model
 
 __all__ = [
-    "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
+    "TD_SCALES", "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
     "TransitionModel", "UNTRIED_RULES", "count_points", "evaluate_policy", "find_threshold",
     "greedy_policy", "iterate_policy", "learner_from_state_dict", "make_learner", "q_values",
     "random_sparse_model", "scale_observations", "softmax_rows", "solve_policy", "theta_from_q",

@@ -92,6 +92,20 @@ class SoftmaxActor:
         g[a] += 1.0
         return g / self.tau
 
+    def entropy_gradient(self, s: int, allowed=None):
+        """(A,) d H(pi(.|s)) / d theta[s] = -pi_a (log pi_a + H) / tau, with the restricted
+        softmax when `allowed` is given (0 on the actions not allowed)."""
+        p = self.row(s, allowed)
+        logp = np.log(np.where(p > 0.0, p, 1.0))
+        H = -float(np.dot(p, logp))
+        return -p * (logp + H) / self.tau
+
+    def add_to_rows(self, rows, delta_theta) -> None:
+        """theta[rows] += delta_theta (k, A) for (k,) int rows, then refresh pi there."""
+        rows = np.atleast_1d(rows)
+        self.theta[rows] += np.reshape(delta_theta, (rows.size, self.n_actions))
+        self.pi[rows] = softmax_rows(self.theta[rows], self.tau)
+
     def accumulate(self, s: int, a: int, allowed=None) -> None:
         """e <- e + d log pi(a_t|s_t) / d theta, at the current policy."""
         self.trace[s] += self.grad_log_pi(s, a, allowed)

@@ -97,19 +97,42 @@ class _ModelLearner:
             raise ValueError(f"state dict is for {d['method']!r}, not {cls.method!r}")
 
 
+TD_SCALES = ("none", "rms")
+
+
 class _PolicyGradientLearner(_ModelLearner):
-    """Shared actor bookkeeping for 'modelac' and 'ac' (not a public base class)."""
+    """Shared actor bookkeeping for 'modelac' and 'ac' (not a public base class).
+
+    Actor options beyond the paper (all off by default, the paper's actor exactly):
+      td_scale 'rms': the actor steps on delta / sigma, sigma the running RMS of the TD errors
+          (an exponential average of delta^2 with rate td_scale_rate, bias-corrected as in
+          Adam), so alpha is in units of "one typical TD error" and a run is invariant to the
+          reward's unit. The critic keeps the raw TD errors.
+      entropy c: after the trace step, theta[s_t] += alpha c dH/dtheta[s_t], H the entropy of
+          pi(.|s_t) over the offered actions, dH/dtheta_a = -pi_a (log pi_a + H) / tau: a pull
+          toward uniform that keeps every action tried (exploration that does not collapse).
+    """
 
     _SCALARS: tuple[str, ...] = ()
+    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
-                 untried, optimistic_reward, prior_count, theta=None, model=None):
+                 untried, optimistic_reward, prior_count, theta=None, model=None,
+                 td_scale="none", td_scale_rate=0.01, entropy=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model)
         if not 0.0 <= lam <= 1.0:
             raise ValueError(f"lam must be in [0, 1], got {lam}")
+        if td_scale not in TD_SCALES:
+            raise ValueError(f"td_scale must be one of {TD_SCALES}, got {td_scale!r}")
+        if not 0.0 < td_scale_rate <= 1.0:
+            raise ValueError(f"td_scale_rate must be in (0, 1], got {td_scale_rate}")
+        if not entropy >= 0.0:
+            raise ValueError(f"entropy must be >= 0, got {entropy}")
         self.alpha, self.lam = float(alpha), float(lam)
         self.trace_prune = float(trace_prune)
+        self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
+        self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
         self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
         self.V = np.zeros(n_states)
 
@@ -136,29 +159,45 @@ class _PolicyGradientLearner(_ModelLearner):
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(extra)])
 
-    def _actor_update(self, s, a, delta, allowed=None):
-        """e <- e + grad log pi(a|s) (eq. 2); theta += alpha delta e; e <- gamma lambda e (eq. 3)."""
+    def td_sigma(self, delta: float) -> float:
+        """Fold delta into the running mean square and return sigma (1.0 unless td_scale 'rms')."""
+        if self.td_scale == "none":
+            return 1.0
+        self.td_n += 1
+        self.td_ms += self.td_scale_rate * (delta * delta - self.td_ms)
+        ms = self.td_ms / (1.0 - (1.0 - self.td_scale_rate) ** self.td_n)
+        return float(np.sqrt(ms)) if ms > 0.0 else 1.0
+
+    def _actor_update(self, s, a, delta, allowed=None, sigma=1.0):
+        """e <- e + grad log pi(a|s) (eq. 2); theta += alpha (delta / sigma) e; the entropy pull
+        on row s; e <- gamma lambda e (eq. 3)."""
         self.actor.accumulate(s, a, allowed)
-        self.actor.step(delta, self.alpha)
+        self.actor.step(delta / sigma, self.alpha)
+        if self.entropy:
+            self.actor.add_to_rows(s, self.alpha * self.entropy * self.actor.entropy_gradient(s, allowed))
         self.actor.decay(self.gamma * self.lam, self.trace_prune)
 
     def state_dict(self) -> dict:
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions,
              "gamma": self.gamma, "alpha": self.alpha, "lam": self.lam, "tau": self.actor.tau,
-             "trace_prune": self.trace_prune, "steps": self.steps,
+             "trace_prune": self.trace_prune, "steps": self.steps, "td_scale": self.td_scale,
              "theta": self.actor.theta.copy(), "trace": self.actor.trace.copy(),
              "trace_active": self.actor.active.copy(), "V": self.V.copy()}
-        d.update({k: getattr(self, k) for k in self._SCALARS})
+        d.update({k: getattr(self, k) for k in (*self._SCALARS, *self._ACTOR_SCALARS)})
         d.update(_model_state(self.model))
         return d
 
     @classmethod
     def from_state_dict(cls, d):
         cls._check_method(d)
-        kw = {k: float(d[k]) for k in cls._SCALARS}
+        kw = {k: float(d[k]) for k in cls._SCALARS if k in d}
+        # files written before the actor options: the paper's actor
+        opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
+                "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
-                   trace_prune=float(d["trace_prune"]), theta=d["theta"], **kw)
+                   trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
+        self.td_ms, self.td_n = float(d.get("td_ms", 0.0)), int(d.get("td_n", 0))
         self.model = _model_from_state(d)
         self.actor.trace = np.array(d["trace"], dtype=np.float64)
         self.actor.active = np.array(d["trace_active"], dtype=bool)
@@ -179,22 +218,30 @@ class ModelAC(_PolicyGradientLearner):
          warm-started from the previous V until max-norm error <= dp_tol (see `critic`);
       4. e <- e + grad log pi(a_t|s_t) (eq. 2, at the current policy);
       5. theta += alpha delta e;
-      6. e <- gamma lambda e (eq. 3), rows below trace_prune dropped.
-    Paper values: gamma 0.9, alpha 0.02, lambda 1, tau 1.  Returns {'td_error', 'dp_sweeps'}
-    (sweeps 0 for an exact solve).
+      6. e <- gamma lambda e (eq. 3), rows below trace_prune dropped;
+      7. with model_actor eta > 0 (beyond the paper): the model improves the actor in every
+         state, not only along the path: theta[s, a] += eta (Q_pi(s, a) - V_pi(s)) / sigma for
+         every tried pair, Q_pi = R + gamma P V_pi from this step's V (a step of soft policy
+         iteration in the learned model; sigma as in step 5 with td_scale 'rms', else 1).
+    Paper values: gamma 0.9, alpha 0.02, lambda 1, tau 1, model_actor 0.  Returns
+    {'td_error', 'dp_sweeps'} (sweeps 0 for an exact solve).
     """
 
     method = "modelac"
-    _SCALARS = ("dp_tol",)
+    _SCALARS = ("dp_tol", "model_actor")
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, lam=1.0, tau=1.0,
                  dp_tol=1e-8, trace_prune=TRACE_PRUNE, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0, theta=None, model=None):
+                 optimistic_reward=None, prior_count=1.0, theta=None, model=None,
+                 model_actor=0.0, **actor_options):
         super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
                          trace_prune=trace_prune, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta,
-                         model=model)
+                         model=model, **actor_options)
+        if not model_actor >= 0.0:
+            raise ValueError(f"model_actor must be >= 0, got {model_actor}")
         self.dp_tol = float(dp_tol)
+        self.model_actor = float(model_actor)
         if model is not None and model.nnz:
             self.V, _ = self.evaluate()  # the first TD error already uses the model's values
 
@@ -211,9 +258,22 @@ class ModelAC(_PolicyGradientLearner):
         self.model.update(s, a, s2, r, duration)
         delta = r + self.gamma * self.V[s2] - self.V[s]
         self.V, sweeps = self.evaluate()
-        self._actor_update(s, a, delta, allowed)
+        sigma = self.td_sigma(delta)
+        self._actor_update(s, a, delta, allowed, sigma)
+        if self.model_actor:
+            self._model_actor_step(sigma)
         self.steps += 1
         return {"td_error": float(delta), "dp_sweeps": sweeps}
+
+    def _model_actor_step(self, sigma: float) -> None:
+        """Step 7: theta += eta A_pi / sigma on every tried pair of the model."""
+        tried = self.model.visits() > 0
+        rows = np.flatnonzero(tried.any(axis=1))
+        if not rows.size:
+            return
+        Q = Backup(self.model).q_values(self.V, self.gamma)
+        adv = np.where(tried, Q - self.V[:, None], 0.0)
+        self.actor.add_to_rows(rows, (self.model_actor / sigma) * adv[rows])
 
 
 class ActorCritic(_PolicyGradientLearner):
@@ -229,11 +289,11 @@ class ActorCritic(_PolicyGradientLearner):
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, alpha=0.02, beta=0.4, lam=1.0,
                  tau=1.0, trace_prune=TRACE_PRUNE, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0, theta=None, model=None):
+                 optimistic_reward=None, prior_count=1.0, theta=None, model=None, **actor_options):
         super().__init__(n_states, n_actions, gamma=gamma, alpha=alpha, lam=lam, tau=tau,
                          trace_prune=trace_prune, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, theta=theta,
-                         model=model)
+                         model=model, **actor_options)
         self.beta = float(beta)
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
@@ -241,7 +301,7 @@ class ActorCritic(_PolicyGradientLearner):
         self.model.update(s, a, s2, r, duration)
         delta = r + self.gamma * self.V[s2] - self.V[s]
         self.V[s] += self.beta * delta
-        self._actor_update(s, a, delta, allowed)
+        self._actor_update(s, a, delta, allowed, self.td_sigma(delta))
         self.steps += 1
         return {"td_error": float(delta)}
 

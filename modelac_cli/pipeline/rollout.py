@@ -42,22 +42,30 @@ class Controller(Protocol):
 
 @dataclass
 class RolloutStats:
-    """Running totals over a rollout. Speed is total forward travel over total robot time."""
+    """Running totals over a rollout. Speed is total forward progress (travel along the reset
+    heading) over total robot time; reward_rate the learning signal's total over the same time."""
 
     steps: int = 0
     reward: float = 0.0
+    progress: float = 0.0
     robot_time_s: float = 0.0
     end_reasons: Counter = field(default_factory=Counter)
 
     def add(self, result: StepResult) -> None:
         self.steps += 1
         self.reward += result.reward
+        self.progress += result.progress
         self.robot_time_s += result.duration_s
         self.end_reasons[END_REASONS[result.end_reason]] += 1
 
     @property
     def speed(self) -> float:
-        """Forward speed in reward units per second of robot time (mm/s by default)."""
+        """Forward speed in mm per second of robot time, along the heading at reset."""
+        return self.progress / self.robot_time_s if self.robot_time_s > 0 else 0.0
+
+    @property
+    def reward_rate(self) -> float:
+        """Reward per second of robot time (reward units/s)."""
         return self.reward / self.robot_time_s if self.robot_time_s > 0 else 0.0
 
     def summary(self) -> dict:
@@ -65,6 +73,7 @@ class RolloutStats:
             "n_steps": self.steps,
             "robot_time_s": round(self.robot_time_s, 6),
             "forward_speed_mm_s": self.speed,
+            "reward_per_s": self.reward_rate,
             "end_reasons": {name: int(self.end_reasons.get(name, 0)) for name in END_REASONS},
         }
 

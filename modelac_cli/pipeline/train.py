@@ -21,7 +21,7 @@ import numpy as np
 
 from modelac_cli.backends.base import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
-from modelac_cli.core import UNTRIED_RULES, make_learner, theta_from_q
+from modelac_cli.core import TD_SCALES, UNTRIED_RULES, make_learner, theta_from_q
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, LearningController
@@ -77,6 +77,17 @@ class TrainConfig:
     """Softmax temperature of the actor."""
     beta: float = 0.4
     """TD(0) critic learning rate (method ac)."""
+    td_scale: str = "none"
+    """Actor step on the TD error as it is (none, the paper's) or divided by its running RMS (rms):
+    alpha then counts typical TD errors and a run does not depend on the reward's unit."""
+    td_scale_rate: float = 0.01
+    """Rate of the running mean square of the TD errors (td_scale rms)."""
+    entropy: float = 0.0
+    """Entropy bonus: each step pulls the visited state's policy toward uniform by alpha times this
+    times the entropy gradient (0: none, the paper's)."""
+    model_actor: float = 0.0
+    """Method modelac: each step, theta += this x (Q_pi - V_pi) from the model on every tried pair
+    (divided by the TD scale with td_scale rms): the model improves the actor in every state."""
     checkpoint_every: int = 1000
     """Decision steps between checkpoints."""
     curve_every: int = 100
@@ -107,6 +118,15 @@ def check_config(config: TrainConfig) -> None:
     for name in ("alpha", "temperature", "threshold", "beta"):
         if not getattr(config, name) > 0:
             raise InputError(f"--{name} must be positive, got {getattr(config, name)}")
+    if config.td_scale not in TD_SCALES:
+        raise InputError(f"--td-scale must be one of {', '.join(TD_SCALES)}, got {config.td_scale!r}")
+    if not 0.0 < config.td_scale_rate <= 1.0:
+        raise InputError(f"--td-scale-rate must be in (0, 1], got {config.td_scale_rate}")
+    for name in ("entropy", "model_actor"):
+        if not getattr(config, name) >= 0.0:
+            raise InputError(f"--{name.replace('_', '-')} must be zero or positive, got {getattr(config, name)}")
+    if config.model_actor and config.method != "modelac":
+        raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
@@ -118,9 +138,12 @@ def check_config(config: TrainConfig) -> None:
 def learner_kwargs(config: TrainConfig) -> dict:
     if config.method == "rnd-dp":
         return {"gamma": config.gamma, "untried": config.untried}
-    kw = {"gamma": config.gamma, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried}
+    kw = {"gamma": config.gamma, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
+          "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy}
     if config.method == "ac":
         kw["beta"] = config.beta
+    else:
+        kw["model_actor"] = config.model_actor
     return kw
 
 

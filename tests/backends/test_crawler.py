@@ -1,6 +1,6 @@
 """The pybullet crawler against the bars it must meet (real physics, a few seconds in all).
 
-Speeds are total reward (mm) over total robot time (s). The gait below was found by exhaustive search
+Speeds are total progress (mm along the reset heading) over total robot time (s). The gait below was found by exhaustive search
 over cycles of 2-4 poses (docs/decisions-crawler.md).
 """
 
@@ -33,7 +33,7 @@ def run(robot: CrawlerRobot, actions) -> tuple[float, collections.Counter, list]
     """Speed in mm/s of robot time, end-reason counts, and the step results."""
     robot.reset(0)
     results = [robot.execute(TARGETS[a]) for a in actions]
-    speed = sum(r.reward for r in results) / sum(r.duration_s for r in results)
+    speed = sum(r.progress for r in results) / sum(r.duration_s for r in results)
     return speed, collections.Counter(r.end_reason for r in results), results
 
 
@@ -54,6 +54,37 @@ def test_best_cycle_crawls_a_third_of_a_body_length_per_second_and_beats_random(
         rng = np.random.default_rng(seed)
         other = run(robot, [int(a) for a in rng.integers(0, SPEC.poses.n_actions, N_STEPS)])[0]
         assert speed >= 5.0 * abs(other), f"gait {speed:.0f} mm/s vs random seed {seed} {other:.0f} mm/s"
+
+
+def _yaw(pose) -> float:
+    x, y, z, w = pose[3:]
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def test_reward_is_travel_along_the_step_heading_minus_turning_and_progress_along_the_reset_heading(robot, random_run):
+    """Recomputed from the body poses: a random run turns the body through large angles, so
+    the two measures differ, and each step's numbers follow their definitions exactly."""
+    robot.reset(0)
+    before = robot.body_pose()
+    x0, y0, yaw0 = before[0], before[1], _yaw(before)
+    turned = 0.0
+    for result in random_run[2]:
+        after = result.body_pose
+        dx, dy = after[0] - before[0], after[1] - before[1]
+        yaw_a, yaw_b = _yaw(before), _yaw(after)
+        turn = abs(np.angle(np.exp(1j * (yaw_b - yaw_a))))
+        expected = 1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - SPEC.turn_penalty_mm_per_rad * turn
+        assert result.reward == pytest.approx(expected, abs=1e-6)
+        assert result.progress == pytest.approx(1000.0 * (dx * np.cos(yaw0) + dy * np.sin(yaw0)), abs=1e-6)
+        turned += turn
+        before = after
+    assert SPEC.reward_frame == "step" and SPEC.turn_penalty_mm_per_rad > 0
+    assert turned > 1.0  # rad: the random run did turn, so the test could tell the frames apart
+    reset_frame = dataclasses.replace(SPEC, reward_frame="reset", turn_penalty_mm_per_rad=0.0)
+    with CrawlerRobot(reset_frame, seed=0) as other:
+        steps = [other.execute(TARGETS[a]) for a in np.random.default_rng(0).integers(0, SPEC.poses.n_actions, 50)]
+    assert all(r.reward == r.progress for r in steps)
+    assert x0 == pytest.approx(0.0, abs=0.05) and y0 == pytest.approx(0.0, abs=0.05)
 
 
 def test_random_steps_end_by_touch_and_reaching_not_by_timeouts(random_run):

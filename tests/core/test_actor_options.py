@@ -1,0 +1,131 @@
+"""The actor options beyond the paper, each against an answer that can be computed."""
+
+import numpy as np
+import pytest
+
+from modelac_cli.core import ChainWorld, SoftmaxActor, TransitionModel, make_learner
+from modelac_cli.core.learners import learner_from_state_dict
+
+from tests.core.test_learners import SparseWorld, assert_same_state, run
+
+CHAIN = ChainWorld(5, slip=0.1, trap_reward=0.2)
+
+
+class Scaled:
+    """A world whose every reward is multiplied by `k` (another reward unit)."""
+
+    def __init__(self, world, k):
+        self.world, self.k = world, k
+        self.n_states, self.n_actions = world.n_states, world.n_actions
+
+    def step(self, s, a, rng):
+        s2, r, d = self.world.step(s, a, rng)
+        return s2, self.k * r, d
+
+
+def actions_of(learner, world, steps, seed):
+    rng = np.random.default_rng(seed)
+    taken = []
+    s = 0
+    for t in range(steps):
+        if t % 20 == 0:
+            learner.end_episode()
+            s = int(rng.integers(world.n_states))
+        a = learner.act(s, rng)
+        taken.append(a)
+        s2, r, d = world.step(s, a, rng)
+        learner.update(s, a, r, s2, d)
+        s = s2
+    return taken
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_a_normalised_run_does_not_depend_on_the_reward_unit(method):
+    world = SparseWorld(6, 3, seed=4)
+    kw = {"alpha": 0.05, "td_scale": "rms", "entropy": 0.01}
+    if method == "modelac":
+        kw["model_actor"] = 0.01
+    mm = make_learner(method, 6, 3, **kw)
+    m = make_learner(method, 6, 3, **kw)
+    a_mm = actions_of(mm, Scaled(world, 1000.0), 3000, seed=1)
+    a_m = actions_of(m, world, 3000, seed=1)
+    assert a_mm == a_m
+    np.testing.assert_allclose(mm.actor.theta, m.actor.theta, rtol=1e-6, atol=1e-9)
+    # the paper's actor is not invariant: the same change of unit changes what it does
+    kw.pop("td_scale")
+    assert actions_of(make_learner(method, 6, 3, **kw), Scaled(world, 1000.0), 3000, seed=1) != \
+        actions_of(make_learner(method, 6, 3, **kw), world, 3000, seed=1)
+
+
+def test_td_scale_is_the_running_rms_of_the_td_errors():
+    learner = make_learner("ac", 3, 2, td_scale="rms", td_scale_rate=0.5)
+    assert learner.td_sigma(4.0) == pytest.approx(4.0)  # bias-corrected: the first error itself
+    # (0.5 * 16 + 0.5 * (4 - 0.5 * 16) ... ) by hand: ms = 8 then 8 + 0.5 (1 - 8) = 4.5; c = 0.75
+    assert learner.td_sigma(1.0) == pytest.approx(np.sqrt(4.5 / 0.75))
+    assert make_learner("ac", 3, 2).td_sigma(123.0) == 1.0
+
+
+def test_entropy_gradient_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    actor = SoftmaxActor(2, 5, tau=0.7, theta=rng.normal(size=(2, 5)))
+    allowed = np.array([True, True, False, True, True])
+
+    def entropy(theta_row):
+        a = SoftmaxActor(1, 5, tau=0.7, theta=theta_row[None])
+        p = a.row(0, allowed)
+        p = p[p > 0]
+        return -(p * np.log(p)).sum()
+
+    g = actor.entropy_gradient(1, allowed)
+    eps = 1e-6
+    for k in range(5):
+        up, down = actor.theta[1].copy(), actor.theta[1].copy()
+        up[k] += eps
+        down[k] -= eps
+        assert g[k] == pytest.approx((entropy(up) - entropy(down)) / (2 * eps), abs=1e-7)
+    assert g[2] == 0.0
+
+
+def test_entropy_pulls_a_peaked_policy_toward_uniform_when_rewards_say_nothing():
+    theta = np.tile([3.0, 0.0, 0.0], (2, 1))
+    world = ChainWorld(2, goal_reward=0.0, trap_reward=0.0)
+    with_bonus = make_learner("ac", 2, 2, alpha=0.5, entropy=1.0, theta=theta[:, :2])
+    without = make_learner("ac", 2, 2, alpha=0.5, theta=theta[:, :2])
+    rng = np.random.default_rng(0)
+    run(with_bonus, world, 400, rng)
+    run(without, world, 400, np.random.default_rng(0))
+    np.testing.assert_array_equal(without.actor.theta, theta[:, :2])  # zero TD errors: no change
+    assert np.abs(with_bonus.policy() - 0.5).max() < 0.05
+
+
+def test_the_model_actor_improves_states_the_robot_never_visits():
+    """Given the true chain model, model_actor alone (alpha tiny) makes 'right' likely in every
+    state, while only state 0 is ever visited; without it the unvisited rows stay uniform."""
+    P, R = CHAIN.true_model()
+    counts = np.rint(P * 1000).astype(np.int64)
+    learners = {eta: make_learner("modelac", 5, 2, alpha=1e-9, model_actor=eta,
+                                  model=TransitionModel.from_dense(counts, R * counts, 0.1 * counts))
+                for eta in (0.0, 2.0)}
+    for learner in learners.values():
+        for _ in range(300):
+            learner.update(0, 0, 0.2, 0, 0.1)  # always the trap, always state 0
+    assert (learners[2.0].policy()[:, 1] > 0.9).all()
+    np.testing.assert_allclose(learners[0.0].policy()[1:], 0.5, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_options_survive_a_state_dict_round_trip(method):
+    kw = {"alpha": 0.05, "td_scale": "rms", "td_scale_rate": 0.05, "entropy": 0.02}
+    if method == "modelac":
+        kw["model_actor"] = 0.01
+    world = SparseWorld(6, 3, seed=2)
+    a = make_learner(method, 6, 3, **kw)
+    b = make_learner(method, 6, 3, **kw)
+    rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
+    run(a, world, 500, rng_a)
+    run(b, world, 500, rng_b)
+    b = learner_from_state_dict(b.state_dict())
+    run(a, world, 500, rng_a)
+    run(b, world, 500, rng_b)
+    assert_same_state(a.state_dict(), b.state_dict())
+    assert b.td_scale == "rms" and b.entropy == 0.02
