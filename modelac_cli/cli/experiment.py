@@ -42,7 +42,7 @@ def trial_progress():
 
 @app.command()
 def experiment(
-    preset: Annotated[Optional[str], typer.Argument(help="paper (figures 4-7), fig4 (13 states), fig5 (24), fig6 (46) or fig7 (Adj and AdjSp1..5, plan only); omit with --grid.")] = None,
+    preset: Annotated[Optional[str], typer.Argument(help="paper (figures 4-7 at the paper's settings), defaults (figures 4-6 at train's own defaults), fig4 (13 states), fig5 (24), fig6 (46) or fig7 (Adj and AdjSp1..5, plan only); omit with --grid.")] = None,
     out: Annotated[Path, typer.Option("--out", help="Output folder: trials/<id>/result.json, report.md, figures; run the command again to resume.")] = Path("runs/experiment"),
     grid: Annotated[Optional[Path], typer.Option("--grid", help="TOML grid instead of a preset: methods, states, stages, trials, minutes, random_steps, eval_steps, eval_trials, curve_points, a \\[train] table of train settings.")] = None,
     trials: Annotated[Optional[int], typer.Option("--trials", help="Trials (seeds 0..N-1) per cell [default: the grid's, 5].")] = None,
@@ -66,7 +66,7 @@ def experiment(
     from modelac_cli.pipeline.experiment import ExperimentConfig, run_experiment
 
     if (preset is None) == (grid is None):
-        raise InputError("give a preset (paper, fig4, fig5, fig6, fig7) or --grid FILE.toml, not both")
+        raise InputError("give a preset (paper, defaults, fig4, fig5, fig6, fig7) or --grid FILE.toml, not both")
     config = ExperimentConfig(preset=preset, grid_file=str(grid) if grid else None, out=str(out), trials=trials,
                               minutes=minutes, jobs=jobs, scheduler=scheduler)
     progress, update = trial_progress()

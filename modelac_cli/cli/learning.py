@@ -79,6 +79,7 @@ def train(
     out: Annotated[Path, typer.Option("--out", help="Run folder: log.h5, snapshot.h5, checkpoints/, curve.csv/png, config.json.")],
     robot: RobotOpt = "crawler",
     method: Annotated[Optional[str], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration).")] = None,
+    preset: Annotated[str, typer.Option("--preset", help="Settings the options below start from: default (the project's measured best, docs/learning.md) or paper (gamma 0.9, alpha 0.02, lambda 1, temperature 1, none of the actor options).")] = "default",
     steps: Annotated[Optional[int], typer.Option("--steps", help="Decision steps to run [default: 3000].")] = None,
     minutes: Annotated[Optional[float], typer.Option("--minutes", help="Robot-time budget in minutes (stops at whichever of --steps and --minutes comes first).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of the action draws and the robot [default: 0].")] = None,
@@ -94,6 +95,9 @@ def train(
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
     temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
+    td_scale: Annotated[Optional[str], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
+    entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
+    model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run in --out from its last checkpoint and log.")] = False,
@@ -113,15 +117,14 @@ def train(
       modelac train --resume --out runs/train-s0
       modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
     """
-    from dataclasses import replace
-
-    from modelac_cli.pipeline.train import TrainConfig, replay as run_replay, replay_config, train as run_train
+    from modelac_cli.pipeline.train import replay as run_replay, replay_config, train as run_train, train_config
 
     given = {
         "method": method, "steps": steps, "minutes": minutes, "seed": seed,
         "model": str(model) if model else None, "init_policy": str(init_policy) if init_policy else None,
         "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
+        "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"freeze_states": freeze_states, "fresh_model": fresh_model}
@@ -136,7 +139,7 @@ def train(
             summary = run_replay(config, command_line=command_line(), on_progress=progress)
         _show(summary, json_out, f"replayed {replay} -> {out}")
         return
-    config = replace(TrainConfig(robot=robot, out=str(out), gui=gui, port=port), **given)
+    config = train_config(preset, robot=robot, out=str(out), gui=gui, port=port, **given)
     with step_progress(f"train {config.method}", config.steps) as progress:
         summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume)
     _show(summary, json_out, f"trained {summary['method']} -> {out}")

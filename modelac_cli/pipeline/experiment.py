@@ -78,10 +78,11 @@ class Grid:
 
 
 PRESETS = {
-    "paper": {},
-    "fig4": {"name": "fig4", "states": (13,), "stages": ()},
-    "fig5": {"name": "fig5", "states": (24,), "stages": ()},
-    "fig6": {"name": "fig6", "states": (46,), "stages": ()},
+    "paper": {"train": {"preset": "paper"}},
+    "defaults": {"name": "defaults", "stages": (), "train": {"preset": "default"}},
+    "fig4": {"name": "fig4", "states": (13,), "stages": (), "train": {"preset": "paper"}},
+    "fig5": {"name": "fig5", "states": (24,), "stages": (), "train": {"preset": "paper"}},
+    "fig6": {"name": "fig6", "states": (46,), "stages": (), "train": {"preset": "paper"}},
     "fig7": {"name": "fig7", "methods": (), "states": (), "stages": FIG7_STAGES},
 }
 
@@ -91,7 +92,8 @@ class ExperimentConfig:
     """Resolved settings of one `experiment` run."""
 
     preset: str | None = "paper"
-    """paper, fig4, fig5, fig6 or fig7; None with `grid_file`."""
+    """paper (figures 4-7 at the paper's settings), defaults (figures 4-6 at train's defaults),
+    fig4, fig5, fig6 or fig7; None with `grid_file`."""
     grid_file: str | None = None
     """A TOML grid (Grid's fields as keys, a [train] table of overrides); replaces the preset."""
     out: str = "runs/experiment"

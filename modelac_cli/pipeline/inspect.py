@@ -24,6 +24,25 @@ def inspector(kind: str):
     return register
 
 
+def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
+    """Speed along each episode's initial heading from the logged body poses (the measure of
+    `collect` and `evaluate`; the first step of an episode, whose start pose is not logged, is
+    left out), or reward per second where the robot cannot know its pose (real4leg)."""
+    pose = steps["body_pose"]
+    if not len(pose) or not np.isfinite(pose).all():
+        return reward / robot_time if robot_time > 0 else 0.0
+    x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    episode = steps["episode"]
+    first = np.r_[True, episode[1:] != episode[:-1]]
+    start = np.flatnonzero(first)
+    heading = yaw[start][np.cumsum(first) - 1]
+    d = np.diff(pose[:, :2], axis=0, prepend=pose[:1, :2])
+    travel = 1000.0 * (d[:, 0] * np.cos(heading) + d[:, 1] * np.sin(heading))
+    time_s = float(steps["duration_s"][~first].sum())
+    return float(travel[~first].sum()) / time_s if time_s > 0 else 0.0
+
+
 @inspector(schema.LOG_KIND)
 def inspect_log(path: Path) -> dict:
     log = read_log(path)
@@ -52,8 +71,9 @@ def inspect_log(path: Path) -> dict:
         "end_reasons": {name: int(c) for name, c in zip(names, counts)},
         "robot_time_s": robot_time,
         "mean_step_s": robot_time / log.n_steps if log.n_steps else 0.0,
-        f"forward_travel_{unit}": reward,
-        f"forward_speed_{unit}_s": reward / robot_time if robot_time > 0 else 0.0,
+        f"reward_total_{unit}": reward,
+        f"reward_per_s_{unit}": reward / robot_time if robot_time > 0 else 0.0,
+        f"forward_speed_{unit}_s": _forward_speed(steps, reward, robot_time),
         "action_counts": np.bincount(steps["action"], minlength=int(log.attr("n_actions"))).tolist(),
     }
 

@@ -38,6 +38,10 @@ METHODS = ("modelac", "ac", "rnd-dp")
 class TrainConfig:
     """Resolved settings of one `train` run; written to the run folder and every snapshot."""
 
+    preset: str = "default"
+    """Which settings the fields not given explicitly came from: default (the project's measured
+    best, docs/learning.md) or paper (the paper's: gamma 0.9, alpha 0.02, lambda 1, temperature
+    1, no actor options). Recorded in config.json and every snapshot."""
     robot: str = "crawler"
     """Robot name (a folder under robots/)."""
     method: str = "modelac"
@@ -100,9 +104,35 @@ class TrainConfig:
     """Serial link of a real robot."""
 
 
+PAPER_SETTINGS = {"gamma": 0.9, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0}
+"""The paper's learner settings (section 4): every field a preset sets."""
+PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
+"""Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
+
+
+def train_config(preset: str = "default", **given) -> TrainConfig:
+    """A TrainConfig from a preset, with the fields in `given` (explicit options) winning."""
+    if preset not in PRESETS:
+        raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+    return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+
+
+def config_from_dict(data: dict) -> TrainConfig:
+    """The TrainConfig a run folder or log stored. Files from before presets existed name none
+    and ran the paper's actor: the settings they lack are the paper's."""
+    known = {f.name for f in fields(TrainConfig)}
+    stored = {k: v for k, v in data.items() if k in known}
+    if "preset" not in stored:
+        stored = {**PAPER_SETTINGS, **stored, "preset": "paper"}
+    return TrainConfig(**stored)
+
+
 def check_config(config: TrainConfig) -> None:
     if config.method not in METHODS:
         raise InputError(f"--method must be one of {', '.join(METHODS)}, got {config.method!r}")
+    if config.preset not in PRESETS:
+        raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {config.preset!r}")
     if config.steps <= 0:
         raise InputError(f"--steps must be positive, got {config.steps}")
     if config.minutes is not None and not config.minutes > 0:
@@ -292,9 +322,7 @@ def read_run_config(folder: Path) -> TrainConfig:
     if not path.is_file():
         raise InputError(f"{folder}: not a train run folder (no config.json)")
     try:
-        data = json.loads(path.read_text())["config"]
-        known = {f.name for f in fields(TrainConfig)}
-        return TrainConfig(**{k: v for k, v in data.items() if k in known})
+        return config_from_dict(json.loads(path.read_text())["config"])
     except (json.JSONDecodeError, KeyError, TypeError) as exc:
         raise InputError(f"{path}: damaged run config ({exc})") from None
 
@@ -457,9 +485,7 @@ def replay_config(log_path: str, overrides: dict) -> ReplayConfig:
     log = read_log(log_path)
     base = TrainConfig()
     if str(log.attrs.get("policy", "")).startswith("train:"):
-        stored = json.loads(log.attrs.get("config", "{}"))
-        known = {f.name for f in fields(TrainConfig)}
-        base = TrainConfig(**{k: v for k, v in stored.items() if k in known})
+        base = config_from_dict(json.loads(log.attrs.get("config", "{}")))
     return ReplayConfig(log=str(log_path), train=replace(base, **overrides))
 
 

@@ -157,4 +157,4 @@ def test_the_grid_files_shipped_in_grids_resolve(path):
     assert len(train) == len(grid.methods) * len(grid.states) * grid.trials > 0
     if path.name == "lambda-0.8.toml":
         assert {p["method"] for p in train} == {"modelac", "ac"} and sorted({p["states"] for p in train}) == [13, 24, 46]
-        assert all(p["train"] == {"lam": 0.8} for p in train) and grid.trials == 5
+        assert all(p["train"] == {"preset": "paper", "lam": 0.8} for p in train) and grid.trials == 5

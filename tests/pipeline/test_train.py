@@ -15,6 +15,7 @@ import pytest
 
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.core import Quantizer, scale_observations, softmax_rows, solve_policy
+from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.plan import PlanConfig, plan
@@ -231,3 +232,18 @@ def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
     expected = theta_plan[s0] + alpha * delta * (np.eye(A)[a0] - pi[s0])
     np.testing.assert_allclose(theta[s0], expected, rtol=1e-9, atol=1e-12)
     assert np.abs(theta_plan).max() > 0  # the plan was informative, so the test could fail
+
+
+def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_win():
+    from modelac_cli.pipeline.train import PAPER_SETTINGS, TrainConfig, config_from_dict, train_config
+
+    paper = train_config("paper", alpha=0.05)
+    assert paper.preset == "paper" and paper.alpha == 0.05
+    assert all(getattr(paper, k) == v for k, v in PAPER_SETTINGS.items() if k != "alpha")
+    assert train_config() == TrainConfig()
+    # a config stored before presets existed ran the paper's actor, whatever today's defaults are
+    legacy = config_from_dict({"method": "ac", "seed": 3, "alpha": 0.01})
+    assert legacy.preset == "paper" and legacy.alpha == 0.01 and legacy.td_scale == PAPER_SETTINGS["td_scale"]
+    assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3)
+    with pytest.raises(InputError, match="--preset"):
+        train_config("fast")
