@@ -1,7 +1,7 @@
 """Representation ceiling: the best state-feedback policy a representation can express.
 
     .venv/bin/python bench/ceiling.py [--model M.h5 | --states 13] [--rounds 12] [--candidates 40]
-                                      [--elite 8] [--steps 300] [--jobs 2] [--seed 0] [--json OUT]
+                                      [--elite 8] [--steps 300] [--jobs 2] [--seed 0] [--json OUT] [--write]
 
 A learner on a fixed representation chooses, in each of its S states, one of the A poses. This
 bench asks what the best such choice achieves: a cross-entropy search over deterministic
@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.learning import shared_model  # noqa: E402
 from modelac_cli.backends.base import open_robot  # noqa: E402
+from modelac_cli.backends.spec import robots_root  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
 from modelac_cli.pipeline.agent import HeldPose, PolicyController  # noqa: E402
 from modelac_cli.pipeline.evaluate import EvaluateConfig, run_trials, summarise  # noqa: E402
@@ -143,6 +144,7 @@ def main() -> None:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=0, help="seed of the search's sampling")
     p.add_argument("--json", default=None, help="write the result here")
+    p.add_argument("--write", action="store_true", help="store the ceiling in robots/crawler/ceiling.json under its state count (the learning tables read it)")
     args = p.parse_args()
     started = time.perf_counter()
     model = args.model or str(shared_model(Path("bench/out/learning"), 3000, args.states))
@@ -162,6 +164,17 @@ def main() -> None:
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    if args.write:
+        store_ceiling(result)
+
+
+def store_ceiling(result: dict) -> None:
+    """Add (or replace) this state count's entry of robots/crawler/ceiling.json."""
+    path = robots_root() / "crawler" / "ceiling.json"
+    table = json.loads(path.read_text()) if path.exists() else {}
+    keep = ("n_states", "ceiling_mm_s", "ceiling_per_trial_mm_s", "search_best_mm_s", "decision_steps", "table_first_choice", "wall_s", "command_line")
+    table[str(result["n_states"])] = {k: result[k] for k in keep}
+    path.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli.backends.spec import robots_root
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
@@ -65,19 +66,39 @@ def random_trial(job: dict) -> dict:
     return {"method": "random", "seed": job["seed"], "greedy_mm_s": ev["forward_speed_mm_s"], "stochastic_mm_s": ev["forward_speed_mm_s"]}
 
 
-def table(results: list[dict]) -> str:
-    lines = ["| method | policy | mean mm/s | min | max | per seed |", "|---|---|---:|---:|---:|---|"]
+def references(states: int) -> tuple[float, float | None]:
+    """(best open-loop gait mm/s, representation ceiling mm/s or None) for the crawler:
+    robots/crawler/best_gait.json (bench/best_gait.py) and ceiling.json (bench/ceiling.py --write)."""
+    folder = robots_root() / "crawler"
+    best = json.loads((folder / "best_gait.json").read_text())["speed_mm_s"]
+    ceiling_file = folder / "ceiling.json"
+    ceiling = json.loads(ceiling_file.read_text()).get(str(states)) if ceiling_file.exists() else None
+    return float(best), None if ceiling is None else float(ceiling["ceiling_mm_s"])
+
+
+def table(results: list[dict], states: int = 13) -> str:
+    """Markdown: per method and policy the mean, median, min, max speed over seeds, the seeds at
+    >= 0.25 and >= 0.5 of the best gait, the mean as a fraction of the best gait and of the
+    representation's ceiling, and every seed's speed."""
+    best, ceiling = references(states)
+    lines = [f"best open-loop gait {best:.1f} mm/s; ceiling of the {states}-state representation "
+             + (f"{ceiling:.1f} mm/s" if ceiling else "not measured (bench/ceiling.py --write)"), "",
+             "| method | policy | mean mm/s | median | min | max | >= 0.25 gait | >= 0.5 gait | mean / gait | mean / ceiling | per seed |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for method in (*METHODS, "random"):
         rows = [r for r in results if r["method"] == method]
         if not rows:
             continue
-        for key, label in (("greedy_mm_s", "greedy"), ("stochastic_mm_s", "stochastic")):
+        for key, label in (("greedy_mm_s", "greedy"), ("stochastic_mm_s", "sampled")):
             if method == "random" and label == "greedy":
                 continue
-            if method == "rnd-dp" and label == "stochastic":
+            if method == "rnd-dp" and label == "sampled":
                 continue
             v = np.array([r[key] for r in rows])
-            lines.append(f"| {method} | {label} | {v.mean():.1f} | {v.min():.1f} | {v.max():.1f} | {' '.join(f'{x:.0f}' for x in v)} |")
+            frac_c = f"{v.mean() / ceiling:.2f}" if ceiling else "n/a"
+            lines.append(f"| {method} | {label} | {v.mean():.1f} | {np.median(v):.1f} | {v.min():.1f} | {v.max():.1f} | "
+                         f"{int((v >= 0.25 * best).sum())}/{v.size} | {int((v >= 0.5 * best).sum())}/{v.size} | "
+                         f"{v.mean() / best:.2f} | {frac_c} | {' '.join(f'{x:.0f}' for x in v)} |")
     return "\n".join(lines)
 
 
@@ -115,7 +136,7 @@ def main() -> None:
     print()
     print(f"crawler, {args.states} shared states (fit from {args.random_steps} random steps), {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
-    print(table(results))
+    print(table(results, args.states))
 
 
 if __name__ == "__main__":
