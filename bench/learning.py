@@ -28,6 +28,7 @@ METHODS = ("modelac", "ac", "rnd-dp")
 
 
 def shared_model(folder: Path, random_steps: int, states: int) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
     log = folder / "random.h5"
     if not log.exists():
         collect(CollectConfig(policy="random", steps=random_steps, seed=1000, out=str(log)))

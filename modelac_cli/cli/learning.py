@@ -92,6 +92,7 @@ def train(
     held_pose: Annotated[Optional[str], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.02].")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step [default: 0.9].")] = None,
+    gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step; 0 = per step.")] = None,
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
     temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
@@ -124,7 +125,7 @@ def train(
         "model": str(model) if model else None, "init_policy": str(init_policy) if init_policy else None,
         "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
-        "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor,
+        "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"freeze_states": freeze_states, "fresh_model": fresh_model}

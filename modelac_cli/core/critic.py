@@ -20,7 +20,12 @@ Methods:
 iteration there) and iterates from V0 above.
 
 Value iteration uses the same bounds on Q <- r + gamma E[max_a' Q(s', a')].
-Discounting is per decision step (gamma per step, whatever the step's duration), as in the paper.
+
+Discounting.  `gamma` is a number (per decision step, whatever the step's duration, as in the
+paper) or an (S, A) array of per-pair discounts (a semi-Markov model: a learner discounting per
+second of robot time passes gamma_s ** mean_duration(s, a), see `step_discounts`).  With an
+array, P_pi carries the discounts, (I - P_pi^gamma) V = r_pi is solved, and the stopping bounds
+use the largest discount.
 """
 
 from __future__ import annotations
@@ -55,8 +60,8 @@ class Backup:
         return self.coef * (self.counts @ V) + self.selfw * V[self.self_state]
 
     def q_values(self, V, gamma):
-        """(S, A) Q(s, a) = r(s, a) + gamma E[V(s') | s, a]."""
-        return (self.rbar + gamma * self.expect(V)).reshape(self.S, self.A)
+        """(S, A) Q(s, a) = r(s, a) + gamma E[V(s') | s, a]; gamma a number or (S, A)."""
+        return (self.rbar + _per_row(gamma) * self.expect(V)).reshape(self.S, self.A)
 
     def transition_dense(self):
         """(S*A, S) effective P, dense."""
@@ -65,10 +70,13 @@ class Backup:
         p[np.arange(self.S * self.A), self.self_state] += self.selfw
         return p
 
-    def policy_matrix(self, pi):
-        """(P_pi, r_pi): P_pi (S, S) dense ndarray or sparse CSR, r_pi (S,)."""
+    def policy_matrix(self, pi, discount=None):
+        """(P_pi, r_pi): P_pi (S, S) dense ndarray or sparse CSR, r_pi (S,).  With discount
+        (S, A), P_pi[s, s'] = sum_a pi(a|s) discount(s, a) P(s'|s, a) (r_pi is unchanged)."""
         S, A = self.S, self.A
         r_pi = (pi * self.rbar.reshape(S, A)).sum(axis=1)
+        if discount is not None:
+            pi = pi * discount
         if self.dense:
             P = self.transition_dense().reshape(S, A, S)
             return np.matmul(pi[:, None, :], P)[:, 0, :], r_pi
@@ -78,8 +86,32 @@ class Backup:
         return P_pi.tocsr(), r_pi
 
 
+def _per_row(gamma):
+    """A discount as a number, or an (S, A) array flattened to rows s * A + a."""
+    return gamma.reshape(-1) if isinstance(gamma, np.ndarray) else gamma
+
+
+def _split_discount(gamma):
+    """(scalar factor, (S, A) discount or None, largest discount) of a number or an array."""
+    if isinstance(gamma, np.ndarray):
+        return 1.0, gamma, float(gamma.max()) if gamma.size else 0.0
+    return float(gamma), None, float(gamma)
+
+
+def step_discounts(gamma_per_s: float, mean_duration, fallback_s: float):
+    """(S, A) per-pair discounts gamma_per_s ** d(s, a) for a semi-Markov model: d the pair's mean
+    step duration (s), `fallback_s` for pairs never tried (mean_duration 0).  E[gamma^d] is
+    approximated by gamma^E[d]."""
+    d = np.asarray(mean_duration, dtype=np.float64)
+    return np.power(gamma_per_s, np.where(d > 0.0, d, fallback_s))
+
+
 def _check(model, pi, gamma):
-    if not 0.0 <= gamma < 1.0:
+    if isinstance(gamma, np.ndarray):
+        if gamma.shape != (model.n_states, model.n_actions) or not (
+                gamma.size == 0 or (gamma.min() >= 0.0 and gamma.max() < 1.0)):
+            raise ValueError(f"per-pair discounts must be (S, A) in [0, 1), got shape {gamma.shape}")
+    elif not 0.0 <= gamma < 1.0:
         raise ValueError(f"gamma must be in [0, 1), got {gamma}")
     pi = np.asarray(pi, dtype=np.float64)
     if pi.shape != (model.n_states, model.n_actions):
@@ -97,11 +129,12 @@ def solve_policy(model, pi, gamma: float):
     S = model.n_states
     if S == 0:
         return np.zeros(0)
-    P_pi, r_pi = Backup(model).policy_matrix(pi)
+    g, discount, _ = _split_discount(gamma)
+    P_pi, r_pi = Backup(model).policy_matrix(pi, discount)
     if S <= DENSE_SOLVE_MAX:
         P_pi = P_pi.toarray() if sp.issparse(P_pi) else P_pi
-        return np.linalg.solve(np.eye(S) - gamma * P_pi, r_pi)
-    M = (sp.identity(S, format="csc") - gamma * sp.csr_matrix(P_pi)).tocsc()
+        return np.linalg.solve(np.eye(S) - g * P_pi, r_pi)
+    M = (sp.identity(S, format="csc") - g * sp.csr_matrix(P_pi)).tocsc()
     return spla.spsolve(M, r_pi)
 
 
@@ -120,13 +153,16 @@ def iterate_policy(model, pi, gamma: float, V0=None, tol: float = 1e-8,
     if S == 0:
         return np.zeros(0), 0
     V = np.zeros(S) if V0 is None else np.array(V0, dtype=np.float64)
+    g, discount, g_max = _split_discount(gamma)
+    r_pi = (pi * b.rbar.reshape(S, A)).sum(axis=1)
+    if discount is not None:
+        pi = pi * discount
     pc = pi.reshape(-1) * b.coef
     ps = (pi * b.selfw.reshape(S, A)).sum(axis=1)
-    r_pi = (pi * b.rbar.reshape(S, A)).sum(axis=1)
-    c = gamma / (1.0 - gamma)
+    c = g_max / (1.0 - g_max)
     counts = b.counts
     for k in range(1, max_iter + 1):
-        Vn = r_pi + gamma * ((pc * (counts @ V)).reshape(S, A).sum(axis=1) + ps * V)
+        Vn = r_pi + g * ((pc * (counts @ V)).reshape(S, A).sum(axis=1) + ps * V)
         d = Vn - V
         lo, hi = d.min(), d.max()
         if c * (hi - lo) <= 2.0 * max(tol, _ROUNDING_FLOOR * c * np.abs(Vn).max()):
@@ -159,14 +195,14 @@ def value_iteration(model, gamma: float, tol: float = 1e-8, V0=None,
     Sweeps V <- max_a [r(s,a) + gamma E V(s')] with MacQueen-Porteus stopping; at return
     |V - V*| <= tol (up to gamma tol for Q), and V = max_a Q.
     """
-    if not 0.0 <= gamma < 1.0:
-        raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+    _check(model, np.zeros((model.n_states, model.n_actions)), gamma)
     b = Backup(model)
     S = b.S
     if S == 0:
         return np.zeros(0), np.zeros((0, b.A))
     V = np.zeros(S) if V0 is None else np.array(V0, dtype=np.float64)
-    c = gamma / (1.0 - gamma)
+    g_max = _split_discount(gamma)[2]
+    c = g_max / (1.0 - g_max)
     for _ in range(max_iter):
         Vn = b.q_values(V, gamma).max(axis=1)
         d = Vn - V

@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from .actor import TRACE_PRUNE, SoftmaxActor
-from .critic import DENSE_MAX_STATES, Backup, greedy_policy, iterate_policy, solve_policy, value_iteration
+from .critic import (DENSE_MAX_STATES, Backup, greedy_policy, iterate_policy, solve_policy, step_discounts,
+                     value_iteration)
 from .model import TransitionModel
 
 _MODEL_KEYS = ("model_s", "model_a", "model_s2", "model_n", "model_rsum", "model_dsum")
@@ -75,10 +76,14 @@ class _ModelLearner:
 
     method = ""
 
-    def __init__(self, n_states, n_actions, *, gamma, untried, optimistic_reward, prior_count, model=None):
+    def __init__(self, n_states, n_actions, *, gamma, untried, optimistic_reward, prior_count, model=None,
+                 gamma_per_s=0.0):
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        if not 0.0 <= gamma_per_s < 1.0:
+            raise ValueError(f"gamma_per_s must be in [0, 1) (0: discount per step), got {gamma_per_s}")
         self.gamma = float(gamma)
+        self.gamma_per_s = float(gamma_per_s)
         self.model = _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward,
                                          prior_count)
         self.steps = 0
@@ -86,6 +91,21 @@ class _ModelLearner:
     @property
     def n_states(self) -> int:
         return self.model.n_states
+
+    def discount(self, duration_s: float) -> float:
+        """The discount of one step: gamma per decision step, or gamma_per_s ** duration_s when
+        discounting by robot time (gamma_per_s > 0; a semi-Markov decision process)."""
+        return self.gamma_per_s ** duration_s if self.gamma_per_s else self.gamma
+
+    def critic_gamma(self):
+        """The critic's discount: gamma, or (S, A) gamma_per_s ** mean step duration of each pair
+        (pairs never tried: the mean duration of all tried steps)."""
+        if not self.gamma_per_s:
+            return self.gamma
+        d = self.model.mean_duration()
+        n = self.model.visits()
+        fallback = float((d * n).sum() / n.sum()) if n.sum() else 0.05
+        return step_discounts(self.gamma_per_s, d, fallback)
 
     @property
     def n_actions(self) -> int:
@@ -114,13 +134,14 @@ class _PolicyGradientLearner(_ModelLearner):
     """
 
     _SCALARS: tuple[str, ...] = ()
-    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n")
+    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
-                 td_scale="none", td_scale_rate=0.01, entropy=0.0):
+                 td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
-                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model)
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
+                         gamma_per_s=gamma_per_s)
         if not 0.0 <= lam <= 1.0:
             raise ValueError(f"lam must be in [0, 1], got {lam}")
         if td_scale not in TD_SCALES:
@@ -168,14 +189,14 @@ class _PolicyGradientLearner(_ModelLearner):
         ms = self.td_ms / (1.0 - (1.0 - self.td_scale_rate) ** self.td_n)
         return float(np.sqrt(ms)) if ms > 0.0 else 1.0
 
-    def _actor_update(self, s, a, delta, allowed=None, sigma=1.0):
+    def _actor_update(self, s, a, delta, allowed=None, sigma=1.0, discount=None):
         """e <- e + grad log pi(a|s) (eq. 2); theta += alpha (delta / sigma) e; the entropy pull
-        on row s; e <- gamma lambda e (eq. 3)."""
+        on row s; e <- gamma lambda e (eq. 3), gamma this step's `discount`."""
         self.actor.accumulate(s, a, allowed)
         self.actor.step(delta / sigma, self.alpha)
         if self.entropy:
             self.actor.add_to_rows(s, self.alpha * self.entropy * self.actor.entropy_gradient(s, allowed))
-        self.actor.decay(self.gamma * self.lam, self.trace_prune)
+        self.actor.decay((self.gamma if discount is None else discount) * self.lam, self.trace_prune)
 
     def state_dict(self) -> dict:
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions,
@@ -193,7 +214,8 @@ class _PolicyGradientLearner(_ModelLearner):
         kw = {k: float(d[k]) for k in cls._SCALARS if k in d}
         # files written before the actor options: the paper's actor
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
-                "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0))}
+                "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
+                "gamma_per_s": float(d.get("gamma_per_s", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
                    trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
@@ -247,19 +269,20 @@ class ModelAC(_PolicyGradientLearner):
 
     def evaluate(self):
         """Run the critic's DP now (step 3) and return (V, sweeps)."""
-        pi = self.actor.pi
+        pi, gamma = self.actor.pi, self.critic_gamma()
         if self.n_states <= DENSE_MAX_STATES:
-            return solve_policy(self.model, pi, self.gamma), 0
-        return iterate_policy(self.model, pi, self.gamma, V0=self.V, tol=self.dp_tol,
+            return solve_policy(self.model, pi, gamma), 0
+        return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,
                               backup=Backup(self.model, dense=False))
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
-        delta = r + self.gamma * self.V[s2] - self.V[s]
+        discount = self.discount(duration)
+        delta = r + discount * self.V[s2] - self.V[s]
         self.V, sweeps = self.evaluate()
         sigma = self.td_sigma(delta)
-        self._actor_update(s, a, delta, allowed, sigma)
+        self._actor_update(s, a, delta, allowed, sigma, discount)
         if self.model_actor:
             self._model_actor_step(sigma)
         self.steps += 1
@@ -271,7 +294,7 @@ class ModelAC(_PolicyGradientLearner):
         rows = np.flatnonzero(tried.any(axis=1))
         if not rows.size:
             return
-        Q = Backup(self.model).q_values(self.V, self.gamma)
+        Q = Backup(self.model).q_values(self.V, self.critic_gamma())
         adv = np.where(tried, Q - self.V[:, None], 0.0)
         self.actor.add_to_rows(rows, (self.model_actor / sigma) * adv[rows])
 
@@ -299,9 +322,10 @@ class ActorCritic(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
-        delta = r + self.gamma * self.V[s2] - self.V[s]
+        discount = self.discount(duration)
+        delta = r + discount * self.V[s2] - self.V[s]
         self.V[s] += self.beta * delta
-        self._actor_update(s, a, delta, allowed, self.td_sigma(delta))
+        self._actor_update(s, a, delta, allowed, self.td_sigma(delta), discount)
         self.steps += 1
         return {"td_error": float(delta)}
 
@@ -316,9 +340,10 @@ class RandomDP(_ModelLearner):
     method = "rnd-dp"
 
     def __init__(self, n_states, n_actions, *, gamma=0.9, vi_tol=1e-8, untried="optimistic",
-                 optimistic_reward=None, prior_count=1.0, model=None):
+                 optimistic_reward=None, prior_count=1.0, model=None, gamma_per_s=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
-                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model)
+                         optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
+                         gamma_per_s=gamma_per_s)
         self.vi_tol = float(vi_tol)
         self._plan = None  # (V*, Q*) valid for the current model
 
@@ -339,7 +364,7 @@ class RandomDP(_ModelLearner):
     def finalize(self):
         """(V* (S,), Q* (S, A)) by value iteration in the current model."""
         if self._plan is None:
-            self._plan = value_iteration(self.model, self.gamma, tol=self.vi_tol)
+            self._plan = value_iteration(self.model, self.critic_gamma(), tol=self.vi_tol)
         return self._plan
 
     def greedy_action(self, s: int) -> int:
@@ -362,7 +387,7 @@ class RandomDP(_ModelLearner):
     def state_dict(self) -> dict:
         V, Q = self.finalize()
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions,
-             "gamma": self.gamma, "vi_tol": self.vi_tol, "steps": self.steps,
+             "gamma": self.gamma, "gamma_per_s": self.gamma_per_s, "vi_tol": self.vi_tol, "steps": self.steps,
              "V": V.copy(), "Q": Q.copy()}
         d.update(_model_state(self.model))
         return d
@@ -371,7 +396,7 @@ class RandomDP(_ModelLearner):
     def from_state_dict(cls, d):
         cls._check_method(d)
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
-                   vi_tol=float(d["vi_tol"]))
+                   vi_tol=float(d["vi_tol"]), gamma_per_s=float(d.get("gamma_per_s", 0.0)))
         self.model = _model_from_state(d)
         self.steps = int(d["steps"])
         self._plan = (np.array(d["V"], dtype=np.float64), np.array(d["Q"], dtype=np.float64))

@@ -72,7 +72,11 @@ class TrainConfig:
     """exclude: the pose the robot already holds is not offered as an action (no standing still
     by commanding it); allow: every pose is always offered."""
     gamma: float = 0.9
-    """Discount per decision step."""
+    """Discount per decision step (when gamma_per_s is 0)."""
+    gamma_per_s: float = 0.0
+    """Discount per second of robot time: a step of d seconds is discounted by gamma_per_s ** d
+    (TD error, critic and traces), so the learner values travel per second, not per step.
+    0: discount per decision step with gamma (the paper's)."""
     alpha: float = 0.02
     """Actor learning rate."""
     lam: float = 1.0
@@ -104,7 +108,7 @@ class TrainConfig:
     """Serial link of a real robot."""
 
 
-PAPER_SETTINGS = {"gamma": 0.9, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
+PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
@@ -143,6 +147,8 @@ def check_config(config: TrainConfig) -> None:
         raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
     if not 0.0 <= config.gamma < 1.0:
         raise InputError(f"--gamma must be in [0, 1), got {config.gamma}")
+    if not 0.0 <= config.gamma_per_s < 1.0:
+        raise InputError(f"--gamma-per-s must be in [0, 1) (0: discount per step), got {config.gamma_per_s}")
     if not 0.0 <= config.lam <= 1.0:
         raise InputError(f"--lambda must be in [0, 1], got {config.lam}")
     for name in ("alpha", "temperature", "threshold", "beta"):
@@ -167,8 +173,8 @@ def check_config(config: TrainConfig) -> None:
 
 def learner_kwargs(config: TrainConfig) -> dict:
     if config.method == "rnd-dp":
-        return {"gamma": config.gamma, "untried": config.untried}
-    kw = {"gamma": config.gamma, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
+        return {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "untried": config.untried}
+    kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
           "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy}
     if config.method == "ac":
         kw["beta"] = config.beta

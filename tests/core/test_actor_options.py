@@ -129,3 +129,47 @@ def test_options_survive_a_state_dict_round_trip(method):
     run(b, world, 500, rng_b)
     assert_same_state(a.state_dict(), b.state_dict())
     assert b.td_scale == "rms" and b.entropy == 0.02
+
+
+class TwoPaces:
+    """One state, two actions: a long step (0.1 s, 2 mm) or a short one (0.02 s, 1 mm). Per step
+    the long one earns more; per second the short one (50 mm/s against 20)."""
+
+    n_states, n_actions = 1, 2
+
+    def step(self, s, a, rng):
+        return (0, 2.0, 0.1) if a == 0 else (0, 1.0, 0.02)
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_discounting_per_second_prefers_the_faster_pace_and_per_step_the_longer_step(method):
+    chosen = {}
+    for gamma_per_s in (0.0, 0.1):
+        learner = make_learner(method, 1, 2, alpha=0.05, gamma_per_s=gamma_per_s)
+        run(learner, TwoPaces(), 3000, np.random.default_rng(0), episode_len=0)
+        chosen[gamma_per_s] = learner.greedy_action(0)
+        assert learner.policy()[0, chosen[gamma_per_s]] > 0.9
+    assert chosen == {0.0: 0, 0.1: 1}
+
+
+def test_the_semi_markov_critic_solves_the_discounted_system_by_hand():
+    from modelac_cli.core import iterate_policy, solve_policy
+    from modelac_cli.core.critic import step_discounts
+    from modelac_cli.core.toyworlds import random_sparse_model
+
+    rng = np.random.default_rng(3)
+    S, A = 7, 3
+    s, a, s2, n, rsum, _ = random_sparse_model(S, A, rng, max_next=3)
+    dsum = n * rng.uniform(0.01, 0.2, size=n.size)
+    model = TransitionModel.from_coo(S, A, s, a, s2, n, rsum, dsum, untried="self-loop")
+    pi = rng.dirichlet(np.ones(A), size=S)
+    g = step_discounts(0.2, model.mean_duration(), 0.05)
+    P, R = model.P, model.R
+    r_pi = np.einsum("sa,sat,sat->s", pi, P, R)
+    P_pi = np.einsum("sa,sa,sat->st", pi, g, P)
+    expected = np.linalg.solve(np.eye(S) - P_pi, r_pi)
+    np.testing.assert_allclose(solve_policy(model, pi, g), expected, rtol=1e-10)
+    np.testing.assert_allclose(iterate_policy(model, pi, g, tol=1e-10)[0], expected, atol=1e-9)
+    # the same duration everywhere is a per-step discount of gamma ** duration
+    same = np.full((S, A), 0.2 ** 0.05)
+    np.testing.assert_allclose(solve_policy(model, pi, same), solve_policy(model, pi, 0.2 ** 0.05), rtol=1e-12)
