@@ -14,7 +14,7 @@ import numpy as np
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.errors import InputError
 
-REACHED, TOUCH, STALL, TIMEOUT = 0, 1, 2, 3
+REACHED, TOUCH, STALL, TIMEOUT, FALLEN = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,8 @@ class StepResult:
     progress: forward travel during the step along the heading the robot had at reset (mm), the
         measure every reported speed is made of (real4leg: the mean wheel travel).
     duration_s: robot time the step took, seconds.
-    end_reason: REACHED, TOUCH, STALL or TIMEOUT (see spec.END_REASONS).
+    end_reason: REACHED, TOUCH, STALL, TIMEOUT or FALLEN (see spec.END_REASONS); FALLEN ends the
+        episode: the decision loop resets the robot before the next step.
     body_pose: (7,) x, y, z in metres and quaternion x, y, z, w; NaN where the robot cannot know it.
     robot_time_s: robot time since reset at the end of the step, seconds.
     substeps: physics or control ticks the step took.

@@ -9,7 +9,9 @@ A decision step (`execute`) sets the joints' position-control targets once, then
     1 TOUCH    the debounced touch vector changed (a new raw vector held `debounce_substeps` substeps),
     2 STALL    not at target and every joint slower than `stall_velocity` for `stall_substeps`,
     3 TIMEOUT  `timeout_s` of robot time passed.
-The checks run in that order after every substep. Per substep the loop makes exactly three pybullet
+The checks run in that order after every substep. A step that leaves the body tilted more than
+`fallen_tilt_deg` from upright or its base below `fallen_below_m` (through the floor, which the
+solver lets a fast gait do now and then) ends as 4 FALLEN, with reward and progress 0. Per substep the loop makes exactly three pybullet
 calls: stepSimulation, one getJointStates and one getContactPoints(robot, plane).
 
 Self-target rule (DESIGN 7): commanding the pose the robot already holds does not end the step at
@@ -54,7 +56,7 @@ def _import_pybullet():
 pb = _import_pybullet()
 import pybullet_data  # noqa: E402
 
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
+from modelac_cli.backends.base import FALLEN, REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError
 
@@ -117,6 +119,8 @@ class CrawlerRobot(RobotLifecycle):
         self._stall_substeps = int(step.get("stall_substeps", 24))
         self._stall_velocity = float(step.get("stall_velocity", 0.05))
         self._timeout_substeps = max(1, int(round(float(step.get("timeout_s", 1.0)) / self._dt)))
+        self._fallen_up_z = math.cos(math.radians(float(step.get("fallen_tilt_deg", 70.0))))
+        self._fallen_below_m = float(step.get("fallen_below_m", -0.02))
         if len(self._foot_names) != N_TOUCH:
             raise InputError(f"robot {spec.name!r}: [physics] foot_links must name {N_TOUCH} links")
 
@@ -309,6 +313,9 @@ class CrawlerRobot(RobotLifecycle):
             reward_mm = 1000.0 * (dx * math.cos(yaw0) + dy * math.sin(yaw0))
         turn = abs(math.remainder(yaw1 - yaw0, math.tau))
         reward_mm -= self.spec.turn_penalty_mm_per_rad * turn
+        x, y = orn[0], orn[1]
+        if pos[2] < self._fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z:
+            reason, reward_mm, progress_mm = FALLEN, 0.0, 0.0
         duration = n * self._dt
         self._time_s += duration
         return StepResult(

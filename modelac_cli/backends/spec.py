@@ -22,7 +22,7 @@ from modelac_cli.errors import InputError
 
 N_TOUCH = 4
 
-END_REASONS = ("reached", "touch", "stall", "timeout")
+END_REASONS = ("reached", "touch", "stall", "timeout", "fallen")
 """Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
 touch vector changed, 2 the joints stalled, 3 the step timed out."""
 

@@ -67,8 +67,10 @@ class LearningController:
     execute; s_t+1 = state(obs_t+1) (may create a state; learner grows first); learner.update.
     """
 
-    def __init__(self, learner, rep: Representation, rng: np.random.Generator, *, freeze_states: bool, held: HeldPose | None = None):
+    def __init__(self, learner, rep: Representation, rng: np.random.Generator, *, freeze_states: bool, held: HeldPose | None = None,
+                 episode: int = 0):
         self.learner = learner
+        self.episode = episode
         self.rng = rng
         self.held = held
         self.states = StateCache(rep, grow=not freeze_states, on_new_state=learner.grow)
@@ -96,7 +98,9 @@ class LearningController:
             hook(result)
 
     def end_episode(self) -> None:
+        """The episode ended: clear the learner's traces; the next step belongs to episode + 1."""
         self.learner.end_episode()
+        self.episode += 1
 
 
 class PolicyController:

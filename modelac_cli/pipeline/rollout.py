@@ -9,7 +9,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from modelac_cli.backends.base import Robot, StepResult
+from modelac_cli.backends.base import FALLEN, Robot, StepResult
 from modelac_cli.backends.spec import END_REASONS, N_TOUCH, RobotSpec
 from modelac_cli.store.episode_log import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 
@@ -96,8 +96,8 @@ def rollout(
 ) -> RolloutStats:
     """Run `n_steps` decision steps; log each to `writer` (a LogWriter) when given.
 
-    episode_steps > 0 resets the robot every that many steps (a new episode id; the controller's
-    `end_episode` is called when it has one). Step indices run from `start_step` (a resumed run);
+    episode_steps > 0 resets the robot every that many steps, and a FALLEN step resets it at once
+    (each a new episode id; the controller's `end_episode` is called when it has one). Step indices run from `start_step` (a resumed run);
     `until_robot_time_s` stops early once `robot_time_before` plus this rollout's robot time reaches
     it. `reset_at_start`: a resumed run whose first step starts a new episode. Returns totals.
     """
@@ -135,6 +135,11 @@ def rollout(
             )
         controller.observe(obs, action, result)
         obs = result.obs
+        if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
+            episode += 1
+            if hasattr(controller, "end_episode"):
+                controller.end_episode()
+            obs = robot.reset(seed + episode)
         if on_progress is not None:
             on_progress(
                 {

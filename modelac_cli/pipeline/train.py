@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.base import FALLEN, open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import TD_SCALES, UNTRIED_RULES, make_learner, theta_from_q
 from modelac_cli.errors import InputError
@@ -391,6 +391,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
             run.controller = LearningController(
                 snapshots.load_learner(snap), snapshots.load_representation(snap), rng_from_state(snap.groups["progress"]["rng_state"]),
                 freeze_states=config.freeze_states, held=HeldPose.of(spec, config.held_pose),
+                episode=int(snap.groups["progress"]["episode"]),
             )
             start = int(snap.groups["progress"]["step"])
             run.step = start
@@ -400,6 +401,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         replay_steps(run, replay_log.steps, start, done, check_actions=True)
         if done:
             run.episode = int(replay_log.steps["episode"][-1])  # the checkpoint may sit on the last logged step
+            run.controller.episode = run.episode
     if done >= config.steps:
         return _finish(run, {"n_steps": 0, "note": "nothing left to run"}, started)
     folder.mkdir(exist_ok=True)
@@ -409,6 +411,10 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
     try:
         if replay_log is not None and done:
             obs = _restore_robot(robot, replay_log, config.seed)
+            if int(replay_log.steps["end_reason"][-1]) == FALLEN:  # rollout resets after a fall
+                run.controller.end_episode()
+                run.episode = run.controller.episode
+                obs = robot.reset(config.seed + run.episode)
         run.controller.hooks.append(lambda result: _after_step(run, result))
         with open_log(
             log_path,
@@ -440,8 +446,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
 
 def _after_step(run: Run, result) -> None:
     run.record(result.reward, result.duration_s)
-    if run.config.episode_steps:
-        run.episode = (run.step - 1) // run.config.episode_steps  # rollout's numbering of step run.step - 1
+    run.episode = run.controller.episode  # rollout's numbering: scheduled resets and falls
     if run.step % run.config.checkpoint_every == 0:
         run.checkpoint()
 

@@ -185,3 +185,31 @@ def test_close_is_idempotent_and_pose_is_reported():
     robot.close()
     with pytest.raises(RuntimeError):
         robot.observe()
+
+
+def test_a_fallen_body_ends_the_step_and_the_loop_resets_the_robot():
+    """With a tilt limit below the resting tilt every step counts as a fall: reward and progress
+    are 0, and the decision loop starts a new episode (a reset) after each."""
+    from modelac_cli.backends.base import FALLEN
+    from modelac_cli.pipeline.rollout import rollout
+
+    touchy = dataclasses.replace(SPEC, step={**SPEC.step, "fallen_tilt_deg": 1e-6})
+
+    class Counting:
+        episodes = 0
+
+        def act(self, obs, step):
+            return 6
+
+        def observe(self, obs, action, result):
+            assert result.end_reason == FALLEN and result.reward == 0.0 and result.progress == 0.0
+
+        def end_episode(self):
+            self.episodes += 1
+
+    ctrl = Counting()
+    with CrawlerRobot(touchy) as robot:
+        stats = rollout(robot, ctrl, 4)
+    assert ctrl.episodes == 4 and stats.end_reasons["fallen"] == 4
+    with CrawlerRobot(SPEC) as robot:  # the real limit: the best gait does not count as falling
+        assert all(robot.execute(TARGETS[BEST_CYCLE[i % 2]]).end_reason != FALLEN for i in range(100))
