@@ -1,7 +1,7 @@
 """Representation ceiling: the best state-feedback policy a representation can express.
 
-    .venv/bin/python bench/ceiling.py [--model M.h5 | --states 13] [--rounds 12] [--candidates 40]
-                                      [--elite 8] [--steps 300] [--jobs 2] [--seed 0] [--json OUT] [--write]
+    .venv/bin/python bench/ceiling.py [--model M.h5 | --states 13] [--rounds 16] [--candidates 32]
+                                      [--elite 6] [--steps 300] [--jobs 2] [--seed 0] [--json OUT] [--write]
 
 A learner on a fixed representation chooses, in each of its S states, one of the A poses. This
 bench asks what the best such choice achieves: a cross-entropy search over deterministic
@@ -9,8 +9,9 @@ state -> pose tables, each candidate scored in the simulator by --steps decision
 reset posture. As in `train`, the pose the robot already holds is never commanded (held-pose
 rule "exclude"): a candidate therefore holds a first and a second choice per state and takes the
 second where the first is held. Each round samples --candidates tables from per-state
-categorical distributions, keeps the --elite fastest, and moves the distributions toward the
-elite's choices (smoothing 0.7, a floor of 0.02 so no choice dies). The best table found is then
+categorical distributions, keeps the --elite fastest (the best table so far always among them),
+and moves the distributions toward the elite's choices (smoothing 0.5, a floor of 0.01 so no
+choice dies). The best table found is then
 measured with the learning benchmark's own evaluation (3 trials x 500 steps after 5 random
 warm-up poses, greedy), the number every learning table divides by.
 
@@ -40,8 +41,8 @@ from modelac_cli.pipeline.agent import HeldPose, PolicyController  # noqa: E402
 from modelac_cli.pipeline.evaluate import EvaluateConfig, run_trials, summarise  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
-SMOOTHING = 0.7
-PROB_FLOOR = 0.02
+SMOOTHING = 0.5
+PROB_FLOOR = 0.01
 SEARCH_SEED = 0  # the simulator seed of every search rollout (the reset posture is the same)
 
 
@@ -104,7 +105,7 @@ def search(model_path: str, *, rounds: int, candidates: int, elite: int, steps: 
     S, A = snap.n_states, int(snap.groups["representation"]["poses_u"].shape[0])
     rng = np.random.default_rng(seed)
     probs = np.full((S, A), 1.0 / A)
-    best = (-np.inf, None)
+    best = (-np.inf, None, None)  # (speed, theta, first choices)
     spent = 0
     history = []
     with ProcessPoolExecutor(jobs) as pool:
@@ -116,8 +117,11 @@ def search(model_path: str, *, rounds: int, candidates: int, elite: int, steps: 
             spent += sum(n for _, n in results)
             order = np.argsort(-speeds)
             if speeds[order[0]] > best[0]:
-                best = (float(speeds[order[0]]), thetas[order[0]])
-            probs = update(probs, first[order[:elite]])
+                best = (float(speeds[order[0]]), thetas[order[0]], first[order[0]])
+            elite_first = first[order[:elite]]
+            if best[2] is not None and speeds[order[0]] < best[0]:  # elitism: the best table so far stays in
+                elite_first = np.vstack([best[2][None], elite_first[:-1]])
+            probs = update(probs, elite_first)
             history.append({"round": r + 1, "best": float(speeds[order[0]]), "elite_mean": float(speeds[order[:elite]].mean()), "mean": float(speeds.mean())})
             log(f"round {r + 1:2d}: best {speeds[order[0]]:6.1f}  elite mean {speeds[order[:elite]].mean():6.1f}  "
                 f"mean {speeds.mean():6.1f} mm/s  ({spent:,} decision steps so far)")
@@ -137,9 +141,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--model", default=None, help="snapshot whose representation to search (default: the learning bench's)")
     p.add_argument("--states", type=int, default=13, help="states of the learning bench's representation, without --model")
-    p.add_argument("--rounds", type=int, default=12)
-    p.add_argument("--candidates", type=int, default=40)
-    p.add_argument("--elite", type=int, default=8)
+    p.add_argument("--rounds", type=int, default=16)
+    p.add_argument("--candidates", type=int, default=32)
+    p.add_argument("--elite", type=int, default=6)
     p.add_argument("--steps", type=int, default=300, help="decision steps a candidate is scored over")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=0, help="seed of the search's sampling")

@@ -98,6 +98,8 @@ def train(
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
     td_scale: Annotated[Optional[str], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
     entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
+    policies: Annotated[Optional[int], typer.Option("--policies", help="modelac: improve this many policies at once from the shared model, taking turns on the robot (--segment-steps each), and keep the best [default: 1].")] = None,
+    segment_steps: Annotated[Optional[int], typer.Option("--segment-steps", help="Decision steps per turn of each policy with --policies [default: 300].")] = None,
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
@@ -126,6 +128,7 @@ def train(
         "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
+        "policies": policies, "segment_steps": segment_steps,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"freeze_states": freeze_states, "fresh_model": fresh_model}

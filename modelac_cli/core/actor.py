@@ -106,9 +106,10 @@ class SoftmaxActor:
         self.theta[rows] += np.reshape(delta_theta, (rows.size, self.n_actions))
         self.pi[rows] = softmax_rows(self.theta[rows], self.tau)
 
-    def accumulate(self, s: int, a: int, allowed=None) -> None:
-        """e <- e + d log pi(a_t|s_t) / d theta, at the current policy."""
-        self.trace[s] += self.grad_log_pi(s, a, allowed)
+    def accumulate(self, s: int, a: int, allowed=None, weight: float = 1.0) -> None:
+        """e <- e + weight d log pi(a_t|s_t) / d theta, at the current policy (weight: an
+        importance ratio when another policy chose a_t)."""
+        self.trace[s] += weight * self.grad_log_pi(s, a, allowed)
         self.active[s] = True
 
     def step(self, delta: float, alpha: float):

@@ -173,12 +173,15 @@ class _PolicyGradientLearner(_ModelLearner):
 
     def grow(self, n_states: int) -> None:
         """Append states: theta 0 (uniform), no trace, V 0, no counts."""
-        extra = int(n_states) - self.n_states
-        if extra < 0:
+        if int(n_states) < self.n_states:
             raise ValueError("cannot shrink a learner")
         self.model.grow(n_states)
+        self.grow_policy(n_states)
+
+    def grow_policy(self, n_states: int) -> None:
+        """Append states to the actor and V only (the model grew already: a shared model)."""
         self.actor.grow(n_states)
-        self.V = np.concatenate([self.V, np.zeros(extra)])
+        self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
 
     def td_sigma(self, delta: float) -> float:
         """Fold delta into the running mean square and return sigma (1.0 unless td_scale 'rms')."""
@@ -189,10 +192,14 @@ class _PolicyGradientLearner(_ModelLearner):
         ms = self.td_ms / (1.0 - (1.0 - self.td_scale_rate) ** self.td_n)
         return float(np.sqrt(ms)) if ms > 0.0 else 1.0
 
-    def _actor_update(self, s, a, delta, allowed=None, sigma=1.0, discount=None):
+    def _actor_update(self, s, a, delta, allowed=None, sigma=1.0, discount=None, rho=1.0):
         """e <- e + grad log pi(a|s) (eq. 2); theta += alpha (delta / sigma) e; the entropy pull
-        on row s; e <- gamma lambda e (eq. 3), gamma this step's `discount`."""
-        self.actor.accumulate(s, a, allowed)
+        on row s; e <- gamma lambda e (eq. 3), gamma this step's `discount`.  rho < 1 (another
+        policy acted; rho = min(1, pi(a|s) / pi_behaviour(a|s))): the trace is first cut to
+        rho e and the new eligibility weighted by rho (off-policy actor-critic)."""
+        if rho != 1.0:
+            self.actor.decay(rho, self.trace_prune)
+        self.actor.accumulate(s, a, allowed, rho)
         self.actor.step(delta / sigma, self.alpha)
         if self.entropy:
             self.actor.add_to_rows(s, self.alpha * self.entropy * self.actor.entropy_gradient(s, allowed))
@@ -278,11 +285,16 @@ class ModelAC(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        return self.learn(s, a, r, s2, duration, allowed)
+
+    def learn(self, s, a, r, s2, duration, allowed=None, rho=1.0) -> dict:
+        """Steps 2-7 on a model that already holds this step (`update` is step 1 plus this; a
+        policy of a population learns here with its importance ratio rho)."""
         discount = self.discount(duration)
         delta = r + discount * self.V[s2] - self.V[s]
         self.V, sweeps = self.evaluate()
         sigma = self.td_sigma(delta)
-        self._actor_update(s, a, delta, allowed, sigma, discount)
+        self._actor_update(s, a, delta, allowed, sigma, discount, rho)
         if self.model_actor:
             self._model_actor_step(sigma)
         self.steps += 1
@@ -407,11 +419,20 @@ LEARNERS = {"modelac": ModelAC, "ac": ActorCritic, "rnd-dp": RandomDP}
 
 
 def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
-    """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters."""
+    """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters.  'modelac'
+    with policies > 1 (and segment_steps, init_noise) is a `population.ModelACPopulation`."""
     try:
         cls = LEARNERS[method]
     except KeyError:
         raise ValueError(f"unknown method {method!r}; choose from {sorted(LEARNERS)}") from None
+    policies = int(kwargs.pop("policies", 1))
+    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise") if k in kwargs}
+    if policies > 1:
+        if method != "modelac":
+            raise ValueError("several policies (policies > 1) are for method 'modelac'")
+        from .population import ModelACPopulation
+
+        return ModelACPopulation(n_states, n_actions, policies=policies, **population, **kwargs)
     return cls(n_states, n_actions, **kwargs)
 
 
@@ -420,4 +441,8 @@ def learner_from_state_dict(d):
     method = _text(d["method"])
     if method not in LEARNERS:
         raise ValueError(f"unknown method {method!r} in state dict")
+    if int(d.get("policies", 1)) > 1:
+        from .population import ModelACPopulation
+
+        return ModelACPopulation.from_state_dict(d)
     return LEARNERS[method].from_state_dict(d)

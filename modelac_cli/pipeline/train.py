@@ -93,6 +93,11 @@ class TrainConfig:
     entropy: float = 0.0
     """Entropy bonus: each step pulls the visited state's policy toward uniform by alpha times this
     times the entropy gradient (0: none, the paper's)."""
+    policies: int = 1
+    """Method modelac: this many policies improved at once from the shared model (importance-
+    weighted actor updates), taking turns on the robot; the best-scored one is kept (1: one)."""
+    segment_steps: int = 300
+    """Decision steps each policy of a population acts before the next one takes over."""
     model_actor: float = 0.0
     """Method modelac: each step, theta += this x (Q_pi - V_pi) from the model on every tried pair
     (divided by the TD scale with td_scale rms): the model improves the actor in every state."""
@@ -109,7 +114,7 @@ class TrainConfig:
 
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
-                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0}
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -163,6 +168,10 @@ def check_config(config: TrainConfig) -> None:
             raise InputError(f"--{name.replace('_', '-')} must be zero or positive, got {getattr(config, name)}")
     if config.model_actor and config.method != "modelac":
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
+    if config.policies < 1 or config.segment_steps < 1:
+        raise InputError("--policies and --segment-steps must be at least 1")
+    if config.policies > 1 and config.method != "modelac":
+        raise InputError("--policies above 1 needs --method modelac (every policy's critic comes from the shared model)")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
@@ -180,6 +189,8 @@ def learner_kwargs(config: TrainConfig) -> dict:
         kw["beta"] = config.beta
     else:
         kw["model_actor"] = config.model_actor
+        if config.policies > 1:
+            kw.update(policies=config.policies, segment_steps=config.segment_steps)
     return kw
 
 

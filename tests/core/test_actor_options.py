@@ -173,3 +173,42 @@ def test_the_semi_markov_critic_solves_the_discounted_system_by_hand():
     # the same duration everywhere is a per-step discount of gamma ** duration
     same = np.full((S, A), 0.2 ** 0.05)
     np.testing.assert_allclose(solve_policy(model, pi, same), solve_policy(model, pi, 0.2 ** 0.05), rtol=1e-12)
+
+
+def test_a_population_keeps_its_best_policy_and_resumes_exactly():
+    """Chain world: the best policy (always right) is found, the kept policy is the best-scored
+    one, the shared model counts each step once, and a state-dict round trip continues exactly."""
+    from modelac_cli.core.population import ModelACPopulation
+
+    kw = {"alpha": 0.1, "policies": 3, "segment_steps": 50}
+    pop = make_learner("modelac", 5, 2, **kw)
+    twin = make_learner("modelac", 5, 2, **kw)
+    assert isinstance(pop, ModelACPopulation)
+    rng_a, rng_b = np.random.default_rng(0), np.random.default_rng(0)
+    run(pop, CHAIN, 3000, rng_a)
+    run(twin, CHAIN, 3000, rng_b)
+    assert pop.model.visits().sum() == 3000  # one shared model, one count per step
+    assert all(m.model is pop.model for m in pop.members)
+    assert pop.scored.all() and pop.actor is pop.members[int(pop.scores.argmax())].actor
+    assert [pop.greedy_action(s) for s in range(5)] == CHAIN.best_actions().tolist()
+    twin = learner_from_state_dict(twin.state_dict())
+    assert all(m.model is twin.model for m in twin.members)
+    run(pop, CHAIN, 500, rng_a)
+    run(twin, CHAIN, 500, rng_b)
+    assert_same_state(pop.state_dict(), twin.state_dict())
+
+
+def test_importance_ratios_leave_the_acting_policy_on_policy():
+    """The behaviour policy's update in a population equals a lone ModelAC's on the same step;
+    a policy that would never take the action (ratio 0) only loses its trace."""
+    from modelac_cli.core import ModelAC
+
+    pop = make_learner("modelac", 3, 2, policies=2, init_noise=0.0)
+    lone = ModelAC(3, 2)
+    pop.members[1].actor.theta[0] = [50.0, -50.0]  # policy 1 almost never takes action 1 in state 0
+    pop.members[1].actor.pi[0] = [1.0, 0.0]
+    for learner in (pop, lone):
+        learner.update(0, 1, 2.0, 1, 0.1)
+    np.testing.assert_array_equal(pop.members[0].actor.theta, lone.actor.theta)
+    np.testing.assert_array_equal(pop.members[1].actor.theta[0], [50.0, -50.0])
+    assert not pop.members[1].actor.active.any()

@@ -1,0 +1,155 @@
+"""Several policies improved at once from shared experience (the paper's remedy for local optima).
+
+The paper (section 5) proposes "holding several policies and improving them concurrently using
+techniques such as importance sampling". `ModelACPopulation` holds K `ModelAC` policies over one
+shared `TransitionModel`:
+
+  * behaviour: the policies take turns on the robot, `segment_steps` decision steps each;
+  * every step updates the shared model once, then every policy k: its own critic V_k by DP in
+    the shared model (the model is what lets K critics learn from one stream of experience), its
+    TD error, and its actor with the importance ratio rho_k = min(1, pi_k(a|s) / pi_b(a|s)) of the
+    behaviour policy b (rho = 1 for b itself; see `ModelAC.learn`);
+  * each policy is scored by its reward per second over its own segments (an average of its
+    last two: new = (old + latest) / 2);
+  * the best-scored policy is the one kept: `act` samples the behaviour policy, while
+    `greedy_action`, `policy`, `actor` and `V` are the best one's (what a snapshot stores).
+
+Policies start from theta plus a fixed perturbation (policy k >= 1: N(0, init_noise^2) drawn from
+a generator seeded by k), so that they differ: identical policies would receive identical
+updates.  K = 1 is plain `ModelAC`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .learners import ModelAC, _check_step, _model_from_state, _model_state
+
+_OWN = ("policies", "segment_steps", "init_noise", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps")
+
+
+class ModelACPopulation:
+    """K model-based actor-critics sharing one model; the best one is kept (module docstring)."""
+
+    method = "modelac"
+
+    def __init__(self, n_states, n_actions, *, policies=4, segment_steps=300, init_noise=1.0,
+                 theta=None, model=None, **modelac_options):
+        if int(policies) < 2:
+            raise ValueError(f"a population needs at least 2 policies, got {policies}")
+        if int(segment_steps) < 1:
+            raise ValueError(f"segment_steps must be >= 1, got {segment_steps}")
+        if not init_noise >= 0.0:
+            raise ValueError(f"init_noise must be >= 0, got {init_noise}")
+        self.policies, self.segment_steps, self.init_noise = int(policies), int(segment_steps), float(init_noise)
+        first = ModelAC(n_states, n_actions, theta=theta, model=model, **modelac_options)
+        self.model = first.model
+        self.members = [first]
+        for k in range(1, self.policies):
+            noise = np.random.default_rng(k).normal(0.0, self.init_noise, size=first.actor.theta.shape)
+            self.members.append(ModelAC(n_states, n_actions, theta=first.actor.theta + noise, model=self.model,
+                                        **modelac_options))
+        self.behaviour = 0
+        self.seg_steps, self.seg_reward, self.seg_time = 0, 0.0, 0.0
+        self.scores = np.zeros(self.policies)  # reward per second of own segments, where `scored`
+        self.scored = np.zeros(self.policies, dtype=bool)
+        self.steps = 0
+
+    @property
+    def n_states(self) -> int:
+        return self.model.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self.model.n_actions
+
+    def best(self) -> ModelAC:
+        """The policy with the highest score (the first one before any was scored)."""
+        if not self.scored.any():
+            return self.members[0]
+        return self.members[int(np.where(self.scored, self.scores, -np.inf).argmax())]
+
+    @property
+    def actor(self):
+        return self.best().actor
+
+    @property
+    def V(self):
+        return self.best().V
+
+    def act(self, s: int, rng, allowed=None) -> int:
+        return self.members[self.behaviour].act(s, rng, allowed)
+
+    def greedy_action(self, s: int) -> int:
+        return self.best().greedy_action(s)
+
+    def policy(self):
+        return self.best().policy()
+
+    def update(self, s, a, r, s2, duration, allowed=None) -> dict:
+        _check_step(self.n_states, self.n_actions, s, a, s2)
+        self.model.update(s, a, s2, r, duration)
+        p_behaviour = self.members[self.behaviour].actor.row(s, allowed)[a]
+        info = {}
+        for k, member in enumerate(self.members):
+            rho = 1.0 if k == self.behaviour else min(1.0, member.actor.row(s, allowed)[a] / p_behaviour)
+            out = member.learn(s, a, r, s2, duration, allowed, rho)
+            if k == self.behaviour:
+                info = out
+        self.steps += 1
+        self.seg_steps += 1
+        self.seg_reward += float(r)
+        self.seg_time += float(duration)
+        if self.seg_steps >= self.segment_steps:
+            self._end_segment()
+        return {**info, "behaviour": self.behaviour}
+
+    def _end_segment(self) -> None:
+        rate = self.seg_reward / self.seg_time if self.seg_time > 0 else 0.0
+        b = self.behaviour
+        self.scores[b] = 0.5 * (self.scores[b] + rate) if self.scored[b] else rate
+        self.scored[b] = True
+        self.behaviour = (self.behaviour + 1) % self.policies
+        self.seg_steps, self.seg_reward, self.seg_time = 0, 0.0, 0.0
+
+    def end_episode(self) -> None:
+        for member in self.members:
+            member.end_episode()
+
+    def grow(self, n_states: int) -> None:
+        if int(n_states) < self.n_states:
+            raise ValueError("cannot shrink a learner")
+        self.model.grow(n_states)
+        for member in self.members:
+            member.grow_policy(n_states)
+
+    def state_dict(self) -> dict:
+        d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
+        d.update({k: getattr(self, k) for k in _OWN})
+        d["scores"], d["scored"] = self.scores.copy(), self.scored.copy()
+        shared = _model_state(self.model)
+        d.update(shared)
+        for k, member in enumerate(self.members):
+            d.update({f"p{k}_{key}": value for key, value in member.state_dict().items() if key not in shared})
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d):
+        K = int(d["policies"])
+        model = _model_from_state(d)
+        shared = {key: d[key] for key in _model_state(model)}
+        self = cls.__new__(cls)
+        self.policies, self.segment_steps, self.init_noise = K, int(d["segment_steps"]), float(d["init_noise"])
+        self.model = model
+        self.members = []
+        for k in range(K):
+            prefix = f"p{k}_"
+            member = ModelAC.from_state_dict({**{key[len(prefix):]: v for key, v in d.items() if key.startswith(prefix)}, **shared})
+            member.model = model
+            self.members.append(member)
+        self.behaviour, self.seg_steps = int(d["behaviour"]), int(d["seg_steps"])
+        self.seg_reward, self.seg_time = float(d["seg_reward"]), float(d["seg_time"])
+        self.scores = np.array(d["scores"], dtype=np.float64)
+        self.scored = np.array(d["scored"], dtype=bool)
+        self.steps = int(d["steps"])
+        return self
