@@ -22,16 +22,16 @@ from modelac_cli.backends.spec import robots_root
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
-from modelac_cli.pipeline.train import TrainConfig, train
+from modelac_cli.pipeline.train import TrainConfig, train, train_config
 
 METHODS = ("modelac", "ac", "rnd-dp")
 
 
-def shared_model(folder: Path, random_steps: int, states: int) -> Path:
+def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     log = folder / "random.h5"
     if not log.exists():
-        collect(CollectConfig(policy="random", steps=random_steps, seed=1000, out=str(log)))
+        collect(CollectConfig(policy="random", steps=random_steps, seed=data_seed, out=str(log)))
     model = folder / f"model-{states}.h5"
     if not model.exists():
         fit_model(FitConfig(logs=(str(log),), out=str(model), states=states))
@@ -47,9 +47,9 @@ def trial(job: dict) -> dict:
         import shutil
 
         shutil.rmtree(out)
-    cfg = TrainConfig(
-        method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
-        model=job["model"], freeze_states=True, checkpoint_every=10**6, **job.get("overrides", {}),
+    cfg = train_config(
+        job.get("preset", "default"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
+        model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=10**6, **job.get("overrides", {}),
     )
     summary = train(cfg)
     result = {"method": job["method"], "seed": job["seed"], "train_steps": summary["steps"], "train_robot_min": summary["robot_time_s"] / 60,
@@ -114,6 +114,9 @@ def main() -> None:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--methods", default=",".join(METHODS))
     p.add_argument("--set", action="append", default=[], help="override a TrainConfig field, e.g. --set alpha=0.1")
+    p.add_argument("--preset", default="default", help="train preset the --set values start from: default or paper")
+    p.add_argument("--own-data", action="store_true", help="the README's pipeline: every seed k collects its own random log "
+                   "(seed 2000 + k), fits --states on it, and trains with states allowed to grow (no --freeze-states)")
     p.add_argument("--out", default="bench/out/learning")
     args = p.parse_args()
     folder = Path(args.out)
@@ -122,10 +125,14 @@ def main() -> None:
     for item in args.set:
         k, v = item.split("=", 1)
         overrides[k] = type(getattr(TrainConfig(), k))(v) if getattr(TrainConfig(), k) is not None else float(v)
-    model = shared_model(folder, args.random_steps, args.states)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if args.own_data:
+        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s) for s in seeds}
+    else:
+        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states))
     jobs = [
-        {"method": m, "seed": s, "minutes": args.minutes, "model": str(model), "folder": str(folder), "eval_steps": args.eval_steps, "overrides": overrides}
+        {"method": m, "seed": s, "minutes": args.minutes, "model": str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
+         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data}
         for s in seeds for m in args.methods.split(",")
     ]
     started = time.perf_counter()
@@ -135,7 +142,8 @@ def main() -> None:
     for r in results:
         print(json.dumps(r))
     print()
-    print(f"crawler, {args.states} shared states (fit from {args.random_steps} random steps), {args.minutes:g} min of robot time per run, "
+    data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
+    print(f"crawler, {args.states} {data} (fit from {args.random_steps} random steps), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results, args.states))
 
