@@ -57,6 +57,7 @@ pb = _import_pybullet()
 import pybullet_data  # noqa: E402
 
 from modelac_cli.backends.base import FALLEN, REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
+from modelac_cli.backends.camera import follow_frame
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.errors import InputError
 
@@ -124,6 +125,9 @@ class CrawlerRobot(RobotLifecycle):
         if len(self._foot_names) != N_TOUCH:
             raise InputError(f"robot {spec.name!r}: [physics] foot_links must name {N_TOUCH} links")
 
+        self.on_substep = None
+        """Optional callable of no arguments, called after every physics substep of `execute`
+        (a video recorder takes its frames there); None costs one comparison per substep."""
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise RuntimeError("pybullet could not start a physics client")
@@ -173,6 +177,11 @@ class CrawlerRobot(RobotLifecycle):
         pos, orn = pb.getBasePositionAndOrientation(r, physicsClientId=c)
         yaw = _yaw(orn)
         self._heading = (math.cos(yaw), math.sin(yaw))
+
+    @property
+    def substep_s(self) -> float:
+        """Robot time of one physics substep, seconds."""
+        return self._dt
 
     @property
     def client_id(self) -> int:
@@ -255,9 +264,12 @@ class CrawlerRobot(RobotLifecycle):
         n = 0
         reason = TIMEOUT
         pace = self._gui
+        hook = self.on_substep
         while True:
             step(physicsClientId=c)
             n += 1
+            if hook is not None:
+                hook()
             states = get_states(r, joints, physicsClientId=c)
             f0 = f1 = f2 = f3 = 0.0
             for cp in get_contacts(bodyA=r, bodyB=plane, physicsClientId=c):
@@ -330,19 +342,9 @@ class CrawlerRobot(RobotLifecycle):
         )
 
     def frame(self, width: int = 320, height: int = 240) -> np.ndarray:
-        """An RGB picture (height, width, 3) uint8 from a camera following the body (tiny renderer)."""
+        """An RGB picture (height, width, 3) uint8 from a camera following the body (backends/camera.py)."""
         self._check_open()
-        c = self._client
-        pos = pb.getBasePositionAndOrientation(self._robot, physicsClientId=c)[0]
-        view = pb.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=pos, distance=0.7, yaw=45.0, pitch=-30.0, roll=0.0, upAxisIndex=2,
-            physicsClientId=c,
-        )
-        proj = pb.computeProjectionMatrixFOV(fov=60.0, aspect=width / height, nearVal=0.01, farVal=10.0,
-                                             physicsClientId=c)
-        _, _, rgba, _, _ = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER,
-                                             physicsClientId=c)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+        return follow_frame(pb, self._client, self._robot, self._plane, width, height)
 
     def close(self) -> None:
         """Release the physics client (idempotent)."""

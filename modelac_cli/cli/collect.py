@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt
+from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 
 
 @app.command()
@@ -24,6 +24,10 @@ def collect(
     episode_steps: Annotated[int, typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode.")] = 0,
     gui: GuiOpt = False,
     port: PortOpt = None,
+    video: VideoOpt = None,
+    video_size: VideoSizeOpt = "240x180",
+    video_fps: VideoFpsOpt = 10.0,
+    video_every: VideoEveryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Run a fixed policy on the robot and store every decision step in an experience log.
@@ -37,7 +41,8 @@ def collect(
     from modelac_cli.pipeline.collect import CollectConfig, collect as run_collect
 
     config = CollectConfig(
-        robot=robot, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port
+        robot=robot, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port,
+        video=video_settings(video, video_size, video_fps, video_every),
     )
     with step_progress(f"collect {policy}", steps) as progress:
         summary = run_collect(config, command_line=command_line(), on_progress=progress)

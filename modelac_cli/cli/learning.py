@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt
+from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -160,15 +160,22 @@ def evaluate(
     warmup_steps: Annotated[int, typer.Option("--warmup-steps", help="Random poses before each trial, so trials start from different postures.")] = 5,
     held_pose: Annotated[str, typer.Option("--held-pose", help="exclude: never command the pose the robot already holds; allow: the policy as stored.")] = "exclude",
     port: PortOpt = None,
+    video: VideoOpt = None,
+    video_size: VideoSizeOpt = "240x180",
+    video_fps: VideoFpsOpt = 10.0,
+    video_every: VideoEveryOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Forward speed of a stored policy: per trial and mean/min/max (mm/s of robot time).
+
+    With --video, the first trial's measured steps (after the warm-up) are recorded.
 
     Example: modelac evaluate runs/train-s0/snapshot.h5 --robot crawler --steps 500 --json
     """
     from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate as run
 
-    config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, held_pose=held_pose, port=port)
+    config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, held_pose=held_pose, port=port,
+                            video=video_settings(video, video_size, video_fps, video_every))
     with step_progress("evaluate", steps * trials) as progress:
         summary = run(config, command_line=command_line(), on_progress=progress)
     if json_out:

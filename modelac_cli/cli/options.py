@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
@@ -14,3 +15,25 @@ PortOpt = Annotated[
     typer.Option("--port", help="Serial link of a real robot: a device path (/dev/ttyUSB0) or a pyserial URL (socket://host:port)."),
 ]
 GuiOpt = Annotated[bool, typer.Option("--gui", help="Show the pybullet GUI (needs a screen).")]
+VideoOpt = Annotated[
+    Optional[Path],
+    typer.Option("--video", help="Record a video of the run to FILE.gif or FILE.mp4 (simulated robots; headless).", rich_help_panel="Video"),
+]
+VideoSizeOpt = Annotated[str, typer.Option("--video-size", help="Video frame size, WIDTHxHEIGHT in pixels.", rich_help_panel="Video")]
+VideoFpsOpt = Annotated[
+    float, typer.Option("--video-fps", help="Video frames per second of robot time; the file plays at this rate (real time).", rich_help_panel="Video")
+]
+VideoEveryOpt = Annotated[
+    Optional[int],
+    typer.Option("--video-every", help="Physics substeps between frames [default: from --video-fps].", rich_help_panel="Video"),
+]
+
+
+def video_settings(video: Optional[Path], size: str, fps: float, every: Optional[int]):
+    """The pipeline's VideoSettings of the --video options, or None without --video."""
+    if video is None:
+        return None
+    from modelac_cli.pipeline.video import VideoSettings, parse_size
+
+    width, height = parse_size(size)
+    return VideoSettings(path=str(video), width=width, height=height, fps=fps, every=every)

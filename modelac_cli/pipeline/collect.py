@@ -13,6 +13,7 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.policies import make_policy
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
+from modelac_cli.pipeline.video import VideoSettings, check_settings, recorded_rollout
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_output_path
 
@@ -41,6 +42,8 @@ class CollectConfig:
     """Serial link of a real robot (device path or pyserial URL); None for simulated robots."""
     flush_interval_s: float = 0.5
     """Wall-time seconds between flushes of the log; a killed run loses at most this much."""
+    video: VideoSettings | None = None
+    """Record the whole run to a GIF or MP4 (simulated robots)."""
 
 
 def check_config(config: CollectConfig) -> None:
@@ -50,6 +53,8 @@ def check_config(config: CollectConfig) -> None:
         raise InputError(f"--episode-steps must be zero or positive, got {config.episode_steps}")
     if config.flush_interval_s <= 0:
         raise InputError("flush interval must be positive")
+    if config.video is not None:
+        check_settings(config.video)
 
 
 def collect(config: CollectConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
@@ -80,16 +85,12 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
             append=config.append,
             flush_interval_s=config.flush_interval_s,
         ) as writer:
-            stats = rollout(
-                robot,
-                policy,
-                config.steps,
-                writer=writer,
-                first_episode=writer.first_episode,
-                episode_steps=config.episode_steps,
-                seed=config.seed,
-                on_progress=on_progress,
-            )
+            steps = dict(writer=writer, first_episode=writer.first_episode, episode_steps=config.episode_steps,
+                         seed=config.seed, on_progress=on_progress)
+            if config.video is None:
+                stats, video = rollout(robot, policy, config.steps, **steps), {}
+            else:
+                stats, video = recorded_rollout(config.video, robot, policy, config.steps, **steps)
         total = writer.n_written
     finally:
         robot.close()
@@ -101,5 +102,6 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
         "seed": config.seed,
         **stats.summary(),
         "n_steps_in_log": total,
+        **video,
         "wall_time_s": round(wall, 3),
     }

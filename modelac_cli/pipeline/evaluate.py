@@ -15,6 +15,7 @@ from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, PolicyController
 from modelac_cli.pipeline.policies import RandomPolicy
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
+from modelac_cli.pipeline.video import VideoSettings, check_settings, recorded_rollout
 from modelac_cli.store.snapshot import Snapshot
 
 
@@ -40,6 +41,8 @@ class EvaluateConfig:
     """Random poses before each trial's measured steps, so trials start from different postures."""
     port: str | None = None
     """Serial link of a real robot."""
+    video: VideoSettings | None = None
+    """Record the first trial's measured steps (after the warm-up) to a GIF or MP4."""
 
 
 def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray, float, bool]:
@@ -74,10 +77,13 @@ def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_prog
                 if on_progress is not None:
                     on_progress({**info, "done": k * config.steps + info["done"], "total": config.trials * config.steps, "extra": f"trial {k + 1}/{config.trials}"})
 
-            stats = rollout(robot, controller, config.steps, obs=obs, on_progress=progress)
+            if k == 0 and config.video is not None:
+                stats, video = recorded_rollout(config.video, robot, controller, config.steps, obs=obs, on_progress=progress)
+            else:
+                stats, video = rollout(robot, controller, config.steps, obs=obs, on_progress=progress), {}
         finally:
             robot.close()
-        results.append({"trial": k, "seed": seed, **stats.summary()})
+        results.append({"trial": k, "seed": seed, **stats.summary(), **video})
     return results
 
 
@@ -100,6 +106,8 @@ def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: Pro
         raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
     if config.warmup_steps < 0:
         raise InputError("--warmup-steps must be zero or positive")
+    if config.video is not None:
+        check_settings(config.video)
     started = time.perf_counter()
     if config.snapshot == "random":
         from modelac_cli.backends.spec import load_robot
@@ -113,4 +121,5 @@ def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: Pro
         _, _, use_greedy = policy_of(snap, config.greedy)
         results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy, spec, config.held_pose)[0], config, on_progress)
         info = {"policy": str(Path(config.snapshot)), "n_states": snap.n_states, "greedy": use_greedy, "stage": snap.attrs.get("stage")}
-    return {**info, "robot": spec.name, **summarise(results), "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}
+    video = {k: v for k, v in results[0].items() if k.startswith("video")}
+    return {**info, "robot": spec.name, **summarise(results), **video, "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}
