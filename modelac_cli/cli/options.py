@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 import typer
 
@@ -37,3 +37,10 @@ def video_settings(video: Optional[Path], size: str, fps: float, every: Optional
 
     width, height = parse_size(size)
     return VideoSettings(path=str(video), width=width, height=height, fps=fps, every=every)
+
+
+
+def one_of(choices) -> object:
+    """The type of an option taking one of fixed `choices`: typer lists them in --help, the shell
+    completes them, and anything else is refused with one line naming them."""
+    return Literal[tuple(choices)]
