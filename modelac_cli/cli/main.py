@@ -27,6 +27,7 @@ from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
+from modelac_cli.cli import plot as _plot  # noqa: F401
 from modelac_cli.cli import show as _show  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app

@@ -1,0 +1,87 @@
+"""`modelac plot`: an experiment folder (written by hand, so every mean and spread is known) and
+several real train folders, grouped by method and states, with the best-gait line."""
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline.plot_runs import PlotConfig, plot
+from modelac_cli.pipeline.run_curves import load
+from tests.conftest import assert_one_line_error, run_modelac
+
+
+def write_experiment(folder, speeds):
+    """speeds: {(method, states, seed): [speed at 1/3, 2/3, 3/3 of a 1-minute budget]}."""
+    (folder / "trials").mkdir(parents=True)
+    (folder / "experiment.json").write_text(json.dumps({"grid": {"robot": "crawler"}}))
+    for (method, states, seed), values in speeds.items():
+        trial = folder / "trials" / f"train-n{states}-{method}-s{seed}"
+        trial.mkdir()
+        curve = [{"fraction": (k + 1) / 3, "step": 100 * (k + 1), "robot_time_s": 20.0 * (k + 1) + seed, "speed_mm_s": v}
+                 for k, v in enumerate(values)]
+        window = [{"step": 50 * k, "robot_time_s": 10.0 * k, "speed_window_mm_s": float(k)} for k in range(1, 7)]
+        payload = {"kind": "train", "method": method, "states": states, "seed": seed, "id": trial.name}
+        (trial / "result.json").write_text(json.dumps({"payload": payload, "result": {"curve": curve, "train_curve": window}}))
+    other = folder / "trials" / "random-s0"
+    other.mkdir()
+    (other / "result.json").write_text(json.dumps({"payload": {"kind": "random", "seed": 0}, "result": {}}))
+
+
+SPEEDS = {("modelac", 13, 0): [1.0, 4.0, 10.0], ("modelac", 13, 1): [3.0, 6.0, 20.0], ("ac", 13, 0): [0.0, 1.0, 2.0],
+          ("modelac", 24, 0): [5.0, 5.0, 5.0]}
+
+
+def test_experiment_folder_mean_and_spread_by_method_and_states(tmp_path):
+    write_experiment(tmp_path / "exp", SPEEDS)
+    out = tmp_path / "curves.png"
+    summary = plot(PlotConfig(sources=(str(tmp_path / "exp"),), out=str(out)))
+    assert summary["curve"] == "eval" and summary["runs"] == 4
+    g = summary["groups"]
+    assert set(g) == {"modelac, 13 states", "ac, 13 states", "modelac, 24 states"}
+    assert g["modelac, 13 states"]["seeds"] == [0, 1]
+    assert g["modelac, 13 states"]["final_mean_mm_s"] == 15.0
+    assert (g["modelac, 13 states"]["final_min_mm_s"], g["modelac, 13 states"]["final_max_mm_s"]) == (10.0, 20.0)
+    assert g["modelac, 13 states"]["minutes"] == pytest.approx(60.5 / 60, abs=1e-3)  # mean of 60 s and 61 s
+    assert summary["best_gait_mm_s"] == pytest.approx(371.48)
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size[0] >= 600
+    window = plot(PlotConfig(sources=(str(tmp_path / "exp"),), out=str(tmp_path / "w.svg"), curve="window", best_gait=False))
+    assert window["groups"]["ac, 13 states"]["final_mean_mm_s"] == 6.0 and window["best_gait_mm_s"] is None
+
+
+@pytest.fixture(scope="module")
+def train_folders(tmp_path_factory):
+    root = tmp_path_factory.mktemp("plot-train")
+    folders = []
+    for method, seed in (("modelac", 0), ("modelac", 1), ("ac", 0)):
+        out = root / f"{method}-s{seed}"
+        result = run_modelac("train", "--method", method, "--steps", 300, "--seed", seed, "--out", out)
+        assert result.returncode == 0, result.stderr
+        folders.append(out)
+    return folders
+
+
+def test_several_train_folders(train_folders, tmp_path):
+    out = tmp_path / "runs.png"
+    result = run_modelac("plot", *train_folders, "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["curve"] == "window" and summary["runs"] == 3 and out.stat().st_size > 5000
+    modelac = [g for label, g in summary["groups"].items() if label.startswith("modelac")]
+    assert len(modelac) == 1 and modelac[0]["seeds"] == [0, 1]  # states grown online: one group per method
+    curves, _ = load([str(f) for f in train_folders[:2]], None)
+    end = min(c.minutes[-1] for c in curves)  # the group's curve stops where its shortest run does
+    speeds = [np.interp(end, c.minutes, c.speed) for c in curves]
+    assert modelac[0]["final_mean_mm_s"] == pytest.approx(np.mean(speeds), abs=1e-3)
+    assert modelac[0]["final_min_mm_s"] == pytest.approx(min(speeds), abs=1e-3)
+
+
+def test_plot_refusals(train_folders, tmp_path):
+    assert_one_line_error(run_modelac("plot", train_folders[0], "--out", tmp_path / "x.png", "--curve", "eval"), "experiment folders only")
+    assert_one_line_error(run_modelac("plot", tmp_path, "--out", tmp_path / "x.png"), "neither a train run folder")
+    assert_one_line_error(run_modelac("plot", train_folders[0], "--out", tmp_path / "x.gif"), ".png")
+    with pytest.raises(InputError, match="at least one"):
+        plot(PlotConfig(sources=(), out=str(tmp_path / "x.png")))
