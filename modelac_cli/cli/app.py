@@ -5,7 +5,17 @@ from __future__ import annotations
 import shlex
 import sys
 
+from typing import Annotated
+
 import typer
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from modelac_cli import __version__
+
+        typer.echo(__version__)
+        raise typer.Exit(0)
 
 
 app = typer.Typer(
@@ -16,10 +26,25 @@ app = typer.Typer(
         "every stage reads and writes HDF5 files, `inspect` shows what any of them holds."
     ),
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", is_eager=True, help="Print the modelac version and exit.", callback=_print_version)
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars (also accepted after the command name).")] = False,
+) -> None:
+    """Teach many-jointed legged robots to walk with a model-based actor-critic (Kimura & Kobayashi)."""
+    if quiet:
+        from modelac_cli.cli import render
+
+        render.set_quiet(True)
 
 
 def command_line() -> str:

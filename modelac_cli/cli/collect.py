@@ -37,7 +37,7 @@ def collect(
 
     Example: modelac collect --robot crawler --policy random --steps 3000 --seed 0 --out data/random-s0.h5
     """
-    from modelac_cli.cli.render import err_console, key_value_table, print_json, step_progress
+    from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
     from modelac_cli.pipeline.collect import CollectConfig, collect as run_collect
 
     config = CollectConfig(
@@ -49,4 +49,4 @@ def collect(
     if json_out:
         print_json(summary)
     else:
-        err_console.print(key_value_table(f"collected {summary['n_steps']} steps -> {summary['out']}", summary))
+        out_console.print(key_value_table(f"collected {summary['n_steps']} steps -> {summary['out']}", summary))

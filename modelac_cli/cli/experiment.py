@@ -9,8 +9,8 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import JsonOpt
-from modelac_cli.cli.render import err_console, key_value_table, print_json
+from modelac_cli.cli.options import JsonOpt, Preset
+from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, progress_enabled
 
 
 def trial_progress():
@@ -23,6 +23,7 @@ def trial_progress():
         TextColumn("running {task.fields[running]}  failed {task.fields[failed]}  skipped {task.fields[skipped]}  {task.fields[last]}"),
         TimeElapsedColumn(),
         console=err_console,
+        disable=not progress_enabled(),
     )
     task = None
 
@@ -42,8 +43,8 @@ def trial_progress():
 
 @app.command()
 def experiment(
-    preset: Annotated[Optional[str], typer.Argument(help="paper (figures 4-7 at the paper's settings), defaults (figures 4-6 at train's own defaults), fig4 (13 states), fig5 (24), fig6 (46) or fig7 (Adj and AdjSp1..5, plan only); omit with --grid.")] = None,
-    out: Annotated[Path, typer.Option("--out", help="Output folder: trials/<id>/result.json, report.md, figures; run the command again to resume.")] = Path("runs/experiment"),
+    preset: Annotated[Optional[Preset], typer.Argument(help="paper (figures 4-7 at the paper's settings), defaults (figures 4-6 at train's own defaults), fig4 (13 states), fig5 (24), fig6 (46) or fig7 (Adj and AdjSp1..5, plan only); omit with --grid.")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output folder: trials/TRIAL-ID/result.json, report.md, figures; run the command again to resume.")] = Path("runs/experiment"),
     grid: Annotated[Optional[Path], typer.Option("--grid", help="TOML grid instead of a preset: methods, states, stages, trials, minutes, random_steps, eval_steps, eval_trials, curve_points, a \\[train] table of train settings.")] = None,
     trials: Annotated[Optional[int], typer.Option("--trials", help="Trials (seeds 0..N-1) per cell [default: the grid's, 5].")] = None,
     minutes: Annotated[Optional[float], typer.Option("--minutes", help="Robot-time budget per training trial in minutes [default: the grid's, 15].")] = None,
@@ -58,9 +59,10 @@ def experiment(
     command runs again; a failed trial is reported (exit 1) and the others finish.
 
     Examples:
-      modelac experiment paper --trials 5 --jobs 2 --out runs/paper
-      modelac experiment fig4 --minutes 5 --out runs/fig4 --scheduler tcp://10.0.0.5:8786
-      modelac experiment --grid my-grid.toml --out runs/custom
+
+        modelac experiment paper --trials 5 --jobs 2 --out runs/paper
+        modelac experiment fig4 --minutes 5 --out runs/fig4 --scheduler tcp://10.0.0.5:8786
+        modelac experiment --grid my-grid.toml --out runs/custom
     """
     from modelac_cli.errors import InputError
     from modelac_cli.pipeline.experiment import ExperimentConfig, run_experiment
@@ -78,12 +80,12 @@ def experiment(
         print_json(summary)
     else:
         shown = {k: summary[k] for k in ("out", "grid", "trials_total", "trials_run", "trials_skipped", "trials_failed", "wall_time_s", "report")}
-        err_console.print(key_value_table(f"experiment {summary['grid']}", shown))
+        out_console.print(key_value_table(f"experiment {summary['grid']}", shown))
         for c in summary["training"]:
             f = c["final"]
-            err_console.print(f"  {c['states']:>3} states  {c['method']:<8} {f['mean']:+7.1f} mm/s  [{f['min']:+.1f}, {f['max']:+.1f}]")
+            out_console.print(f"  {c['states']:>3} states  {c['method']:<8} {f['mean']:+7.1f} mm/s  [{f['min']:+.1f}, {f['max']:+.1f}]")
         for s in summary["stages"]:
             f = s["speed"]
-            err_console.print(f"  plan {s['stage']:<8} {f['mean']:+7.1f} mm/s  [{f['min']:+.1f}, {f['max']:+.1f}]")
+            out_console.print(f"  plan {s['stage']:<8} {f['mean']:+7.1f} mm/s  [{f['min']:+.1f}, {f['max']:+.1f}]")
     if summary["trials_failed"]:
         raise typer.Exit(1)

@@ -8,11 +8,11 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import GuiOpt, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
-    str,
+    Untried,
     typer.Option(
         "--untried",
         help="Rule for state-action pairs never tried: optimistic (a self-loop earning the best mean reward seen: draws exploration), self-loop (reward 0: pessimistic) or prior (a pseudo-count on staying put).",
@@ -25,7 +25,7 @@ def _show(summary: dict, json_out: bool, title: str) -> None:
         print_json(summary)
     else:
         shown = {k: v for k, v in summary.items() if not isinstance(v, (list, dict)) or len(str(v)) < 200}
-        err_console.print(key_value_table(title, shown))
+        out_console.print(key_value_table(title, shown))
 
 
 @app.command("fit-model")
@@ -60,7 +60,7 @@ def plan(
     gamma: Annotated[float, typer.Option("--gamma", help="Discount per decision step.")] = 0.9,
     temperature: Annotated[float, typer.Option("--temperature", help="Softmax temperature of the written actor.")] = 1.0,
     greedy_prob: Annotated[float, typer.Option("--greedy-prob", help="Probability the written actor gives each state's planned action.")] = 0.7,
-    untried: Annotated[Optional[str], typer.Option("--untried", help="Override the model's rule for untried pairs.")] = None,
+    untried: Annotated[Optional[Untried], typer.Option("--untried", help="Override the model's rule for untried pairs.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that
@@ -77,9 +77,13 @@ def plan(
 @app.command()
 def train(
     out: Annotated[Path, typer.Option("--out", help="Run folder: log.h5, snapshot.h5, checkpoints/, curve.csv/png, config.json.")],
-    robot: RobotOpt = "crawler",
-    method: Annotated[Optional[str], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration).")] = None,
-    preset: Annotated[str, typer.Option("--preset", help="Settings the options below start from: default (the project's measured best, docs/learning.md) or paper (gamma 0.9, alpha 0.02, lambda 1, temperature 1, none of the actor options).")] = "default",
+    robot: Annotated[Optional[RobotName], typer.Option("--robot", help="Robot name, a folder under robots/ [default: crawler].")] = None,
+    config_file: Annotated[
+        Optional[Path],
+        typer.Option("--config", help="Start from the settings of a run's config.json or a TOML file of train settings; options given here override them."),
+    ] = None,
+    method: Annotated[Optional[Method], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration).")] = None,
+    preset: Annotated[Optional[TrainPreset], typer.Option("--preset", help="Settings the options below start from: default (the project's measured best, docs/learning.md) or paper (gamma 0.9, alpha 0.02, lambda 1, temperature 1, none of the actor options) [default: default].")] = None,
     steps: Annotated[Optional[int], typer.Option("--steps", help="Decision steps to run [default: 3000].")] = None,
     minutes: Annotated[Optional[float], typer.Option("--minutes", help="Robot-time budget in minutes (stops at whichever of --steps and --minutes comes first).")] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Seed of the action draws and the robot [default: 0].")] = None,
@@ -88,8 +92,8 @@ def train(
     freeze_states: Annotated[bool, typer.Option("--freeze-states", help="Keep the representation of --model fixed (the paper's comparisons).")] = False,
     fresh_model: Annotated[bool, typer.Option("--fresh-model", help="Take only the representation of --model; counts start at zero.")] = False,
     threshold: Annotated[Optional[float], typer.Option("--threshold", help="New-state distance when no --model is given [default: 2.0].")] = None,
-    untried: Annotated[Optional[str], typer.Option("--untried", help="Rule for untried pairs: optimistic, self-loop or prior [default: optimistic].")] = None,
-    held_pose: Annotated[Optional[str], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
+    untried: Annotated[Optional[Untried], typer.Option("--untried", help="Rule for untried pairs: optimistic, self-loop or prior [default: optimistic].")] = None,
+    held_pose: Annotated[Optional[HeldPose], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.02].")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step [default: 0.9].")] = None,
     gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step; 0 = per step.")] = None,
@@ -103,7 +107,7 @@ def train(
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
-    resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run in --out from its last checkpoint and log.")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint and log, with its stored settings; with --steps N, extend it to N steps.")] = False,
     replay: Annotated[Optional[Path], typer.Option("--replay", help="Offline: feed this log's steps through the learner instead of a robot.")] = None,
     gui: GuiOpt = False,
     port: PortOpt = None,
@@ -116,9 +120,10 @@ def train(
     V by dynamic programming in the model, and move the actor along its eligibility trace.
 
     Examples:
-      modelac train --robot crawler --method modelac --model runs/m13/model.h5 --steps 3000 --seed 0 --out runs/train-s0
-      modelac train --resume --out runs/train-s0
-      modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
+
+        modelac train --robot crawler --method modelac --model runs/m13/model.h5 --steps 3000 --seed 0 --out runs/train-s0
+        modelac train --resume --out runs/train-s0
+        modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
     """
     from modelac_cli.pipeline.train import replay as run_replay, replay_config, train as run_train, train_config
 
@@ -131,34 +136,39 @@ def train(
         "policies": policies, "segment_steps": segment_steps,
     }
     given = {k: v for k, v in given.items() if v is not None}
-    flags = {"freeze_states": freeze_states, "fresh_model": fresh_model}
+    flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}
     given.update({k: v for k, v in flags.items() if v})
-    if replay is not None:
-        if resume:
-            from modelac_cli.errors import InputError
+    if resume or replay is not None:
+        from modelac_cli.cli.train_options import check_resume_replay
 
-            raise InputError("--replay and --resume do not go together")
+        check_resume_replay(resume, replay is not None, config_file is not None, {**given, **({"preset": preset} if preset else {})})
+    if replay is not None:
         config = replay_config(str(replay), {**given, "out": str(out)})
         with step_progress(f"replay {config.train.method}", 1) as progress:
             summary = run_replay(config, command_line=command_line(), on_progress=progress)
         _show(summary, json_out, f"replayed {replay} -> {out}")
         return
-    config = train_config(preset, robot=robot, out=str(out), gui=gui, port=port, **given)
+    if config_file is not None:
+        from modelac_cli.pipeline.run_config import load_train_config
+
+        config = load_train_config(config_file, preset=preset, out=str(out), gui=gui, port=port, **given)
+    else:
+        config = train_config(preset or "default", out=str(out), gui=gui, port=port, **given)
     with step_progress(f"train {config.method}", config.steps) as progress:
-        summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume)
+        summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume, extend_to=given.get("steps") if resume else None)
     _show(summary, json_out, f"trained {summary['method']} -> {out}")
 
 
 @app.command()
 def evaluate(
     snapshot: Annotated[str, typer.Argument(help="Snapshot with a policy (from plan or train), or the word random.")],
-    robot: Annotated[Optional[str], typer.Option("--robot", help="Robot to run on [default: the snapshot's].")] = None,
+    robot: Annotated[Optional[RobotName], typer.Option("--robot", help="Robot to run on [default: the snapshot's].")] = None,
     steps: Annotated[int, typer.Option("--steps", help="Decision steps per trial.")] = 500,
     trials: Annotated[int, typer.Option("--trials", help="Trials, each on a fresh robot with seed + k.")] = 5,
     seed: SeedOpt = 0,
     greedy: Annotated[Optional[bool], typer.Option("--greedy/--stochastic", help="Most probable action, or sample the softmax [default: greedy for plan and rnd-dp snapshots, stochastic for actor-critic ones].")] = None,
     warmup_steps: Annotated[int, typer.Option("--warmup-steps", help="Random poses before each trial, so trials start from different postures.")] = 5,
-    held_pose: Annotated[str, typer.Option("--held-pose", help="exclude: never command the pose the robot already holds; allow: the policy as stored.")] = "exclude",
+    held_pose: Annotated[HeldPose, typer.Option("--held-pose", help="exclude: never command the pose the robot already holds; allow: the policy as stored.")] = "exclude",
     port: PortOpt = None,
     video: VideoOpt = None,
     video_size: VideoSizeOpt = "240x180",

@@ -50,7 +50,7 @@ def _on_sigterm(signum, frame):
 
 
 def _fail(message: str, code: int) -> None:
-    first = " ".join(str(message).split()) or "error"
+    first = " ".join(str(message).replace("Value error, ", "").split()) or "error"
     sys.stderr.write(f"modelac: error: {first}\n")
     sys.stderr.flush()
     sys.exit(code)
@@ -60,6 +60,11 @@ def main(argv: Optional[list[str]] = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get("MODELAC_DEBUG") == "1"
     args = [a for a in args if a != "--debug"]
+    if "--quiet" in args[1:]:  # after the command name too, like --debug (the root option takes it first)
+        from modelac_cli.cli import render
+
+        render.set_quiet(True)
+        args = args[:1] + [a for a in args[1:] if a != "--quiet"]
     sys.argv = [sys.argv[0], *args]
     level = os.environ.get("MODELAC_LOG_LEVEL")
     if level:

@@ -7,9 +7,43 @@ from typing import Annotated, Literal, Optional
 
 import typer
 
+# Fixed choices, spelled here so that `--help` needs no pipeline import; tests/cli/test_conventions.py
+# checks them against the pipeline's own tuples.
+METHODS = ("modelac", "ac", "rnd-dp")
+UNTRIED_RULES = ("optimistic", "self-loop", "prior")
+HELD_POSE_RULES = ("exclude", "allow")
+SPLIT_SCORES = ("heldout", "bic")
+PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
+TRAIN_PRESETS = ("default", "paper")
+
+
+def one_of(choices) -> object:
+    """The type of an option taking one of fixed `choices`: typer lists them in --help, the shell
+    completes them, and anything else is refused with one line naming them."""
+    return Literal[tuple(choices)]
+
+
+def _robot_names() -> tuple[str, ...]:
+    from modelac_cli.backends.spec import available_robots
+    from modelac_cli.errors import InputError
+
+    try:
+        return tuple(available_robots()) or ("crawler",)
+    except InputError:
+        return ("crawler",)
+
+
+Method = one_of(METHODS)
+Untried = one_of(UNTRIED_RULES)
+HeldPose = one_of(HELD_POSE_RULES)
+SplitScore = one_of(SPLIT_SCORES)
+Preset = one_of(PRESETS)
+TrainPreset = one_of(TRAIN_PRESETS)
+RobotName = one_of(_robot_names())
+
 SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of every random draw; same seed and inputs give the same numbers.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout (progress stays on stderr).")]
-RobotOpt = Annotated[str, typer.Option("--robot", help="Robot name, a folder under robots/ (crawler: the pybullet simulation; real4leg: the serial robot).")]
+RobotOpt = Annotated[RobotName, typer.Option("--robot", help="Robot name, a folder under robots/ (crawler: the pybullet simulation; real4leg: the serial robot).")]
 PortOpt = Annotated[
     Optional[str],
     typer.Option("--port", help="Serial link of a real robot: a device path (/dev/ttyUSB0) or a pyserial URL (socket://host:port)."),
@@ -39,8 +73,3 @@ def video_settings(video: Optional[Path], size: str, fps: float, every: Optional
     return VideoSettings(path=str(video), width=width, height=height, fps=fps, every=every)
 
 
-
-def one_of(choices) -> object:
-    """The type of an option taking one of fixed `choices`: typer lists them in --help, the shell
-    completes them, and anything else is refused with one line naming them."""
-    return Literal[tuple(choices)]

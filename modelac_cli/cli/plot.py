@@ -31,9 +31,8 @@ def plot(
 
     Examples:
 
-      modelac plot runs/paper --out docs/learning.png
-
-      modelac plot runs/train-s0 runs/train-s1 runs/train-s2 --out curves.png
+        modelac plot runs/paper --out docs/learning.png
+        modelac plot runs/train-s0 runs/train-s1 runs/train-s2 --out curves.png
     """
     from modelac_cli.cli.render import key_value_table, out_console, print_json
     from modelac_cli.pipeline.plot_runs import PlotConfig, plot as run

@@ -12,10 +12,21 @@ from rich.table import Table
 
 err_console = Console(stderr=True)
 out_console = Console()
+_quiet = False
+
+
+def set_quiet(quiet: bool) -> None:
+    """--quiet: no progress bars (summaries and errors still print)."""
+    global _quiet
+    _quiet = quiet
+
+
+def progress_enabled() -> bool:
+    return not _quiet
 
 
 @contextmanager
-def step_progress(description: str, total: int, *, enabled: bool = True):
+def step_progress(description: str, total: int, *, enabled: bool | None = None):
     """A progress bar over decision steps showing robot time and forward speed. Yields the
     callback the pipeline reports through. The bar appears at the first report, so a run that
     fails its input checks prints nothing but its error."""
@@ -29,7 +40,7 @@ def step_progress(description: str, total: int, *, enabled: bool = True):
         TimeElapsedColumn(),
         TimeRemainingColumn(),
         console=err_console,
-        disable=not enabled,
+        disable=not (progress_enabled() if enabled is None else enabled),
     )
     task = None
 

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import JsonOpt, SeedOpt
+from modelac_cli.cli.options import JsonOpt, SeedOpt, SplitScore
 
 
 @app.command()
@@ -18,7 +18,7 @@ def split(
     out: Annotated[Path, typer.Option("--out", help="Snapshot to write: refined representation, rebuilt model, split history.")],
     splits: Annotated[int, typer.Option("--splits", help="Most rounds of splitting, one state per round; stops early when no split gains.")] = 1,
     min_visits: Annotated[int, typer.Option("--min-visits", help="Transitions that must leave each side of a split.")] = 30,
-    score: Annotated[str, typer.Option("--score", help="heldout (cross-validated likelihood of next states in the unsplit partition) or bic (in-sample likelihood minus 0.5 k log N).")] = "heldout",
+    score: Annotated[SplitScore, typer.Option("--score", help="heldout (cross-validated likelihood of next states in the unsplit partition) or bic (in-sample likelihood minus 0.5 k log N).")] = "heldout",
     restarts: Annotated[int, typer.Option("--restarts", help="2-means starts per state: the farthest-point pair, then random pairs.")] = 3,
     folds: Annotated[int, typer.Option("--folds", help="Folds of the heldout score.")] = 5,
     smoothing: Annotated[float, typer.Option("--smoothing", help="Additive smoothing (pseudo-count per next state) of the held-out likelihood.")] = 0.2,
@@ -35,7 +35,7 @@ def split(
 
     Example: modelac split runs/m13/model.h5 data/random-s0.h5 --splits 3 --out runs/m13/model-sp3.h5
     """
-    from modelac_cli.cli.render import err_console, key_value_table, print_json
+    from modelac_cli.cli.render import key_value_table, out_console, print_json
     from modelac_cli.pipeline.split import SplitConfig, split as run
 
     config = SplitConfig(
@@ -47,9 +47,9 @@ def split(
         print_json(summary)
         return
     shown = {k: v for k, v in summary.items() if k not in ("rounds", "visits")}
-    err_console.print(key_value_table(f"split -> {out}", shown))
+    out_console.print(key_value_table(f"split -> {out}", shown))
     for r in summary["rounds"][1:]:
-        err_console.print(
+        out_console.print(
             f"round {r['round']}: split state {r['state']} -> new state {r['new_state']} "
             f"(visits {r['visits'][0]}/{r['visits'][1]}), {r['score']} gain {r['score_gain']:+.2f} nats, "
             f"log-likelihood {r['log_likelihood_per_transition']:.4f}/transition, "

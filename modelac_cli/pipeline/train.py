@@ -376,8 +376,10 @@ def _finish(run: Run, stats_summary: dict, started: float) -> dict:
     }
 
 
-def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False) -> dict:
-    """Train on a robot; with resume, continue the run in `config.out` (its stored config wins)."""
+def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False,
+          extend_to: int | None = None) -> dict:
+    """Train on a robot; with resume, continue the run in `config.out` (its stored config wins,
+    but for `extend_to`: a new step budget, see run_config.extended_config)."""
     started = time.perf_counter()
     folder = Path(config.out)
     if resume:
@@ -413,6 +415,11 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         if done:
             run.episode = int(replay_log.steps["episode"][-1])  # the checkpoint may sit on the last logged step
             run.controller.episode = run.episode
+        if extend_to is not None and extend_to != config.steps:
+            from modelac_cli.pipeline.run_config import extended_config, record_extension
+
+            config = run.config = extended_config(folder, config, extend_to, done, run.curve.robot_time)
+            record_extension(folder, config, command_line)
     if done >= config.steps:
         return _finish(run, {"n_steps": 0, "note": "nothing left to run"}, started)
     folder.mkdir(exist_ok=True)

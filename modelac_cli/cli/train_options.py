@@ -1,0 +1,25 @@
+"""Which `train` options go together: --resume and --replay take a run's stored settings, so an
+option that would change them is refused with one line instead of being ignored."""
+
+from __future__ import annotations
+
+from modelac_cli.errors import InputError
+
+RESUME_TAKES = ("steps",)
+"""The one setting --resume accepts: a new step budget (extending a finished run)."""
+
+
+def _flag(name: str) -> str:
+    return "--lambda" if name == "lam" else "--" + name.replace("_", "-")
+
+
+def check_resume_replay(resume: bool, replay: bool, config_file: bool, given: dict) -> None:
+    """Refuse --resume with --replay or --config, and --resume with settings other than --steps."""
+    if resume and replay:
+        raise InputError("--replay and --resume do not go together")
+    if config_file:
+        raise InputError(f"--config starts a new run; it does not go with {'--resume' if resume else '--replay'}")
+    if resume:
+        extra = [_flag(k) for k in given if k not in RESUME_TAKES]
+        if extra:
+            raise InputError(f"--resume continues with the run's stored settings; it takes --steps N (to extend the run) but not {', '.join(extra)}")

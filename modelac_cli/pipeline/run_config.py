@@ -1,0 +1,110 @@
+"""Train settings from files, and extending a finished run: `train --config FILE` and
+`train --resume --steps N`.
+
+`--config` reads a run's config.json (`{"config": {...}, "command_line": ...}`) or a TOML file
+(TrainConfig's fields as top-level keys, or in a [train] table). It is generic over
+`TrainConfig`'s fields: every field a later version adds is read without a change here; a key
+that is no field, or a value of the wrong type, is refused with one line.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+import types
+import typing
+from dataclasses import asdict, fields, replace
+from pathlib import Path
+
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline.train import PRESETS, TrainConfig, config_from_dict, train_config
+
+RUN_SPECIFIC = ("out", "gui", "port")
+"""Fields a rerun never takes from the file: where it writes and how it reaches the robot."""
+
+
+def _accepts(value, hint) -> bool:
+    """Whether a JSON/TOML value fits a field's type (int for float; bool only for bool)."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return any(_accepts(value, h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    origin = typing.get_origin(hint) or hint
+    return isinstance(value, origin)
+
+
+def _read(path: Path) -> tuple[dict, bool]:
+    """The file's settings, and whether it is a run's stored config (not a user's file)."""
+    if not path.is_file():
+        raise InputError(f"{path}: no such config file")
+    try:
+        if path.suffix.lower() == ".toml":
+            data = tomllib.loads(path.read_text())
+            return data.get("train", data), False
+        data = json.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a JSON or TOML config ({exc})") from None
+    if isinstance(data, dict) and isinstance(data.get("config"), dict):
+        return data["config"], True
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: a config must be a table of train settings")
+    return data, False
+
+
+def load_train_config(path: str | Path, *, preset: str | None = None, **given) -> TrainConfig:
+    """TrainConfig from a file, then `preset` (when given: its settings replace the file's), then
+    `given` (the command line's options and out, gui, port). A run's config.json comes back as that
+    run had it (one stored before presets as the paper's settings, like --resume reads it); a
+    TOML file's settings apply over its `preset` key, or over the default preset."""
+    path = Path(path)
+    data, stored_run = _read(path)
+    data = {k: v for k, v in data.items() if k not in RUN_SPECIFIC}
+    hints = typing.get_type_hints(TrainConfig)
+    known = {f.name for f in fields(TrainConfig)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{path}: no train setting named {', '.join(unknown)}")
+    for key, value in data.items():
+        if not _accepts(value, hints[key]):
+            raise InputError(f"{path}: {key} must be of type {hints[key]}, got {value!r}")
+    if stored_run:
+        base = config_from_dict(data)
+    else:
+        file_preset = data.pop("preset", "default")
+        if file_preset not in PRESETS:
+            raise InputError(f"{path}: preset must be one of {', '.join(PRESETS)}, got {file_preset!r}")
+        base = train_config(file_preset, **data)
+    if preset is not None:  # every field a preset sets, from the one named
+        fresh = train_config(preset)
+        base = replace(base, preset=preset, **{k: getattr(fresh, k) for k in set().union(*PRESETS.values())})
+    return replace(base, **given)
+
+
+def extended_config(folder: Path, stored: TrainConfig, steps: int | None, done: int, robot_time_s: float) -> TrainConfig:
+    """The config a resumed run continues with: the stored one, its step budget raised to `steps`
+    when given. Refuses a budget below the steps already run, and extending a run whose robot-time
+    budget (--minutes) is used up, where more steps would run nothing."""
+    if steps is None or steps == stored.steps:
+        return stored
+    if steps < done:
+        raise InputError(f"{folder}: the run already has {done} steps; --steps {steps} cannot shrink it (give at least {done})")
+    if stored.minutes is not None and robot_time_s >= stored.minutes * 60.0:
+        raise InputError(f"{folder}: the run stopped at its --minutes {stored.minutes:g} budget of robot time; more --steps would run none")
+    return replace(stored, steps=steps)
+
+
+def record_extension(folder: Path, config: TrainConfig, command_line: str) -> None:
+    """Rewrite the run's config.json with the raised step budget, keeping how the run began."""
+    path = folder / "config.json"
+    data = json.loads(path.read_text())
+    data["config"] = asdict(config)
+    data.setdefault("extended_by", []).append(command_line)
+    path.write_text(json.dumps(data, indent=2) + "\n")

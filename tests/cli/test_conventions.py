@@ -1,0 +1,169 @@
+"""CLI conventions (issue 12): --version, shell completion, fixed choices shown and refused with one
+line, summaries on stdout and progress on stderr, --quiet, `train --resume --steps N` extending a
+run exactly, `train --config` reproducing a run, help texts whose sentences are not broken."""
+
+import inspect
+import json
+import os
+import re
+
+import numpy as np
+import pytest
+
+from modelac_cli import __version__
+from modelac_cli.pipeline import snapshots
+from modelac_cli.store.episode_log import read_log
+from tests.conftest import assert_one_line_error, run_modelac
+
+
+def test_version():
+    for args in (["--version"], ["version"]):
+        result = run_modelac(*args)
+        assert result.returncode == 0 and result.stdout.strip() == __version__
+
+
+def test_shell_completion_script_and_choice_completion():
+    script = run_modelac("--show-completion", "bash")
+    assert script.returncode == 0 and "_MODELAC_COMPLETE" in script.stdout
+    env = {"_MODELAC_COMPLETE": "complete_bash", "COMP_WORDS": "modelac train --method ", "COMP_CWORD": "3"}
+    done = run_modelac(env=env)
+    assert done.returncode == 0 and set(done.stdout.split()) == {"modelac", "ac", "rnd-dp"}
+
+
+def test_choice_tuples_match_the_pipeline():
+    from modelac_cli.backends.spec import available_robots
+    from modelac_cli.cli import options
+    from modelac_cli.core import UNTRIED_RULES
+    from modelac_cli.core.refine import SCORES
+    from modelac_cli.pipeline.agent import HELD_POSE_RULES
+    from modelac_cli.pipeline.experiment import PRESETS
+    from modelac_cli.pipeline.train import METHODS
+
+    assert options.METHODS == METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
+    assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
+    assert options._robot_names() == tuple(available_robots())
+
+
+@pytest.mark.parametrize("args, option, shown", [
+    (["train", "--out", "x", "--method", "sarsa"], "--method", "modelac|ac|rnd-dp"),
+    (["fit-model", "l.h5", "--out", "m.h5", "--untried", "zero"], "--untried", "optimistic|self-loop|prior"),
+    (["split", "m.h5", "l.h5", "--out", "s.h5", "--score", "aic"], "--score", "heldout|bic"),
+    (["evaluate", "random", "--held-pose", "keep"], "--held-pose", "exclude|allow"),
+    (["collect", "--out", "l.h5", "--robot", "hexapod"], "--robot", "crawler|real4leg"),
+])
+def test_fixed_choices_are_listed_and_others_refused_in_one_line(tmp_path, args, option, shown):
+    assert_one_line_error(run_modelac(*args, cwd=tmp_path), option, "is not one of")
+    help_text = run_modelac(args[0], "--help", env={"COLUMNS": "200"}).stdout
+    assert shown in help_text
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_summary_on_stdout_progress_on_stderr_and_quiet(tmp_path):
+    result = run_modelac("collect", "--steps", 30, "--out", tmp_path / "a.h5", env={"COLUMNS": "120"})
+    assert result.returncode == 0
+    assert "collected 30 steps" in result.stdout and "n_steps_in_log" in result.stdout
+    assert "collected" not in result.stderr and "30/30" in result.stderr  # the bar's last state
+    for k, args in enumerate((["--quiet", "collect"], ["collect", "--quiet"])):
+        quiet = run_modelac(*args, "--steps", 30, "--out", tmp_path / f"q{k}.h5")
+        assert quiet.returncode == 0 and quiet.stderr == "" and "collected 30 steps" in quiet.stdout
+
+
+def same_run(a, b):
+    la, lb = read_log(a / "log.h5"), read_log(b / "log.h5")
+    assert la.n_steps == lb.n_steps
+    for key in la.steps:
+        if key != "wall_time":
+            np.testing.assert_array_equal(la.steps[key], lb.steps[key], err_msg=key)
+    sa, sb = snapshots.read(a / "snapshot.h5"), snapshots.read(b / "snapshot.h5")
+    np.testing.assert_array_equal(sa.groups["policy"]["theta"], sb.groups["policy"]["theta"])
+    assert (a / "curve.csv").read_text() == (b / "curve.csv").read_text()
+
+
+@pytest.fixture(scope="module")
+def straight_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("conv") / "straight"
+    assert run_modelac("--quiet", "train", "--steps", 300, "--seed", 4, "--out", out).returncode == 0
+    return out
+
+
+def test_resume_with_more_steps_extends_a_finished_run_exactly(straight_run, tmp_path):
+    run = tmp_path / "extended"
+    assert run_modelac("--quiet", "train", "--steps", 150, "--seed", 4, "--out", run).returncode == 0
+    more = run_modelac("--quiet", "train", "--resume", "--out", run, "--steps", 300, "--json")
+    assert more.returncode == 0, more.stderr
+    assert json.loads(more.stdout)["steps"] == 300
+    same_run(run, straight_run)
+    assert json.loads((run / "config.json").read_text())["config"]["steps"] == 300
+    again = run_modelac("--quiet", "train", "--resume", "--out", run, "--json")
+    assert json.loads(again.stdout)["this_session"]["note"] == "nothing left to run"
+    assert_one_line_error(run_modelac("train", "--resume", "--out", run, "--steps", 100), "already has 300 steps")
+    assert_one_line_error(run_modelac("train", "--resume", "--out", run, "--alpha", 0.1), "takes --steps", "--alpha")
+    budget = tmp_path / "budget"
+    assert run_modelac("--quiet", "train", "--steps", 5000, "--minutes", 0.05, "--out", budget).returncode == 0
+    assert_one_line_error(run_modelac("train", "--resume", "--out", budget, "--steps", 9000), "--minutes 0.05 budget")
+
+
+def test_config_rerun_reproduces_a_run(straight_run, tmp_path):
+    rerun = tmp_path / "rerun"
+    result = run_modelac("--quiet", "train", "--config", straight_run / "config.json", "--out", rerun)
+    assert result.returncode == 0, result.stderr
+    same_run(rerun, straight_run)
+    toml = tmp_path / "settings.toml"
+    toml.write_text('[train]\nseed = 4\nsteps = 300\nmethod = "modelac"\n')
+    from_toml = tmp_path / "from-toml"
+    assert run_modelac("--quiet", "train", "--config", toml, "--out", from_toml).returncode == 0
+    same_run(from_toml, straight_run)
+    override = tmp_path / "override"
+    assert run_modelac("--quiet", "train", "--config", toml, "--steps", 100, "--out", override).returncode == 0
+    assert json.loads((override / "config.json").read_text())["config"]["steps"] == 100
+    (tmp_path / "bad.toml").write_text("seed = 1\nstepz = 3\n")
+    assert_one_line_error(run_modelac("train", "--config", tmp_path / "bad.toml", "--out", tmp_path / "b"), "no train setting named stepz")
+    (tmp_path / "type.toml").write_text('steps = "many"\n')
+    assert_one_line_error(run_modelac("train", "--config", tmp_path / "type.toml", "--out", tmp_path / "b"), "steps must be")
+    assert_one_line_error(run_modelac("train", "--config", toml, "--resume", "--out", rerun), "--config starts a new run")
+
+
+def test_config_reads_every_train_config_field():
+    """Generic over TrainConfig: each field's default written to a file comes back unchanged."""
+    from dataclasses import asdict, fields
+
+    from modelac_cli.pipeline.run_config import load_train_config
+    from modelac_cli.pipeline.train import TrainConfig
+
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        changed = {f.name: (not f.default if isinstance(f.default, bool) else f.default) for f in fields(TrainConfig)}
+        path = os.path.join(tmp, "c.json")
+        with open(path, "w") as fh:
+            json.dump({"config": changed}, fh)
+        loaded = asdict(load_train_config(path, out="o"))
+    for name in changed:
+        if name not in ("out", "gui", "port"):
+            assert loaded[name] == changed[name], name
+
+
+def _prose(text: str) -> list[str]:
+    """Paragraphs of a docstring that are prose (not indented examples), whitespace collapsed."""
+    paragraphs = inspect.cleandoc(text).split("\n\n")
+    return [" ".join(p.split()) for p in paragraphs if p.strip() and not p.startswith("    ")]
+
+
+def _plain(text: str) -> str:
+    return text.replace("`", "").replace("\\", "")
+
+
+def test_help_sentences_are_not_broken_mid_line():
+    """On a terminal wide enough for any paragraph, every prose paragraph of a command's docstring
+    and every option's help stands on one line: the help keeps no hard line break of the source."""
+    from modelac_cli.cli.main import app
+
+    for command in app.registered_commands:
+        name = command.name or command.callback.__name__.replace("_", "-")
+        result = run_modelac(name, "--help", env={"COLUMNS": "1000"})
+        assert result.returncode == 0, name
+        lines = [_plain(" ".join(line.strip(" │").split())) for line in result.stdout.splitlines()]
+        for paragraph in _prose(command.callback.__doc__ or ""):
+            assert any(_plain(paragraph) in line for line in lines), (name, paragraph)
+        for match in re.finditer(r'help="((?:[^"\\]|\\.)*)"', inspect.getsource(command.callback)):
+            text = _plain(" ".join(match.group(1).split()))
+            assert any(text[:60] in line for line in lines), (name, text)
