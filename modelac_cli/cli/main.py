@@ -16,6 +16,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import logging  # noqa: E402
+import re
 import signal
 import sys
 from typing import Optional
@@ -49,8 +50,15 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+_NOT_A_CHOICE = re.compile(r"Invalid value for '(?P<option>[^']+)': (?:Value error, )?'(?P<value>.*)' is not one of (?P<choices>.*?)\.?$")
+
+
 def _fail(message: str, code: int) -> None:
-    first = " ".join(str(message).replace("Value error, ", "").split()) or "error"
+    first = " ".join(str(message).split()) or "error"
+    choice = _NOT_A_CHOICE.match(first)
+    if choice:  # the same words as the pipeline's own checks
+        names = ", ".join(c.strip(" '") for c in choice["choices"].split(","))
+        first = f"{choice['option']} must be one of {names}, got '{choice['value']}'"
     sys.stderr.write(f"modelac: error: {first}\n")
     sys.stderr.flush()
     sys.exit(code)

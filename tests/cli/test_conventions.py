@@ -52,7 +52,7 @@ def test_choice_tuples_match_the_pipeline():
     (["collect", "--out", "l.h5", "--robot", "hexapod"], "--robot", "crawler|real4leg"),
 ])
 def test_fixed_choices_are_listed_and_others_refused_in_one_line(tmp_path, args, option, shown):
-    assert_one_line_error(run_modelac(*args, cwd=tmp_path), option, "is not one of")
+    assert_one_line_error(run_modelac(*args, cwd=tmp_path), f"{option} must be one of {shown.replace('|', ', ')}, got")
     help_text = run_modelac(args[0], "--help", env={"COLUMNS": "200"}).stdout
     assert shown in help_text
     assert list(tmp_path.iterdir()) == []

@@ -72,5 +72,5 @@ def test_show_without_policy_uses_observed_counts_and_svg(planned13, tmp_path):
     assert run_modelac("show", model, "--out", svg).returncode == 0
     assert "<svg" in svg.read_text()[:2000]
     assert_one_line_error(run_modelac("show", model, "--out", tmp_path / "g.png", "--edges", "policy"), "no policy", "--edges observed")
-    assert_one_line_error(run_modelac("show", model, "--out", tmp_path / "g.png", "--edges", "bogus"), "--edges", "policy", "observed")
+    assert_one_line_error(run_modelac("show", model, "--out", tmp_path / "g.png", "--edges", "bogus"), "--edges must be one of policy, greedy, observed, got 'bogus'")
     assert_one_line_error(run_modelac("show", model, "--out", tmp_path / "g.jpg"), ".png, .svg or .dot")
