@@ -43,4 +43,4 @@ def plot(
     else:
         out_console.print(key_value_table(f"plot -> {out}", {k: v for k, v in summary.items() if k != "groups"}))
         for label, g in summary["groups"].items():
-            out_console.print(f"{label}: seeds {g['seeds']}, final {g['final_mean_mm_s']:+.1f} mm/s [{g['final_min_mm_s']:+.1f}, {g['final_max_mm_s']:+.1f}] at {g['minutes']:.2f} min")
+            out_console.print(f"{label}: seeds {g['seeds']}, final {g['final_mean_mm_s']:+.1f} mm/s [{g['final_min_mm_s']:+.1f}, {g['final_max_mm_s']:+.1f}] at {g['minutes']:.2f} min", soft_wrap=True)
