@@ -13,7 +13,7 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.policies import make_policy
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
-from modelac_cli.pipeline.video import VideoSettings, check_settings, recorded_rollout
+from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_output_path
 
@@ -64,6 +64,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     """
     check_config(config)
     spec = load_robot(config.robot)
+    check_robot(config.video, spec)
     out = Path(config.out)
     if config.append:
         if not out.exists():

@@ -15,7 +15,7 @@ from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, PolicyController
 from modelac_cli.pipeline.policies import RandomPolicy
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
-from modelac_cli.pipeline.video import VideoSettings, check_settings, recorded_rollout
+from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.snapshot import Snapshot
 
 
@@ -61,6 +61,7 @@ def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool 
 
 def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:
     """Run `config.trials` trials; make_controller(rng) builds the policy of one trial."""
+    check_robot(config.video, spec)
     results = []
     for k in range(config.trials):
         seed = config.seed + k

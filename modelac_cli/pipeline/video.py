@@ -108,6 +108,12 @@ class GifWriter:
         self.frames = []
 
 
+def check_robot(settings: VideoSettings | None, spec) -> None:
+    """Refuse --video for a robot without a camera before it moves or a file is made."""
+    if settings is not None and spec.backend != "pybullet":
+        raise InputError(f"--video needs a simulated robot with a camera; {spec.name!r} is driven over a {spec.backend} link")
+
+
 def _open_writer(path: Path, suffix: str, fps: float):
     if suffix == ".gif":
         return GifWriter(path, fps)

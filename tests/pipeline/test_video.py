@@ -61,6 +61,8 @@ def test_bad_video_requests_are_refused_before_the_robot_moves(tmp_path):
     assert_one_line_error(run_modelac("evaluate", "random", "--steps", 5, "--video", tmp_path / "v.gif", "--video-size", "big"), "WIDTHxHEIGHT")
     (tmp_path / "old.gif").write_bytes(b"x")
     assert_one_line_error(run_modelac("evaluate", "random", "--steps", 5, "--video", tmp_path / "old.gif"), "already exists")
+    real = run_modelac("collect", "--robot", "real4leg", "--port", "socket://127.0.0.1:9", "--steps", 5, "--out", log, "--video", tmp_path / "r.gif")
+    assert_one_line_error(real, "--video needs a simulated robot")
     assert not log.exists()
 
 
