@@ -56,8 +56,9 @@ class GroupCurve:
 def aggregate(curves: list[RunCurve], kind: str) -> list[GroupCurve]:
     """One GroupCurve per (method, states), in order of first appearance."""
     groups: dict[str, list[RunCurve]] = {}
+    with_preset = len({c.preset for c in curves}) > 1
     for c in curves:
-        groups.setdefault(c.group, []).append(c)
+        groups.setdefault(c.group(with_preset), []).append(c)
     out = []
     for label, runs in groups.items():
         if kind == "eval":

@@ -36,10 +36,13 @@ class RunCurve:
     minutes: np.ndarray
     speed: np.ndarray
     source: str
+    preset: str = "default"
+    """The train preset the run's settings started from (train --preset)."""
 
-    @property
-    def group(self) -> str:
-        return f"{self.method}, {self.states} states" if self.states is not None else f"{self.method}, states grown online"
+    def group(self, with_preset: bool = False) -> str:
+        """`method, N states` (and the preset when runs of several presets are plotted together)."""
+        label = f"{self.method}, {self.states} states" if self.states is not None else f"{self.method}, states grown online"
+        return f"{label}, {self.preset} preset" if with_preset else label
 
 
 def _json(path: Path) -> dict:
@@ -64,7 +67,7 @@ def from_train_folder(folder: Path) -> list[RunCurve]:
     return [RunCurve(method=str(config.get("method", "?")), states=states, seed=int(config.get("seed", 0)),
                      robot=str(config.get("robot", "crawler")), kind="window",
                      minutes=np.array([r["robot_time_s"] for r in rows]) / 60.0, speed=np.array([r["speed_window_mm_s"] for r in rows]),
-                     source=str(folder))]
+                     source=str(folder), preset=str(config.get("preset", "paper")))]
 
 
 def from_experiment_folder(folder: Path, kind: str) -> list[RunCurve]:
@@ -81,7 +84,8 @@ def from_experiment_folder(folder: Path, kind: str) -> list[RunCurve]:
             continue
         curves.append(RunCurve(method=str(payload["method"]), states=int(payload["states"]), seed=int(payload["seed"]), robot=robot,
                                kind=kind, minutes=np.array([p["robot_time_s"] for p in points]) / 60.0,
-                               speed=np.array([p[key] for p in points]), source=str(path.parent)))
+                               speed=np.array([p[key] for p in points]), source=str(path.parent),
+                               preset=str(payload.get("train", {}).get("preset", "default"))))
     return curves
 
 

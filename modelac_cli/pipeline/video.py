@@ -227,10 +227,10 @@ class VideoRecorder:
 
 class CaptionedController:
     """Wraps a controller so that the recorder's caption shows the pose being commanded and the
-    running forward speed (reward unit per second of robot time) since recording started."""
+    running forward speed (mm of progress per second of robot time) since recording started."""
 
-    def __init__(self, inner, recorder: VideoRecorder, patterns: list[str], unit: str = "mm"):
-        self.inner, self.recorder, self.patterns, self.unit = inner, recorder, patterns, unit
+    def __init__(self, inner, recorder: VideoRecorder, patterns: list[str]):
+        self.inner, self.recorder, self.patterns = inner, recorder, patterns
         self.travel = 0.0
         self.robot_time_s = 0.0
 
@@ -238,11 +238,11 @@ class CaptionedController:
         action = int(self.inner.act(obs, step))
         speed = self.travel / self.robot_time_s if self.robot_time_s > 0 else 0.0
         self.recorder.caption = (f"t {self.robot_time_s:6.1f} s  step {step}\n"
-                                 f"pose {action} {self.patterns[action]}\nspeed {speed:+7.1f} {self.unit}/s")
+                                 f"pose {action} {self.patterns[action]}\nspeed {speed:+7.1f} mm/s")
         return action
 
     def observe(self, obs: np.ndarray, action: int, result) -> None:
-        self.travel += result.reward
+        self.travel += result.progress  # forward travel along the reset heading, as every reported speed
         self.robot_time_s += result.duration_s
         self.inner.observe(obs, action, result)
 
@@ -256,6 +256,6 @@ def recorded_rollout(settings: VideoSettings, robot, controller, n_steps: int, *
 
     with VideoRecorder(settings, robot) as recorder:
         recorder.grab()  # the posture the recording starts from
-        captioned = CaptionedController(controller, recorder, robot.spec.poses.patterns(), robot.spec.reward_unit)
+        captioned = CaptionedController(controller, recorder, robot.spec.poses.patterns())
         stats = rollout(robot, captioned, n_steps, **rollout_kwargs)
     return stats, recorder.summary()

@@ -37,10 +37,11 @@ def test_choice_tuples_match_the_pipeline():
     from modelac_cli.core.refine import SCORES
     from modelac_cli.pipeline.agent import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment import PRESETS
-    from modelac_cli.pipeline.train import METHODS
+    from modelac_cli.pipeline.train import METHODS, PRESETS as TRAIN_PRESETS
 
     assert options.METHODS == METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
     assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
+    assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS)
     assert options._robot_names() == tuple(available_robots())
 
 

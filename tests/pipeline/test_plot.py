@@ -13,7 +13,7 @@ from modelac_cli.pipeline.run_curves import load
 from tests.conftest import assert_one_line_error, run_modelac
 
 
-def write_experiment(folder, speeds):
+def write_experiment(folder, speeds, preset="default"):
     """speeds: {(method, states, seed): [speed at 1/3, 2/3, 3/3 of a 1-minute budget]}."""
     (folder / "trials").mkdir(parents=True)
     (folder / "experiment.json").write_text(json.dumps({"grid": {"robot": "crawler"}}))
@@ -23,7 +23,7 @@ def write_experiment(folder, speeds):
         curve = [{"fraction": (k + 1) / 3, "step": 100 * (k + 1), "robot_time_s": 20.0 * (k + 1) + seed, "speed_mm_s": v}
                  for k, v in enumerate(values)]
         window = [{"step": 50 * k, "robot_time_s": 10.0 * k, "speed_window_mm_s": float(k)} for k in range(1, 7)]
-        payload = {"kind": "train", "method": method, "states": states, "seed": seed, "id": trial.name}
+        payload = {"kind": "train", "method": method, "states": states, "seed": seed, "id": trial.name, "train": {"preset": preset}}
         (trial / "result.json").write_text(json.dumps({"payload": payload, "result": {"curve": curve, "train_curve": window}}))
     other = folder / "trials" / "random-s0"
     other.mkdir()
@@ -50,6 +50,10 @@ def test_experiment_folder_mean_and_spread_by_method_and_states(tmp_path):
         assert im.format == "PNG" and im.size[0] >= 600
     window = plot(PlotConfig(sources=(str(tmp_path / "exp"),), out=str(tmp_path / "w.svg"), curve="window", best_gait=False))
     assert window["groups"]["ac, 13 states"]["final_mean_mm_s"] == 6.0 and window["best_gait_mm_s"] is None
+    write_experiment(tmp_path / "paper", {("ac", 13, 0): [7.0, 8.0, 9.0]}, preset="paper")
+    both = plot(PlotConfig(sources=(str(tmp_path / "exp"), str(tmp_path / "paper")), out=str(tmp_path / "both.png")))
+    assert both["groups"]["ac, 13 states, paper preset"]["final_mean_mm_s"] == 9.0
+    assert both["groups"]["ac, 13 states, default preset"]["final_mean_mm_s"] == 2.0
 
 
 @pytest.fixture(scope="module")
