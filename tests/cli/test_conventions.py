@@ -168,3 +168,22 @@ def test_help_sentences_are_not_broken_mid_line():
         for match in re.finditer(r'help="((?:[^"\\]|\\.)*)"', inspect.getsource(command.callback)):
             text = _plain(" ".join(match.group(1).split()))
             assert any(text[:60] in line for line in lines), (name, text)
+
+
+def test_config_file_and_presets(tmp_path):
+    from modelac_cli.pipeline.run_config import load_train_config
+    from modelac_cli.pipeline.train import PAPER_SETTINGS, TrainConfig
+
+    legacy = tmp_path / "legacy.json"  # a run stored before presets: read like --resume reads it
+    legacy.write_text(json.dumps({"config": {"seed": 1, "steps": 50}}))
+    old = load_train_config(legacy, out="o")
+    assert old.preset == "paper" and old.alpha == PAPER_SETTINGS["alpha"] and old.seed == 1
+    toml = tmp_path / "p.toml"
+    toml.write_text('preset = "paper"\nalpha = 0.5\n')
+    mine = load_train_config(toml, out="o")
+    assert mine.preset == "paper" and mine.alpha == 0.5 and mine.gamma == PAPER_SETTINGS["gamma"]
+    plain = tmp_path / "d.toml"
+    plain.write_text("seed = 3\n")
+    assert load_train_config(plain, out="o") == TrainConfig(seed=3, out="o")
+    to_paper = load_train_config(plain, preset="paper", out="o", steps=10)
+    assert to_paper.preset == "paper" and to_paper.alpha == PAPER_SETTINGS["alpha"] and to_paper.steps == 10
