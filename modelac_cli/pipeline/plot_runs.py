@@ -91,8 +91,7 @@ def draw(groups: list[GroupCurve], kind: str, reference: dict | None, title: str
                    label=f"best open-loop gait cycle:{reference['cycle']} ({reference['speed_mm_s']:.0f} mm/s)")
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("robot time (min)")
-    what = "evaluated policy (fresh robots)" if kind == "eval" else "training, per window of steps"
-    ax.set_ylabel(f"forward speed (mm/s), {what}")
+    ax.set_ylabel("forward speed (mm/s), evaluated on fresh robots" if kind == "eval" else "training reward per second (mm/s), per window")
     ax.set_title(title + "\nline: mean over seeds; band: min-max", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")

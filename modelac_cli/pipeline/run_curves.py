@@ -1,8 +1,9 @@
 """Learning curves read back from run folders, for `modelac plot`.
 
 Two sources, each a list of `RunCurve`:
-- a `train` folder (config.json + curve.csv): one curve, the training speed of every window of
-  `curve_every` steps (kind `window`); its states are the fixed count of a --freeze-states run,
+- a `train` folder (config.json + curve.csv): one curve, the reward per second of robot time of
+  every window of `curve_every` steps while training (kind `window`; the reward is forward travel
+  in mm, minus the crawler's turning penalty); its states are the fixed count of a --freeze-states run,
   else "online" (the representation grew during the run, so seeds end with different counts);
 - an `experiment` folder (experiment.json + trials/*/result.json): one curve per training
   trial, either the evaluated checkpoints (kind `eval`: fresh robots, the numbers of the
