@@ -88,10 +88,11 @@ def draw(graph: StateGraph, path: Path) -> None:
         ax.add_patch(plt.Rectangle((x - cell / 2, y - cell / 2), cell, cell, fc="white", ec="#555",
                                    lw=0.5 + 2.5 * graph.visits[s] / top, zorder=3))
         draw_figure(ax, pos[s], 0.7 * cell, graph.u[s], graph.touch[s])
-        ha = "left" if x > 0.35 else "right" if x < -0.35 else "center"
+        side = 0.35 if n <= 20 else 0.05  # many states: labels beside their boxes, never above
+        ha = "left" if x > side else "right" if x < -side else "center"
         va = "bottom" if ha == "center" and y > 0 else "top" if ha == "center" else "center"
         out = pos[s] + 0.58 * cell * np.array([np.sign(x) if ha != "center" else 0.0, np.sign(y) if ha == "center" else 0.0])
-        ax.text(*out, node_label(graph, s), fontsize=6.5, ha=ha, va=va, zorder=6,
+        ax.text(*out, node_label(graph, s, compact=n > 20), fontsize=6.5, ha=ha, va=va, zorder=6,
                 bbox=dict(boxstyle="round,pad=0.2", fc="#fffbe6", ec="none", alpha=0.9))
     reach = 1.0 + 0.5 * cell + 0.55
     ax.set_xlim(-reach, reach)

@@ -103,8 +103,12 @@ def build(snap: Snapshot, spec, *, rule: str | None = None, min_prob: float = 0.
                       rule=rule, min_prob=min_prob, title=title)
 
 
-def node_label(graph: StateGraph, s: int) -> str:
-    """Lines describing state s: index, visits, nearest pose, the policy's pose, self-loop."""
+def node_label(graph: StateGraph, s: int, compact: bool = False) -> str:
+    """Lines describing state s: index, visits, nearest pose, the policy's pose, self-loop
+    (compact: index, visits and the policy's pose only)."""
+    if compact:
+        a = int(graph.best_action[s])
+        return f"s{s} n{graph.visits[s]}" + (f"\nact {a} ({graph.best_prob[s]:.2f})" if a >= 0 else "")
     lines = [f"s{s}  visits {graph.visits[s]}", f"near pose {graph.nearest_pose(s)}"]
     if graph.best_action[s] >= 0:
         a = int(graph.best_action[s])
