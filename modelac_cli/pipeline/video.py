@@ -6,6 +6,9 @@ Cost: pybullet's tiny renderer takes ~10 ms for a 240 x 180 frame, 150 physics s
 crawler. The default 10 frames per second of robot time (every 24th substep at 240 Hz) plays back
 in real time; `bench/video.py` measures what it adds to an evaluation.
 
+A GIF holds its frames in memory until the end (Pillow writes a GIF at once: ~43 kB a 240 x 180
+frame, ~26 MB a minute of robot time at 10 fps); an MP4 streams to ffmpeg. Use .mp4 for long runs.
+
 The file appears only when the recording ends normally: frames go to a hidden temporary file in the
 same folder, renamed at the end; a failed or killed run leaves no half-written video under the name.
 """
@@ -136,32 +139,31 @@ class Glyphs:
         self.line_px = box[3] + 2
 
     def glyph(self, char: str) -> np.ndarray:
-        """(line_px, width) float32 coverage of one character, 0..1."""
+        """(line_px, width, 3) uint8: one character in the caption colour on the box colour."""
         found = self._cache.get(char)
         if found is None:
             width = max(1, int(round(self._font.getlength(char))))
             image = self._Image.new("L", (width, self.line_px), 0)
             self._Draw.Draw(image).text((0, 0), char, fill=255, font=self._font)
-            found = self._cache[char] = np.asarray(image, dtype=np.float32) / 255.0
+            cover = np.asarray(image, dtype=np.float64)[..., None] / 255.0
+            mixed = cover * np.asarray(CAPTION_TEXT_RGB) + (1.0 - cover) * np.asarray(CAPTION_BOX_RGB)
+            found = self._cache[char] = np.round(mixed).astype(np.uint8)
         return found
 
     def stamp(self, frame: np.ndarray, text: str, margin: int = 3) -> None:
         """Write `text` (lines split at newlines) in the top-left corner of frame (H, W, 3) uint8, in
-        place, white on a black box."""
-        lines = [[self.glyph(c) for c in line] for line in text.split("\n")]
+        place, on a box of the caption's background colour."""
+        rows = [np.concatenate([self.glyph(c) for c in line], axis=1) if line else np.zeros((self.line_px, 0, 3), np.uint8)
+                for line in text.split("\n")]
         height, width = frame.shape[:2]
-        box_w = min(width, 2 * margin + max(sum(g.shape[1] for g in line) for line in lines))
-        box_h = min(height, 2 * margin + self.line_px * len(lines))
+        box_w = min(width, 2 * margin + max(r.shape[1] for r in rows))
+        box_h = min(height, 2 * margin + self.line_px * len(rows))
         frame[:box_h, :box_w] = CAPTION_BOX_RGB
-        for row, line in enumerate(lines):
-            y, x = margin + row * self.line_px, margin
-            for g in line:
-                gh, gw = min(g.shape[0], height - y), min(g.shape[1], width - x)
-                if gh <= 0 or gw <= 0:
-                    break
-                region = frame[y:y + gh, x:x + gw]
-                region[:] = np.maximum(region, (g[:gh, :gw, None] * np.asarray(CAPTION_TEXT_RGB, np.float32)).astype(np.uint8))
-                x += gw
+        for k, row in enumerate(rows):
+            y = margin + k * self.line_px
+            h, w = min(row.shape[0], height - y), min(row.shape[1], width - margin)
+            if h > 0 and w > 0:
+                frame[y:y + h, margin:margin + w] = row[:h, :w]
 
 
 class VideoRecorder:
