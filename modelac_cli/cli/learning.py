@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import GuiOpt, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -100,7 +100,7 @@ def train(
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
     temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
-    td_scale: Annotated[Optional[str], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
+    td_scale: Annotated[Optional[TdScale], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
     entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
     policies: Annotated[Optional[int], typer.Option("--policies", help="modelac: improve this many policies at once from the shared model, taking turns on the robot (--segment-steps each), and keep the best [default: 1].")] = None,
     segment_steps: Annotated[Optional[int], typer.Option("--segment-steps", help="Decision steps per turn of each policy with --policies [default: 300].")] = None,

@@ -15,6 +15,7 @@ HELD_POSE_RULES = ("exclude", "allow")
 SPLIT_SCORES = ("heldout", "bic")
 PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
 TRAIN_PRESETS = ("default", "paper")
+TD_SCALES = ("none", "rms")
 
 
 def one_of(choices) -> object:
@@ -39,6 +40,7 @@ HeldPose = one_of(HELD_POSE_RULES)
 SplitScore = one_of(SPLIT_SCORES)
 Preset = one_of(PRESETS)
 TrainPreset = one_of(TRAIN_PRESETS)
+TdScale = one_of(TD_SCALES)
 RobotName = one_of(_robot_names())
 
 SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of every random draw; same seed and inputs give the same numbers.")]
