@@ -16,6 +16,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import logging  # noqa: E402
+import re
 import signal
 import sys
 from typing import Optional
@@ -27,6 +28,8 @@ from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
+from modelac_cli.cli import plot as _plot  # noqa: F401
+from modelac_cli.cli import show as _show  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app
 from modelac_cli import __version__
@@ -47,8 +50,15 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+_NOT_A_CHOICE = re.compile(r"Invalid value for '(?P<option>[^']+)': (?:Value error, )?'(?P<value>.*)' is not one of (?P<choices>.*?)\.?$")
+
+
 def _fail(message: str, code: int) -> None:
     first = " ".join(str(message).split()) or "error"
+    choice = _NOT_A_CHOICE.match(first)
+    if choice:  # the same words as the pipeline's own checks
+        names = ", ".join(c.strip(" '") for c in choice["choices"].split(","))
+        first = f"{choice['option']} must be one of {names}, got '{choice['value']}'"
     sys.stderr.write(f"modelac: error: {first}\n")
     sys.stderr.flush()
     sys.exit(code)
@@ -58,6 +68,11 @@ def main(argv: Optional[list[str]] = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get("MODELAC_DEBUG") == "1"
     args = [a for a in args if a != "--debug"]
+    if "--quiet" in args[1:]:  # after the command name too, like --debug (the root option takes it first)
+        from modelac_cli.cli import render
+
+        render.set_quiet(True)
+        args = args[:1] + [a for a in args[1:] if a != "--quiet"]
     sys.argv = [sys.argv[0], *args]
     level = os.environ.get("MODELAC_LOG_LEVEL")
     if level:
