@@ -94,7 +94,7 @@ def train(
     threshold: Annotated[Optional[float], typer.Option("--threshold", help="New-state distance when no --model is given [default: 2.0].")] = None,
     untried: Annotated[Optional[Untried], typer.Option("--untried", help="Rule for untried pairs: optimistic, self-loop or prior [default: optimistic].")] = None,
     held_pose: Annotated[Optional[HeldPose], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
-    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.02].")] = None,
+    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.002; the paper's 0.02 with --preset paper].")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step [default: 0.9].")] = None,
     gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step; 0 = per step.")] = None,
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,

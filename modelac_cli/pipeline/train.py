@@ -77,8 +77,9 @@ class TrainConfig:
     """Discount per second of robot time: a step of d seconds is discounted by gamma_per_s ** d
     (TD error, critic and traces), so the learner values travel per second, not per step.
     0: discount per decision step with gamma (the paper's)."""
-    alpha: float = 0.02
-    """Actor learning rate."""
+    alpha: float = 0.002
+    """Actor learning rate (the paper's 0.02 makes the policy nearly deterministic within a
+    minute of robot time; 0.002 is the measured best, docs/learning.md section 3)."""
     lam: float = 1.0
     """Actor trace decay lambda."""
     temperature: float = 1.0
