@@ -10,7 +10,8 @@ import numpy as np
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.episode_log import read_log
-from modelac_cli.store.h5io import file_kind, file_sha256
+from modelac_cli.store.guard import reading
+from modelac_cli.store.h5io import file_kind, file_sha256, json_attr
 from modelac_cli.store.snapshot import read_snapshot
 
 INSPECTORS = {}
@@ -106,7 +107,7 @@ def inspect_snapshot(path: Path) -> dict:
         "seed": int(snap.attrs.get("seed", -1)),
         "command_line": str(snap.attrs.get("command_line", "")),
         "created_utc": str(snap.attrs.get("created_utc", "")),
-        "inputs": json.loads(snap.attrs.get("inputs", "[]")),
+        "inputs": json_attr(snap.attrs, "inputs", path, []),
     }
     if "policy" in snap.groups:
         info["greedy_actions"] = np.argmax(snap.groups["policy"]["theta"], axis=1).tolist()
@@ -114,7 +115,7 @@ def inspect_snapshot(path: Path) -> dict:
         info["train_step"] = int(snap.groups["progress"]["step"])
         info["robot_time_s"] = float(snap.groups["progress"]["robot_time_s"])
     if "history" in snap.groups:
-        info["history"] = json.loads(snap.groups["history"].get("rounds", "[]"))
+        info["history"] = json_attr(snap.groups["history"], "rounds", path, [])
     return info
 
 
@@ -124,4 +125,5 @@ def inspect_file(path: str | Path) -> dict:
     kind = file_kind(path)
     if kind not in INSPECTORS:
         raise InputError(f"{path}: modelac file of unknown kind {kind!r}")
-    return json.loads(json.dumps(INSPECTORS[kind](path)))
+    with reading(path, kind):
+        return json.loads(json.dumps(INSPECTORS[kind](path)))

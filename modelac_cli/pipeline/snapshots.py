@@ -13,6 +13,7 @@ from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.representation import Representation
+from modelac_cli.store.guard import reading
 from modelac_cli.store.h5io import file_kind, file_sha256, to_json
 from modelac_cli.store.snapshot import Snapshot, read_snapshot, write_snapshot
 
@@ -57,27 +58,32 @@ def learner_group(state: dict) -> dict:
 
 def load_representation(snap: Snapshot) -> Representation:
     rep = snap.groups["representation"]
-    return Representation(Quantizer(rep["points"], float(rep["threshold"])), rep["center"], rep["scale"], str(rep.get("init", "")))
+    with reading(snap.path, "snapshot"):
+        return Representation(Quantizer(rep["points"], float(rep["threshold"])), rep["center"], rep["scale"], str(rep.get("init", "")))
 
 
 def load_model(snap: Snapshot, **rule) -> TransitionModel:
+    """The snapshot's model; `rule` (untried, prior_count, optimistic_reward) overrides its own,
+    and must have been checked by the caller: what fails here is the file's."""
     m = snap.groups["model"]
-    opt = float(m.get("optimistic_reward", np.nan))
-    kwargs = {
-        "untried": str(m.get("untried", "optimistic")),
-        "prior_count": float(m.get("prior_count", 1.0)),
-        "optimistic_reward": None if np.isnan(opt) else opt,
-    }
-    kwargs.update({k: v for k, v in rule.items() if v is not None})
-    return TransitionModel.from_coo(
-        int(m["n_states"]), int(m["n_actions"]), m["s"], m["a"], m["s2"], m["n"], m["reward_sum"], m["duration_sum"], **kwargs
-    )
+    with reading(snap.path, "snapshot"):
+        opt = float(m.get("optimistic_reward", np.nan))
+        kwargs = {
+            "untried": str(m.get("untried", "optimistic")),
+            "prior_count": float(m.get("prior_count", 1.0)),
+            "optimistic_reward": None if np.isnan(opt) else opt,
+        }
+        kwargs.update({k: v for k, v in rule.items() if v is not None})
+        return TransitionModel.from_coo(
+            int(m["n_states"]), int(m["n_actions"]), m["s"], m["a"], m["s2"], m["n"], m["reward_sum"], m["duration_sum"], **kwargs
+        )
 
 
 def load_learner(snap: Snapshot):
     if "learner" not in snap.groups:
         raise InputError(f"{snap.path}: snapshot holds no learner state (written by {snap.attrs.get('stage')})")
-    return learner_from_state_dict(snap.groups["learner"])
+    with reading(snap.path, "snapshot"):
+        return learner_from_state_dict(snap.groups["learner"])
 
 
 def robot_of(snap: Snapshot, robot: str | None = None) -> RobotSpec:

@@ -8,7 +8,6 @@ up to the last completed flush (`meta/n_committed`).
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import time
@@ -22,7 +21,8 @@ import numpy as np
 from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
-from modelac_cli.store.h5io import attr_str, check_kind, open_h5, require_finite, to_json
+from modelac_cli.store.guard import checked_attr, checked_read, probe, reading
+from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path, to_json
 
 log = logging.getLogger("modelac.store")
 
@@ -44,7 +44,7 @@ class ExperienceLog:
 
     @property
     def runs(self) -> list[dict]:
-        return json.loads(self.attrs.get("runs", "[]"))
+        return json_attr(self.attrs, "runs", self.path, [])
 
     def attr(self, key: str, default=None):
         return self.attrs.get(key, default)
@@ -121,7 +121,10 @@ class LogWriter:
                 "runs": to_json([run_entry]),
                 "created_utc": run_entry["started_utc"],
             }
-            self._file = h5py.File(self.path, "w-", libver="latest")
+            try:
+                self._file = h5py.File(self.path, "w-", libver="latest")
+            except OSError as exc:
+                raise InputError(f"{self.path}: cannot create the log ({' '.join(str(exc).split())})") from None
             for key, value in attrs.items():
                 self._file.attrs[key] = value
             _create_layout(self._file, n_joints, obs_dim)
@@ -134,7 +137,8 @@ class LogWriter:
     def _rewrite(self, old: ExperienceLog, attrs: dict, n_joints: int, obs_dim: int) -> None:
         """Copy the committed rows of `old` into a fresh file and rename it over the original: the
         result is closed cleanly (SWMR flags clear) and holds exactly what the old log held."""
-        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        remove_stale_temps(self.path)
+        tmp = temp_path(self.path)
         try:
             with h5py.File(tmp, "w", libver="latest") as f:
                 for key, value in attrs.items():
@@ -211,39 +215,69 @@ def _now() -> str:
 def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | None = None, fields=None) -> ExperienceLog:
     """Read and check an experience log: kind, version, complete datasets, finite values, ranges,
     and (when given) the robot's observation dimension and number of actions. `fields`: read
-    only these step fields (and `action`), e.g. to quantise a large log without its poses."""
+    only these step fields (and `action`), e.g. to quantise a large log without its poses.
+    Any damage gives one InputError line (store/guard.py)."""
     path = Path(path)
-    with open_h5(path) as f:
+    probe(path, "experience log")
+    with reading(path, "experience log"), open_h5(path) as f:
         check_kind(f, path, schema.LOG_KIND, schema.LOG_SCHEMA_VERSION, "an experience log")
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        for key in ("obs_dim", "n_actions", "robot", "poses"):
-            if key not in attrs:
-                raise InputError(f"{path}: experience log lacks the attribute {key!r}")
-        file_obs_dim, file_actions = int(attrs["obs_dim"]), int(attrs["n_actions"])
-        n_joints = len(attr_str(f, "joint_names").split(","))
-        if schema.STEPS_GROUP not in f or schema.COMMITTED not in f:
-            raise InputError(f"{path}: experience log lacks its steps")
-        n = int(f[schema.COMMITTED][0])
-        steps = {}
-        wanted = None if fields is None else {"action", *fields}
-        for name, (shape, dtype, _) in schema.step_fields(n_joints, file_obs_dim).items():
-            if wanted is not None and name not in wanted:
-                continue
-            if name not in f[schema.STEPS_GROUP]:
-                raise InputError(f"{path}: experience log lacks steps/{name}")
-            ds = f[schema.STEPS_GROUP][name]
-            if ds.shape[1:] != shape or ds.shape[0] < n:
-                raise InputError(f"{path}: steps/{name} has shape {ds.shape}, expected ({n}, {', '.join(map(str, shape))})")
-            steps[name] = ds[:n]
+        attrs, n_joints, steps = _read_steps(f, path, fields)
+    file_obs_dim, file_actions = attrs["obs_dim"], attrs["n_actions"]
     if obs_dim is not None and obs_dim != file_obs_dim:
         raise InputError(f"{path}: observations have {file_obs_dim} dimensions, the robot has {obs_dim}")
     if n_actions is not None and n_actions != file_actions:
         raise InputError(f"{path}: log has {file_actions} actions, the pose set has {n_actions}")
+    _check_steps(path, attrs, steps)
+    return ExperienceLog(path, attrs, steps)
+
+
+def _read_steps(f: h5py.File, path: Path, fields) -> tuple[dict, int, dict]:
+    size = path.stat().st_size
+    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in ((k, checked_attr(f, k, path, size)) for k in f.attrs)}
+    for key in ("obs_dim", "n_actions", "robot", "poses", "joint_names", "end_reasons"):
+        if key not in attrs:
+            raise InputError(f"{path}: experience log lacks the attribute {key!r}")
+    for key in ("robot", "poses", "joint_names", "end_reasons"):
+        if not isinstance(attrs[key], str):
+            raise InputError(f"{path}: experience log attribute {key!r} is not a string")
+    for key in ("obs_dim", "n_actions"):
+        attrs[key] = attr_count(attrs[key], key, path, size)
+    n_joints = len(attrs["joint_names"].split(","))
+    if schema.STEPS_GROUP not in f or schema.COMMITTED not in f:
+        raise InputError(f"{path}: experience log lacks its steps")
+    committed = f[schema.COMMITTED]
+    if committed.shape != (1,) or committed.dtype.kind not in "iu":
+        raise InputError(f"{path}: {schema.COMMITTED} is not one integer")
+    n = int(committed[0])
+    if n < 0:
+        raise InputError(f"{path}: {schema.COMMITTED} is negative ({n})")
+    steps = {}
+    wanted = None if fields is None else {"action", *fields}
+    group = f[schema.STEPS_GROUP]
+    for name, (shape, dtype, _) in schema.step_fields(n_joints, attrs["obs_dim"]).items():
+        if wanted is not None and name not in wanted:
+            continue
+        if name not in group or not isinstance(group[name], h5py.Dataset):
+            raise InputError(f"{path}: experience log lacks steps/{name}")
+        ds = group[name]
+        if ds.shape[1:] != shape or ds.shape[0] < n or ds.dtype.kind != dtype.kind:
+            raise InputError(f"{path}: steps/{name} is {ds.dtype} {ds.shape}, expected {dtype} ({n}, {', '.join(map(str, shape))})")
+        steps[name] = checked_read(ds, path, rows=n)
+    return attrs, n_joints, steps
+
+
+def _check_steps(path: Path, attrs: dict, steps: dict) -> None:
     for name in ("obs", "next_obs", "reward", "duration_s", "target_u"):
         if name in steps:
             require_finite(name, steps[name], path)
+    n = len(steps["action"])
+    file_actions = attrs["n_actions"]
     if n and (steps["action"].min() < 0 or steps["action"].max() >= file_actions):
         raise InputError(f"{path}: action index out of range [0, {file_actions})")
     if n and "duration_s" in steps and steps["duration_s"].min() < 0:
         raise InputError(f"{path}: negative step duration")
-    return ExperienceLog(path, attrs, steps)
+    n_reasons = len(attrs["end_reasons"].split(","))
+    if n and "end_reason" in steps and (steps["end_reason"].min() < 0 or steps["end_reason"].max() >= n_reasons):
+        raise InputError(f"{path}: end reason out of range [0, {n_reasons})")
+    if n and "episode" in steps and steps["episode"].min() < 0:
+        raise InputError(f"{path}: negative episode id")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import glob
 import hashlib
 import json
 import os
@@ -46,6 +47,25 @@ def attr_str(f: h5py.File | h5py.Group, key: str, default: str | None = None) ->
     return None if value is None else str(value)
 
 
+def attr_count(value, key: str, path: str | Path, most: int) -> int:
+    """An attribute that counts something: a whole number in [0, most] (most: a bound the file
+    implies, e.g. its size), or one line naming the attribute."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= int(value) <= most:
+        raise InputError(f"{path}: attribute {key!r} is {value!r}, not a count")
+    return int(value)
+
+
+def json_attr(attrs: dict, key: str, path: str | Path | None, default):
+    """A JSON attribute decoded, or one line naming the attribute."""
+    value = attrs.get(key)
+    if value is None:
+        return default
+    try:
+        return json.loads(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{path}: attribute {key!r} is not valid JSON") from None
+
+
 def check_kind(f: h5py.File, path: str | Path, kind: str, version: int, what: str) -> None:
     """Raise one line unless the file is `kind` at schema `version`."""
     found = attr_str(f, "kind")
@@ -87,16 +107,59 @@ def to_json(value) -> str:
     return json.dumps(value, sort_keys=True, default=str)
 
 
-def check_output_path(out: str | Path, *, overwrite: bool = False, hint: str = "choose another name") -> Path:
-    """Refuse an output in a missing folder or over an existing file (unless overwrite)."""
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """True when a and b name one file: equal resolved paths, or one inode (a hard link)."""
+    a, b = Path(a), Path(b)
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def temp_path(path: Path) -> Path:
+    """The temporary file a writer fills before renaming it over `path`."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def remove_stale_temps(path: Path) -> None:
+    """Remove the temporary files of writers of `path` that were killed (their process is gone)."""
+    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+        pid = tmp.name[len(path.name) + 2 : -len(".tmp")]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:  # alive, another user's
+            pass
+
+
+def check_output_path(out: str | Path, *, overwrite: bool = False, hint: str = "choose another name", inputs=()) -> Path:
+    """Refuse an output in a missing or unwritable folder, over an existing file (unless
+    overwrite), or that is one of the `inputs` (same resolved path or hard link)."""
     out = Path(out)
     parent = out.parent if str(out.parent) else Path(".")
+    for given in inputs:
+        if same_file(out, given):
+            raise InputError(f"{out}: is also an input ({given}); write the output to another file")
     if not parent.is_dir():
         raise InputError(f"{out}: folder {parent} does not exist")
     if out.is_dir():
         raise InputError(f"{out}: is a folder, give a file name")
     if out.exists() and not overwrite:
         raise InputError(f"{out}: already exists ({hint})")
-    if not os.access(parent, os.W_OK):
-        raise InputError(f"{out}: folder {parent} is not writable")
+    check_writable_folder(parent, out)
     return out
+
+
+def check_writable_folder(folder: Path, what: Path | None = None) -> None:
+    """Create and remove a file in `folder`: permissions alone do not tell (root, /proc, read-only mounts)."""
+    probe = folder / f".modelac-write-test.{os.getpid()}.tmp"
+    try:
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise InputError(f"{what or folder}: folder {folder} is not writable ({exc.strerror or exc})") from None

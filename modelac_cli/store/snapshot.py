@@ -18,7 +18,8 @@ import numpy as np
 from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
-from modelac_cli.store.h5io import check_kind, open_h5, require_finite
+from modelac_cli.store.guard import checked_attr, checked_read, probe, reading
+from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path
 
 Group = dict
 """name -> numpy array (a dataset) or python scalar/str (an attribute)."""
@@ -45,7 +46,8 @@ class Snapshot:
 def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> Path:
     """Write atomically; attrs gains kind, schema_version, version and creation time."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    remove_stale_temps(path)
+    tmp = temp_path(path)
     try:
         with h5py.File(tmp, "w") as f:
             full = {
@@ -65,6 +67,8 @@ def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> P
                     else:
                         grp.attrs[key] = value
         os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot write the snapshot ({' '.join(str(exc).split())})") from None
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -80,20 +84,26 @@ def _decode(value):
 
 
 def read_snapshot(path: str | Path) -> Snapshot:
+    """Read and check a snapshot; any damage gives one InputError line (store/guard.py)."""
     path = Path(path)
-    with open_h5(path) as f:
-        check_kind(f, path, schema.SNAPSHOT_KIND, schema.SNAPSHOT_SCHEMA_VERSION, "a snapshot")
-        attrs = {k: _decode(v) for k, v in f.attrs.items()}
-        groups = {}
-        for name, grp in f.items():
-            if not isinstance(grp, h5py.Group):
-                continue
-            content = {k: _decode(v) for k, v in grp.attrs.items()}
-            for key, ds in grp.items():
-                content[key] = ds[()]
-            groups[name] = content
-    snap = Snapshot(path, attrs, groups)
-    _check(snap)
+    probe(path, "snapshot")
+    with reading(path, "snapshot"):
+        with open_h5(path) as f:
+            check_kind(f, path, schema.SNAPSHOT_KIND, schema.SNAPSHOT_SCHEMA_VERSION, "a snapshot")
+            size = path.stat().st_size
+            attrs = {k: _decode(checked_attr(f, k, path, size)) for k in f.attrs}
+            groups = {}
+            for name, grp in f.items():
+                if not isinstance(grp, h5py.Group):
+                    continue
+                content = {k: _decode(checked_attr(grp, k, path, size)) for k in grp.attrs}
+                for key, ds in grp.items():
+                    if not isinstance(ds, h5py.Dataset):
+                        raise InputError(f"{path}: {name}/{key} is not a dataset")
+                    content[key] = checked_read(ds, path)
+                groups[name] = content
+        snap = Snapshot(path, attrs, groups)
+        _check(snap)
     return snap
 
 
@@ -107,26 +117,66 @@ def _need(snap: Snapshot, group: str, keys: tuple[str, ...]) -> Group:
     return content
 
 
+def _array(snap: Snapshot, group: str, key: str, ndim: int, kinds: str) -> np.ndarray:
+    value = snap.groups[group][key]
+    if not isinstance(value, np.ndarray) or value.ndim != ndim or value.dtype.kind not in kinds:
+        raise InputError(f"{snap.path}: {group}/{key} is not a {ndim}-D array of {'integers' if kinds == 'iu' else 'numbers'}")
+    return value
+
+
+def _scalar(snap: Snapshot, group: str, key: str, *, positive: bool = False) -> float:
+    value = snap.groups[group][key]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or (positive and not value > 0):
+        raise InputError(f"{snap.path}: {group}/{key} is {value!r}, not a {'positive ' if positive else ''}finite number")
+    return float(value)
+
+
+def _json(snap: Snapshot, group: str, key: str) -> None:
+    if key in snap.groups[group]:
+        json_attr(snap.groups[group], key, snap.path, None)
+
+
 def _check(snap: Snapshot) -> None:
-    path = snap.path
-    rep = _need(snap, "representation", ("points", "center", "scale", "poses_u", "threshold"))
+    path, size = snap.path, snap.path.stat().st_size if snap.path else 0
+    _need(snap, "representation", ("points", "center", "scale", "poses_u", "threshold"))
     model = _need(snap, "model", ("s", "a", "s2", "n", "reward_sum", "duration_sum", "n_states", "n_actions"))
-    points = np.asarray(rep["points"])
-    if points.ndim != 2 or rep["center"].shape != (points.shape[1],) or rep["scale"].shape != (points.shape[1],):
-        raise InputError(f"{path}: representation dimensions disagree (points {points.shape}, center {rep['center'].shape})")
-    n_states, n_actions = int(model["n_states"]), int(model["n_actions"])
-    if n_states != points.shape[0] or rep["poses_u"].shape[0] != n_actions:
-        raise InputError(f"{path}: model has {n_states} states x {n_actions} actions, representation {points.shape[0]} x {rep['poses_u'].shape[0]}")
+    points = _array(snap, "representation", "points", 2, "f")
+    center, scale = (_array(snap, "representation", k, 1, "f") for k in ("center", "scale"))
+    poses = _array(snap, "representation", "poses_u", 2, "f")
+    _scalar(snap, "representation", "threshold", positive=True)
+    if center.shape != (points.shape[1],) or scale.shape != (points.shape[1],):
+        raise InputError(f"{path}: representation dimensions disagree (points {points.shape}, center {center.shape})")
+    n_states = attr_count(model["n_states"], "model/n_states", path, size)
+    n_actions = attr_count(model["n_actions"], "model/n_actions", path, size)
+    if n_states != points.shape[0] or poses.shape[0] != n_actions:
+        raise InputError(f"{path}: model has {n_states} states x {n_actions} actions, representation {points.shape[0]} x {poses.shape[0]}")
+    coo = {k: _array(snap, "model", k, 1, "iu" if k in ("s", "a", "s2", "n") else "f") for k in ("s", "a", "s2", "n", "reward_sum", "duration_sum")}
+    if len({v.shape for v in coo.values()}) != 1:
+        raise InputError(f"{path}: the model's arrays differ in length")
     for group in snap.groups.values():
         for key, value in group.items():
             if isinstance(value, np.ndarray):
                 require_finite(key, value, path)
-    for key in ("s", "s2"):
-        if model[key].size and (model[key].min() < 0 or model[key].max() >= n_states):
-            raise InputError(f"{path}: model/{key} out of range [0, {n_states})")
-    if model["a"].size and (model["a"].min() < 0 or model["a"].max() >= n_actions):
-        raise InputError(f"{path}: model/a out of range [0, {n_actions})")
+    for key, bound in (("s", n_states), ("s2", n_states), ("a", n_actions)):
+        if coo[key].size and (coo[key].min() < 0 or coo[key].max() >= bound):
+            raise InputError(f"{path}: model/{key} out of range [0, {bound})")
+    if coo["n"].size and coo["n"].min() < 1:
+        raise InputError(f"{path}: model/n holds counts below 1")
     if "policy" in snap.groups:
-        theta = _need(snap, "policy", ("theta",))["theta"]
+        _need(snap, "policy", ("theta",))
+        theta = _array(snap, "policy", "theta", 2, "f")
         if theta.shape != (n_states, n_actions):
             raise InputError(f"{path}: policy theta is {theta.shape}, expected ({n_states}, {n_actions})")
+        if "temperature" in snap.groups["policy"]:
+            _scalar(snap, "policy", "temperature", positive=True)
+    if "values" in snap.groups:
+        for key, shape in (("V", (n_states,)), ("Q", (n_states, n_actions))):
+            if key in snap.groups["values"] and getattr(snap.groups["values"][key], "shape", None) != shape:
+                raise InputError(f"{path}: values/{key} is not of shape {shape}")
+    if "progress" in snap.groups:
+        _need(snap, "progress", ("step", "rng_state", "curve"))
+        attr_count(snap.groups["progress"]["step"], "progress/step", path, 2**62)
+        for key in ("rng_state", "curve", "curve_state"):
+            _json(snap, "progress", key)
+    if "history" in snap.groups:
+        _json(snap, "history", "rounds")
