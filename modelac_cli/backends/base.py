@@ -99,6 +99,8 @@ def debounce_touch(raw: int, touch: int, candidate: int, held: int) -> tuple[int
 def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> Robot:
     """Build the backend named by the spec. Backends are imported here only, on demand."""
     if spec.backend == "pybullet":
+        if port:
+            raise InputError(f"--port is for serial robots; robot {spec.name!r} is simulated")
         from modelac_cli.backends.crawler import CrawlerRobot
 
         return CrawlerRobot(spec, seed=seed, gui=gui)

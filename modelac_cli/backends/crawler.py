@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 import sys
 import time
 
@@ -54,6 +55,27 @@ def _import_pybullet():
 
 
 pb = _import_pybullet()
+
+DISPLAY_TIMEOUT_S = 2.0
+
+
+def check_display() -> None:
+    """Refuse --gui with one line unless an X server answers on $DISPLAY: pybullet's GUI prints
+    "cannot connect to X server" and then hangs for ever when there is none."""
+    display = os.environ.get("DISPLAY", "")
+    host, _, rest = display.rpartition(":")
+    number = rest.split(".")[0]
+    if not number.isdigit():
+        raise InputError("--gui needs a screen: DISPLAY is not set" if not display else f"--gui: DISPLAY {display!r} is not an X display")
+    try:
+        if host in ("", "unix"):
+            with socket.socket(socket.AF_UNIX) as s:
+                s.settimeout(DISPLAY_TIMEOUT_S)
+                s.connect(f"/tmp/.X11-unix/X{number}")
+        else:
+            socket.create_connection((host, 6000 + int(number)), timeout=DISPLAY_TIMEOUT_S).close()
+    except OSError:
+        raise InputError(f"--gui needs a screen: no X server answers on DISPLAY {display!r}") from None
 import pybullet_data  # noqa: E402
 
 from modelac_cli.backends.base import FALLEN, REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
@@ -128,6 +150,8 @@ class CrawlerRobot(RobotLifecycle):
         self.on_substep = None
         """Optional callable of no arguments, called after every physics substep of `execute`
         (a video recorder takes its frames there); None costs one comparison per substep."""
+        if gui:
+            check_display()
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise RuntimeError("pybullet could not start a physics client")

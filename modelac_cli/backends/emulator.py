@@ -32,13 +32,14 @@ import socket
 import time
 import tty
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import pybullet as pb
 
+from modelac_cli import checks
 from modelac_cli.backends import protocol as P
-from modelac_cli.backends.crawler import CrawlerRobot
+from modelac_cli.backends.crawler import CrawlerRobot, pb
 from modelac_cli.backends.real4leg import Real4LegSettings
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
 from modelac_cli.errors import InputError
@@ -76,21 +77,38 @@ class EmulatorConfig:
     """The serial robot whose calibration and limits the firmware uses."""
 
     def check(self) -> None:
-        if self.speed <= 0:
-            raise InputError(f"--speed must be positive, got {self.speed}")
-        for name in ("corrupt_rate", "drop_rate"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 1.0:
-                raise InputError(f"--{name.replace('_', '-')} must be in [0, 1], got {v}")
-        if self.die_after_s < 0 or self.die_after_frames < 0:
-            raise InputError("--die-after and --die-after-frames must be zero or positive")
-        if self.port != "pty" and not self.port.startswith("socket://"):
-            raise InputError(f"--port must be `pty` or socket://HOST:PORT, got {self.port!r}")
+        checks.number("--speed", self.speed, above=0)
+        checks.number("--corrupt-rate", self.corrupt_rate, low=0, high=1)
+        checks.number("--drop-rate", self.drop_rate, low=0, high=1)
+        checks.number("--die-after", self.die_after_s, low=0)
+        checks.integer("--die-after-frames", self.die_after_frames, low=0)
+        checks.seed(self.seed)
+        if self.port != "pty":
+            _host_port(self.port)
+        if self.record is not None:
+            record = Path(self.record)
+            if record.is_dir():
+                raise InputError(f"--record {record}: is a folder, give a file name")
+            if not (record.parent if str(record.parent) else Path(".")).is_dir():
+                raise InputError(f"--record {record}: folder {record.parent} does not exist")
+
+
+def _host_port(url: str) -> tuple[str, int]:
+    """(host, port) of socket://HOST:PORT (port 0 picks a free one), or one line."""
+    if not url.startswith("socket://"):
+        raise InputError(f"--port must be `pty` or socket://HOST:PORT, got {url!r}")
+    host, _, port = url[len("socket://") :].split("?")[0].rpartition(":")
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise InputError(f"--port {url}: the port must be a number in [0, 65535]")
+    return host or "127.0.0.1", int(port)
 
 
 class Recorder:
     def __init__(self, path: str | None):
-        self._f = open(path, "a", buffering=1) if path else None
+        try:
+            self._f = open(path, "a", buffering=1) if path else None
+        except OSError as exc:
+            raise InputError(f"--record {path}: cannot write ({exc.strerror or exc})") from None
 
     def __call__(self, event: str, **fields) -> None:
         if self._f is not None:
@@ -344,11 +362,9 @@ class _SocketLine:
     """A TCP listener serving one client at a time (pyserial's socket:// URL on the driver side)."""
 
     def __init__(self, url: str, record: Recorder):
-        hostport = url[len("socket://") :].split("?")[0]
-        host, _, port = hostport.rpartition(":")
         try:
-            self.listener = socket.create_server((host or "127.0.0.1", int(port)))
-        except (OSError, ValueError) as exc:
+            self.listener = socket.create_server(_host_port(url))
+        except OSError as exc:
             raise InputError(f"cannot listen on {url!r}: {exc}") from None
         self.listener.setblocking(False)
         h, p = self.listener.getsockname()[:2]

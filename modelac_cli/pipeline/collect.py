@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.base import open_robot
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
@@ -47,12 +48,10 @@ class CollectConfig:
 
 
 def check_config(config: CollectConfig) -> None:
-    if config.steps <= 0:
-        raise InputError(f"--steps must be positive, got {config.steps}")
-    if config.episode_steps < 0:
-        raise InputError(f"--episode-steps must be zero or positive, got {config.episode_steps}")
-    if config.flush_interval_s <= 0:
-        raise InputError("flush interval must be positive")
+    checks.integer("--steps", config.steps, low=1)
+    checks.integer("--episode-steps", config.episode_steps, low=0)
+    checks.seed(config.seed)
+    checks.number("flush interval", config.flush_interval_s, above=0)
     if config.video is not None:
         check_settings(config.video)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.base import open_robot
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.errors import InputError
@@ -100,15 +101,19 @@ def summarise(results: list[dict]) -> dict:
     }
 
 
-def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
-    if config.steps <= 0 or config.trials <= 0:
-        raise InputError("--steps and --trials must be positive")
-    if config.held_pose not in HELD_POSE_RULES:
-        raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
-    if config.warmup_steps < 0:
-        raise InputError("--warmup-steps must be zero or positive")
+def check_config(config: EvaluateConfig) -> None:
+    checks.integer("--steps", config.steps, low=1)
+    checks.integer("--trials", config.trials, low=1)
+    checks.integer("--warmup-steps", config.warmup_steps, low=0)
+    checks.choice("--held-pose", config.held_pose, HELD_POSE_RULES)
+    checks.seed(config.seed)
+    checks.seed(config.seed + config.trials - 1, "--seed plus --trials")
     if config.video is not None:
         check_settings(config.video)
+
+
+def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
+    check_config(config)
     started = time.perf_counter()
     if config.snapshot == "random":
         from modelac_cli.backends.spec import load_robot

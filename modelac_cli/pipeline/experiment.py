@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import socket
 import time
 import tomllib
 import traceback
@@ -27,9 +28,13 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Callable
 
+from modelac_cli import checks
+from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
-from modelac_cli.pipeline.train import METHODS, TrainConfig
+from modelac_cli.pipeline.train import METHODS, TrainConfig, check_config as check_train_config
+
+SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 
 FIG7_STAGES = ("base", "Adj", "AdjSp1", "AdjSp2", "AdjSp3", "AdjSp4", "AdjSp5")
 
@@ -109,12 +114,18 @@ class ExperimentConfig:
 
 
 def load_grid_file(path: str) -> dict:
+    if Path(path).is_dir():
+        raise InputError(f"--grid {path}: is a folder, give a TOML file")
     try:
-        doc = tomllib.loads(Path(path).read_text())
+        doc = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise InputError(f"--grid {path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"--grid {path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"--grid {path}: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"--grid {path}: not valid TOML ({exc})") from None
+        raise InputError(f"--grid {path}: not valid TOML ({' '.join(str(exc).split())})") from None
     known = {f.name for f in fields(Grid)}
     unknown = sorted(set(doc) - known)
     if unknown:
@@ -132,6 +143,8 @@ def resolve_grid(config: ExperimentConfig) -> Grid:
         raise InputError(f"unknown experiment {config.preset!r}: use {', '.join(PRESETS)} or --grid FILE.toml")
     for key in ("methods", "states", "stages", "baselines"):
         if key in values:
+            if not isinstance(values[key], (list, tuple)):
+                raise InputError(f"grid {key} must be a list, got {values[key]!r}")
             values[key] = tuple(values[key])
     try:
         grid = Grid(**values)
@@ -146,25 +159,55 @@ def resolve_grid(config: ExperimentConfig) -> Grid:
 
 
 def check_grid(grid: Grid) -> None:
-    if grid.trials < 1:
-        raise InputError(f"--trials must be at least 1, got {grid.trials}")
-    if not grid.minutes > 0:
-        raise InputError(f"--minutes must be positive, got {grid.minutes}")
-    bad = [m for m in grid.methods if m not in METHODS]
-    if bad:
-        raise InputError(f"grid method {bad[0]!r}: use {', '.join(METHODS)}")
-    if any(not isinstance(n, int) or n < 1 for n in (*grid.states, grid.stage_states)):
-        raise InputError("grid states must be positive integers")
+    """Every value of the grid, typed and in range, and the [train] overrides through train's own
+    check, so that a bad grid fails here rather than in every trial."""
+    checks.text("grid name", grid.name)
+    checks.text("grid robot", grid.robot)
+    checks.integer("--trials", grid.trials, low=1)
+    checks.number("--minutes", grid.minutes, above=0)
+    for method in grid.methods:
+        checks.choice("grid method", method, METHODS)
+    for n in (*grid.states, grid.stage_states):
+        checks.integer("grid states", n, low=1)
+    for stage in grid.stages:
+        checks.text("grid stage", stage)
     stage_chain(list(grid.stages))
-    if any(b != "random" for b in grid.baselines):
-        raise InputError("the only baseline is random")
-    if grid.random_steps < 1 or grid.eval_steps < 1 or grid.eval_trials < 1 or grid.curve_points < 1:
-        raise InputError("random_steps, eval_steps, eval_trials and curve_points must be positive")
+    for baseline in grid.baselines:
+        checks.choice("grid baseline", baseline, ("random",))
+    for key in ("random_steps", "eval_steps", "eval_trials", "curve_points", "min_visits"):
+        checks.integer(f"grid {key}", getattr(grid, key), low=1)
+    checks.integer("grid adjust", grid.adjust, low=0)
+    checks.choice("grid split_score", grid.split_score, SCORES)
+    checks.seed(grid.data_seed, "grid data_seed")
+    checks.seed(grid.data_seed + grid.trials - 1, "grid data_seed plus trials")
+    if not isinstance(grid.train, dict):
+        raise InputError(f"grid [train] must be a table of train settings, got {grid.train!r}")
     known = {f.name for f in fields(TrainConfig)}
     reserved = {"robot", "method", "seed", "steps", "minutes", "out", "model", "freeze_states", "checkpoint_every", "curve_every"}
     bad = sorted(set(grid.train) - (known - reserved))
     if bad:
         raise InputError(f"grid [train] key {bad[0]!r}: not a train setting an experiment may override")
+    for method in grid.methods:
+        trial = TrainConfig(robot=grid.robot, method=method, seed=grid.trials - 1, minutes=grid.minutes, model="model.h5",
+                            freeze_states=True, **grid.train)
+        try:
+            check_train_config(trial)
+        except InputError as exc:
+            raise InputError(f"grid [train]: {exc}") from None
+
+
+def check_scheduler(address: str) -> None:
+    """Fail at once, before anything is written, when no scheduler listens at tcp://HOST:PORT
+    (other dask schemes, e.g. inproc:// or tls://, are left to dask)."""
+    if not address.startswith("tcp://"):
+        return
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) <= 65535:
+        raise InputError(f"--scheduler {address}: give tcp://HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=SCHEDULER_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise InputError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
 
 
 def expand(grid: Grid) -> list[dict]:
@@ -291,9 +334,10 @@ def run_experiment(config: ExperimentConfig, *, command_line: str = "", on_progr
     Returns a summary: counts, ids run / skipped / failed (with errors), the tables and the report path."""
     from modelac_cli.pipeline.experiment_report import write_report
 
-    if config.jobs < 1:
-        raise InputError(f"--jobs must be at least 1, got {config.jobs}")
+    checks.integer("--jobs", config.jobs, low=1)
     grid = resolve_grid(config)
+    if config.scheduler:
+        check_scheduler(config.scheduler)
     folder = Path(config.out)
     if folder.exists() and not folder.is_dir():
         raise InputError(f"{folder}: exists and is not a folder")

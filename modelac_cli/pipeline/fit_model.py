@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_points, find_threshold
 from modelac_cli.core.refine import adjust_points
@@ -154,14 +155,12 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
 def check_config(config: FitConfig) -> None:
     if config.threshold is not None and config.states is not None:
         raise InputError("give --threshold or --states, not both")
-    if config.threshold is not None and not config.threshold > 0:
-        raise InputError(f"--threshold must be positive, got {config.threshold}")
-    if config.states is not None and config.states < 1:
-        raise InputError(f"--states must be at least 1, got {config.states}")
-    if config.untried not in UNTRIED_RULES:
-        raise InputError(f"--untried must be one of {', '.join(UNTRIED_RULES)}, got {config.untried!r}")
-    if config.adjust < 0:
-        raise InputError(f"--adjust must be zero or positive, got {config.adjust}")
+    if config.threshold is not None:
+        checks.number("--threshold", config.threshold, above=0)
+    if config.states is not None:
+        checks.integer("--states", config.states, low=1)
+    checks.choice("--untried", config.untried, UNTRIED_RULES)
+    checks.integer("--adjust", config.adjust, low=0)
     if config.init not in ("poses", "none") and not Path(config.init).is_file():
         raise InputError(f"--init {config.init}: give poses, none, or an existing points file")
 
@@ -182,7 +181,7 @@ def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict
 
 def fit_model(config: FitConfig, *, command_line: str = "", on_progress=None) -> dict:
     check_config(config)
-    out = check_output_path(config.out, overwrite=True)
+    out = check_output_path(config.out, overwrite=True, inputs=config.logs)
     started = time.perf_counter()
     spec, logs = read_logs(config.logs, fields=STEP_KEYS)
     steps = concat_steps(logs)

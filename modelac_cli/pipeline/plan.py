@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from modelac_cli.core import greedy_policy, theta_from_q, value_iteration
+from modelac_cli import checks
+from modelac_cli.core import UNTRIED_RULES, greedy_policy, theta_from_q, value_iteration
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.store.h5io import check_output_path
@@ -55,14 +56,21 @@ def model_speed(model, pi: np.ndarray) -> float:
     return r / t if t > 0 else 0.0
 
 
+def check_config(config: PlanConfig) -> None:
+    checks.number("--gamma", config.gamma, low=0, below=1)
+    checks.number("--temperature", config.temperature, above=0)
+    checks.number("--greedy-prob", config.greedy_prob, above=0, below=1)
+    if config.untried is not None:
+        checks.choice("--untried", config.untried, UNTRIED_RULES)
+
+
 def plan(config: PlanConfig, *, command_line: str = "", on_progress=None) -> dict:
-    if not 0.0 <= config.gamma < 1.0:
-        raise InputError(f"--gamma must be in [0, 1), got {config.gamma}")
-    if not config.temperature > 0:
-        raise InputError(f"--temperature must be positive, got {config.temperature}")
-    out = check_output_path(config.out, overwrite=True)
+    check_config(config)
+    out = check_output_path(config.out, overwrite=True, inputs=(config.model,))
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
+    if config.greedy_prob < 1.0 / snap.n_actions:
+        raise InputError(f"--greedy-prob must be at least 1/{snap.n_actions} (uniform over the {snap.n_actions} poses), got {config.greedy_prob:g}")
     model = snapshots.load_model(snap, untried=config.untried)
     V, Q = value_iteration(model, config.gamma)
     greedy = greedy_policy(Q)

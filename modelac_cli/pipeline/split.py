@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.core import Quantizer, TransitionModel
 from modelac_cli.core.refine import DEFAULT_FOLDS, DEFAULT_SMOOTHING, SCORES, greedy_split, heldout_folds
 from modelac_cli.errors import InputError
@@ -54,20 +55,14 @@ class SplitConfig:
 
 
 def check_config(config: SplitConfig) -> None:
-    if config.splits < 0:
-        raise InputError(f"--splits must be zero or positive, got {config.splits}")
-    if config.min_visits < 1:
-        raise InputError(f"--min-visits must be at least 1, got {config.min_visits}")
-    if config.score not in SCORES:
-        raise InputError(f"--score must be one of {', '.join(SCORES)}, got {config.score!r}")
-    if config.restarts < 1:
-        raise InputError(f"--restarts must be at least 1, got {config.restarts}")
-    if config.folds < 2:
-        raise InputError(f"--folds must be at least 2, got {config.folds}")
-    if not config.smoothing > 0:
-        raise InputError(f"--smoothing must be positive, got {config.smoothing}")
-    if not config.min_gain >= 0:
-        raise InputError(f"--min-gain must be zero or positive, got {config.min_gain}")
+    checks.integer("--splits", config.splits, low=0)
+    checks.integer("--min-visits", config.min_visits, low=1)
+    checks.choice("--score", config.score, SCORES)
+    checks.integer("--restarts", config.restarts, low=1)
+    checks.integer("--folds", config.folds, low=2)
+    checks.number("--smoothing", config.smoothing, above=0)
+    checks.number("--min-gain", config.min_gain, low=0)
+    checks.seed(config.seed)
 
 
 def model_rule(snap) -> dict:
@@ -79,7 +74,7 @@ def model_rule(snap) -> dict:
 def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> dict:
     """Split the snapshot's states on the logs' data and write the refined snapshot."""
     check_config(config)
-    out = check_output_path(config.out, overwrite=True)
+    out = check_output_path(config.out, overwrite=True, inputs=(config.model, *config.logs))
     started = time.perf_counter()
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
@@ -97,6 +92,8 @@ def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> d
 
     Z, i_obs, i_next = observation_sequence(steps["obs"], steps["next_obs"])
     action = steps["action"].astype(np.int64)
+    if config.folds > len(action):
+        raise InputError(f"--folds {config.folds}: the logs hold only {len(action)} transitions")
     folds = heldout_folds(len(action), config.folds, episode=steps["episode"])
     rng = np.random.default_rng(config.seed)
 

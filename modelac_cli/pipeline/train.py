@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.base import FALLEN, open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import TD_SCALES, UNTRIED_RULES, make_learner, theta_from_q
@@ -30,6 +31,7 @@ from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
 from modelac_cli.pipeline.representation import Representation, new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
 from modelac_cli.store.episode_log import read_log
+from modelac_cli.store.h5io import check_writable_folder
 
 METHODS = ("modelac", "ac", "rnd-dp")
 
@@ -139,34 +141,24 @@ def config_from_dict(data: dict) -> TrainConfig:
 
 
 def check_config(config: TrainConfig) -> None:
-    if config.method not in METHODS:
-        raise InputError(f"--method must be one of {', '.join(METHODS)}, got {config.method!r}")
-    if config.preset not in PRESETS:
-        raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {config.preset!r}")
-    if config.steps <= 0:
-        raise InputError(f"--steps must be positive, got {config.steps}")
-    if config.minutes is not None and not config.minutes > 0:
-        raise InputError(f"--minutes must be positive, got {config.minutes}")
-    if config.untried not in UNTRIED_RULES:
-        raise InputError(f"--untried must be one of {', '.join(UNTRIED_RULES)}, got {config.untried!r}")
-    if config.held_pose not in HELD_POSE_RULES:
-        raise InputError(f"--held-pose must be one of {', '.join(HELD_POSE_RULES)}, got {config.held_pose!r}")
-    if not 0.0 <= config.gamma < 1.0:
-        raise InputError(f"--gamma must be in [0, 1), got {config.gamma}")
-    if not 0.0 <= config.gamma_per_s < 1.0:
-        raise InputError(f"--gamma-per-s must be in [0, 1) (0: discount per step), got {config.gamma_per_s}")
-    if not 0.0 <= config.lam <= 1.0:
-        raise InputError(f"--lambda must be in [0, 1], got {config.lam}")
+    checks.choice("--method", config.method, METHODS)
+    checks.choice("--preset", config.preset, PRESETS)
+    checks.integer("--steps", config.steps, low=1)
+    checks.seed(config.seed)
+    checks.integer("--episode-steps", config.episode_steps, low=0)
+    if config.minutes is not None:
+        checks.number("--minutes", config.minutes, above=0)
+    checks.choice("--untried", config.untried, UNTRIED_RULES)
+    checks.choice("--held-pose", config.held_pose, HELD_POSE_RULES)
+    checks.number("--gamma", config.gamma, low=0, below=1)
+    checks.number("--gamma-per-s", config.gamma_per_s, low=0, below=1)
+    checks.number("--lambda", config.lam, low=0, high=1)
     for name in ("alpha", "temperature", "threshold", "beta"):
-        if not getattr(config, name) > 0:
-            raise InputError(f"--{name} must be positive, got {getattr(config, name)}")
-    if config.td_scale not in TD_SCALES:
-        raise InputError(f"--td-scale must be one of {', '.join(TD_SCALES)}, got {config.td_scale!r}")
-    if not 0.0 < config.td_scale_rate <= 1.0:
-        raise InputError(f"--td-scale-rate must be in (0, 1], got {config.td_scale_rate}")
+        checks.number(f"--{name}", getattr(config, name), above=0)
+    checks.choice("--td-scale", config.td_scale, TD_SCALES)
+    checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
     for name in ("entropy", "model_actor"):
-        if not getattr(config, name) >= 0.0:
-            raise InputError(f"--{name.replace('_', '-')} must be zero or positive, got {getattr(config, name)}")
+        checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     if config.model_actor and config.method != "modelac":
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
     if config.policies < 1 or config.segment_steps < 1:
@@ -329,6 +321,7 @@ def _prepare_folder(out: Path) -> None:
         raise InputError(f"{out}: folder {parent} does not exist")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"{out}: already exists and is not empty (use --resume to continue that run, or choose another folder)")
+    check_writable_folder(parent, out)
 
 
 def _write_config(folder: Path, config: TrainConfig, command_line: str) -> None:
@@ -423,11 +416,12 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
             record_extension(folder, config, command_line)
     if done >= config.steps:
         return _finish(run, {"n_steps": 0, "note": "nothing left to run"}, started)
-    folder.mkdir(exist_ok=True)
-    if not resume:
-        _write_config(folder, config, command_line)
+    # the robot before the folder: one that cannot be reached leaves nothing behind to block a rerun
     robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
     try:
+        folder.mkdir(exist_ok=True)
+        if not resume:
+            _write_config(folder, config, command_line)
         if replay_log is not None and done:
             obs = _restore_robot(robot, replay_log, config.seed)
             if int(replay_log.steps["end_reason"][-1]) == FALLEN:  # rollout resets after a fall
@@ -528,6 +522,8 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     folder = Path(tcfg.out)
     _prepare_folder(folder)
     log = read_log(config.log)
+    if log.n_steps == 0:
+        raise InputError(f"{config.log}: the log holds no steps to replay")
     spec = load_robot(str(log.attrs["robot"]))
     if ",".join(spec.poses.patterns()) != log.attrs.get("poses") or int(log.attrs["obs_dim"]) != spec.obs_dim:
         raise InputError(f"{config.log}: the log's poses or dimensions differ from robot {spec.name!r}")

@@ -44,8 +44,13 @@ class Snapshot:
 
 
 def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> Path:
-    """Write atomically; attrs gains kind, schema_version, version and creation time."""
+    """Write atomically; attrs gains kind, schema_version, version and creation time. A result
+    that no reader would accept (NaN or infinite values) is refused with one line instead."""
     path = Path(path)
+    for name, content in groups.items():
+        for key, value in content.items():
+            if isinstance(value, np.ndarray) and value.dtype.kind == "f" and not np.isfinite(value).all():
+                raise InputError(f"{path}: not written, {name}/{key} came out NaN or infinite (a setting too large?)")
     remove_stale_temps(path)
     tmp = temp_path(path)
     try:
