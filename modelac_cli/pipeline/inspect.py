@@ -10,8 +10,8 @@ import numpy as np
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.episode_log import read_log
-from modelac_cli.store.guard import reading
-from modelac_cli.store.h5io import file_kind, file_sha256, json_attr
+from modelac_cli.store.guard import file_kind, reading
+from modelac_cli.store.h5io import file_sha256, json_attr
 from modelac_cli.store.snapshot import read_snapshot
 
 INSPECTORS = {}

@@ -13,8 +13,8 @@ from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.representation import Representation
-from modelac_cli.store.guard import reading
-from modelac_cli.store.h5io import file_kind, file_sha256, to_json
+from modelac_cli.store.guard import file_kind, reading
+from modelac_cli.store.h5io import file_sha256, to_json
 from modelac_cli.store.snapshot import Snapshot, read_snapshot, write_snapshot
 
 

@@ -26,7 +26,7 @@ import h5py
 import numpy as np
 
 from modelac_cli.errors import InputError
-from modelac_cli.store.h5io import open_h5
+from modelac_cli.store.h5io import attr_str, open_h5
 
 MAX_DEFLATE_RATIO = 1100
 """zlib cannot expand data by more than about 1032:1, so no gzip dataset holds more."""
@@ -48,6 +48,16 @@ def reading(path: str | Path, what: str):
     except DAMAGE as exc:
         detail = " ".join(str(exc).split())[:160] or type(exc).__name__
         raise InputError(f"{path}: damaged {what} ({detail})") from None
+
+
+def file_kind(path: str | Path) -> str:
+    """The `kind` attribute of a modelac file, or one line for anything else."""
+    probe(path, "HDF5 file")
+    with reading(path, "HDF5 file"), open_h5(path) as f:
+        kind = attr_str(f, "kind")
+    if kind is None:
+        raise InputError(f"{path}: an HDF5 file but not a modelac file (no 'kind' attribute)")
+    return kind
 
 
 def _limit(obj, file_size: int) -> int:

@@ -81,14 +81,6 @@ def check_kind(f: h5py.File, path: str | Path, kind: str, version: int, what: st
         raise InputError(f"{path}: {what} schema version {found_version}, this modelac reads version {version}")
 
 
-def file_kind(path: str | Path) -> str:
-    with open_h5(path) as f:
-        kind = attr_str(f, "kind")
-    if kind is None:
-        raise InputError(f"{path}: an HDF5 file but not a modelac file (no 'kind' attribute)")
-    return kind
-
-
 def file_sha256(path: str | Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
