@@ -185,3 +185,5 @@ def _check(snap: Snapshot) -> None:
             _json(snap, "progress", key)
     if "history" in snap.groups:
         _json(snap, "history", "rounds")
+    for key in ("config", "inputs"):
+        json_attr(snap.attrs, key, path, None)
