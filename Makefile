@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test demo bench clean
+.PHONY: setup test fuzz demo bench clean
 .DELETE_ON_ERROR:
 
 setup: $(STAMP)
@@ -17,6 +17,12 @@ $(STAMP): pyproject.toml
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+# The long fuzz run of issue 14: 33,334 mutated files of each kind (log, snapshot, plan: 10^5 in
+# all) and 10^6 serial byte streams per property (about an hour on one core).
+fuzz: setup
+	MODELAC_FUZZ_FILES=33334 MODELAC_FUZZ_STREAMS=1000000 $(BIN)/python -m pytest -q -p no:randomly \
+		tests/store/test_fuzz_readers.py tests/backends/test_protocol_fuzz.py
 
 # The demo pipeline, as file targets: each stage's output depends on its inputs, so a change
 # reruns only what is downstream of it. `make -n demo` prints the commands to copy.

@@ -21,7 +21,7 @@ import numpy as np
 from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
-from modelac_cli.store.guard import checked_attr, checked_read, probe, reading
+from modelac_cli.store.guard import checked_attrs, checked_read, probe, reading
 from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path, to_json
 
 log = logging.getLogger("modelac.store")
@@ -233,7 +233,7 @@ def read_log(path: str | Path, *, obs_dim: int | None = None, n_actions: int | N
 
 def _read_steps(f: h5py.File, path: Path, fields) -> tuple[dict, int, dict]:
     size = path.stat().st_size
-    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in ((k, checked_attr(f, k, path, size)) for k in f.attrs)}
+    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in checked_attrs(f, path, size).items()}
     for key in ("obs_dim", "n_actions", "robot", "poses", "joint_names", "end_reasons"):
         if key not in attrs:
             raise InputError(f"{path}: experience log lacks the attribute {key!r}")

@@ -9,7 +9,7 @@ Three layers, cheapest first:
   most MAX_DEFLATE_RATIO times more), so an edited shape cannot make a read run for ever.
 - `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged file,
   where no exception can be caught. A forked child walks the file first: every attribute, every
-  dataset's header and chunk index (each chunk inside the file), and the whole content of small
+  dataset's header and whole chunk index (walked by the library, in C), and the whole content of small
   datasets. A child that dies by a signal or outlives PROBE_TIMEOUT_S means a damaged file; the
   parent then reads only a file whose structure the library got through once.
 """
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import signal
 import time
 from pathlib import Path
@@ -75,33 +76,35 @@ def checked_read(ds: h5py.Dataset, path: str | Path, rows: int | None = None) ->
     return ds[()] if rows is None else ds[:rows]
 
 
-def checked_attr(obj, key: str, path: str | Path, file_size: int):
-    """obj.attrs[key], refused when its header claims more bytes than the file holds."""
-    aid = obj.attrs.get_id(key)
-    if int(np.prod(aid.shape or (), dtype=np.float64) * aid.dtype.itemsize) > file_size:
-        raise InputError(f"{path}: damaged file (attribute {key!r} claims more bytes than the file holds)")
-    return obj.attrs[key]
+def checked_attrs(obj, path: str | Path, file_size: int) -> dict:
+    """All of obj's attributes, each refused when its header claims more bytes than the file holds."""
+    attrs, out = obj.attrs, {}
+    for key in attrs:
+        aid = attrs.get_id(key)
+        if int(np.prod(aid.shape or (), dtype=np.float64) * aid.dtype.itemsize) > file_size:
+            raise InputError(f"{path}: damaged file (attribute {key!r} claims more bytes than the file holds)")
+        out[key] = attrs[key]
+    return out
 
 
 def _walk(path: Path) -> None:
-    """Touch everything a reader will: attributes, dataset headers, chunk indexes, small datasets."""
+    """Touch everything a reader will: the file's and groups' attributes (our readers never read a
+    dataset's), dataset headers, chunk indexes, small datasets."""
     size = path.stat().st_size
     with open_h5(path) as f:
         objects = [f]
         f.visititems(lambda name, obj: objects.append(obj))
         for obj in objects:
-            for key in obj.attrs:
-                checked_attr(obj, key, path, size)
             if not isinstance(obj, h5py.Dataset):
+                checked_attrs(obj, path, size)
                 continue
             nbytes = obj.size * obj.dtype.itemsize
             if nbytes > _limit(obj, size):
                 raise InputError("too large")
-            if obj.chunks is not None:
-                def check_chunk(info):
-                    if info.byte_offset + info.size > size:
-                        raise InputError("chunk outside the file")
-                obj.id.chunk_iter(check_chunk)
+            if obj.chunks is not None:  # walks the whole chunk index, in C
+                most = np.prod([-(-n // c) for n, c in zip(obj.shape, obj.chunks)], dtype=np.float64)
+                if obj.id.get_num_chunks() > most:
+                    raise InputError("more chunks than the shape holds")
             if nbytes <= PROBE_FULL_READ_BYTES:
                 obj[()]
 
@@ -128,22 +131,32 @@ def probe(path: str | Path, what: str) -> None:
 
 
 def _wait(pid: int, timeout_s: float) -> int | None:
-    """The child's exit status, or None after killing a child that outlived timeout_s."""
+    """The child's exit status, or None after killing a child that outlived timeout_s. Sleeps on
+    the child's pidfd (woken the moment it ends) where the system has one, else polls."""
     deadline = time.monotonic() + timeout_s
-    delay = 0.0005
+    try:
+        fd = os.pidfd_open(pid) if hasattr(os, "pidfd_open") else None
+    except OSError:
+        fd = None
     try:
         while True:
             done, status = os.waitpid(pid, os.WNOHANG)
             if done:
                 return status
-            if time.monotonic() > deadline:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 break
-            time.sleep(delay)
-            delay = min(delay * 2, 0.02)
+            if fd is not None:
+                select.select([fd], [], [], left)
+            else:
+                time.sleep(min(0.005, left))
     except BaseException:  # Ctrl-C while waiting: leave no child behind
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
         raise
+    finally:
+        if fd is not None:
+            os.close(fd)
     os.kill(pid, signal.SIGKILL)
     os.waitpid(pid, 0)
     return None

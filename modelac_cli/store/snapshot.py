@@ -18,7 +18,7 @@ import numpy as np
 from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
-from modelac_cli.store.guard import checked_attr, checked_read, probe, reading
+from modelac_cli.store.guard import checked_attrs, checked_read, probe, reading
 from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path
 
 Group = dict
@@ -96,12 +96,12 @@ def read_snapshot(path: str | Path) -> Snapshot:
         with open_h5(path) as f:
             check_kind(f, path, schema.SNAPSHOT_KIND, schema.SNAPSHOT_SCHEMA_VERSION, "a snapshot")
             size = path.stat().st_size
-            attrs = {k: _decode(checked_attr(f, k, path, size)) for k in f.attrs}
+            attrs = {k: _decode(v) for k, v in checked_attrs(f, path, size).items()}
             groups = {}
             for name, grp in f.items():
                 if not isinstance(grp, h5py.Group):
                     continue
-                content = {k: _decode(checked_attr(grp, k, path, size)) for k in grp.attrs}
+                content = {k: _decode(v) for k, v in checked_attrs(grp, path, size).items()}
                 for key, ds in grp.items():
                     if not isinstance(ds, h5py.Dataset):
                         raise InputError(f"{path}: {name}/{key} is not a dataset")
