@@ -7,16 +7,19 @@ Three layers, cheapest first:
 - `checked_read(ds, path)`: a dataset's size, as its header claims, bounded by the file's own size
   before reading (an unfiltered dataset cannot hold more bytes than the file; a compressed one at
   most MAX_DEFLATE_RATIO times more), so an edited shape cannot make a read run for ever.
-- `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged file,
-  where no exception can be caught. A forked child walks the file first: every attribute, every
-  dataset's header and whole chunk index (walked by the library, in C), and the whole content of small
-  datasets. A child that dies by a signal or outlives PROBE_TIMEOUT_S means a damaged file; the
-  parent then reads only a file whose structure the library got through once.
+- `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged file
+  of the older format, whose metadata carry no checksums (our snapshots; logs use the newer,
+  checksummed format and skip it). No exception can be caught there, so a forked child walks the
+  file first: the file's and groups' attributes, every dataset's header and whole chunk index
+  (walked by the library, in C), and the whole content of small datasets. A child that dies by a
+  signal or outlives PROBE_TIMEOUT_S means a damaged file; the parent then reads only a file whose
+  structure the library got through once.
 """
 
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import os
 import select
 import signal
@@ -33,6 +36,7 @@ MAX_DEFLATE_RATIO = 1100
 """zlib cannot expand data by more than about 1032:1, so no gzip dataset holds more."""
 PROBE_TIMEOUT_S = 4.0
 """The probe of any intact modelac file takes milliseconds; one that runs longer is stuck."""
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 PROBE_FULL_READ_BYTES = 1 << 20
 """Datasets up to this size are read whole by the probe (all of a snapshot, all of a small log)."""
 
@@ -109,15 +113,33 @@ def _walk(path: Path) -> None:
                 obj[()]
 
 
+def metadata_checksummed(path: Path) -> bool:
+    """True for a file in HDF5's newer format (superblock version 2 or 3, as `libver="latest"`
+    writes: our logs): there every piece of metadata carries a checksum that the library checks
+    before using it, so damage gives an exception, not a crash. 3,000 mutated logs read without
+    the probe gave no crash and no hang (issue 14), so these files skip it."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(9)
+    except OSError:
+        return False
+    return len(head) == 9 and head[:8] == HDF5_SIGNATURE and head[8] >= 2
+
+
 def probe(path: str | Path, what: str) -> None:
     """Walk the file in a forked child; raise one line if the walk crashed or hung. A walk that
     ended with an ordinary exception passes: the parent's own read then reports it precisely."""
     path = Path(path)
+    if metadata_checksummed(path):
+        return
     pid = os.fork()
     if pid == 0:  # the child: never return into the caller's code
         code = 0
         try:
             signal.signal(signal.SIGINT, signal.SIG_DFL)
+            faulthandler.disable()  # a crash here is the expected answer, not a report for the user
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 2)
             _walk(path)
         except BaseException:  # noqa: BLE001 - the parent's read says what went wrong
             code = 1

@@ -13,12 +13,15 @@ from __future__ import annotations
 import hashlib
 import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
 import pytest
 
 from modelac_cli.cli.main import main
+from tests.conftest import assert_one_line_error
 from tests.h5data import write_random_log
 
 CASE_TIMEOUT_S = 60
@@ -287,3 +290,16 @@ def test_bad_command_line(line, needle, files, capsys, monkeypatch):
     assert needle in lines[0], lines[0]
     assert out == ""
     assert tree(Path(files["dir"])) == before, "a bad command line created or changed a file"
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["emulate", "--speed", "nan"], "--speed"),  # pybullet's build banner used to come first
+    (["emulate", "--port", "socket://127.0.0.1:99999"], "--port"),
+    (["collect", "--gui", "--steps", "3", "--out", "g.h5"], "--gui"),  # used to hang without a display
+])
+def test_one_line_from_the_real_command(args, needle, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    result = subprocess.run([sys.executable, "-m", "modelac_cli", *args], capture_output=True, text=True, cwd=tmp_path,
+                            timeout=CASE_TIMEOUT_S, env={**env, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
+    assert_one_line_error(result, needle)
+    assert list(tmp_path.iterdir()) == []

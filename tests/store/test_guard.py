@@ -1,0 +1,115 @@
+"""store/guard.py and the writers' safety (issue 14): what the HDF5 library does on a damaged file
+(crash, hang, huge claimed sizes) becomes one line; results nobody could read are not written;
+stale temporary files of killed writers go; an output may not be one of the inputs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from modelac_cli.errors import InputError
+from modelac_cli.store import guard
+from modelac_cli.store.episode_log import read_log
+from modelac_cli.store.h5io import check_output_path, remove_stale_temps, same_file
+from modelac_cli.store.snapshot import read_snapshot, write_snapshot
+from tests.h5data import write_random_log
+
+
+@pytest.fixture()
+def log(tmp_path):
+    return write_random_log(tmp_path / "log.h5", 50)
+
+
+@pytest.fixture()
+def snapshot(tmp_path):
+    """A minimal snapshot, in the older HDF5 format (no metadata checksums): the probe's case."""
+    groups = {
+        "representation": {"points": np.zeros((1, 12)), "center": np.zeros(12), "scale": np.ones(12), "poses_u": np.zeros((8, 8)), "threshold": 2.0},
+        "model": {k: np.zeros(0, np.int64) for k in ("s", "a", "s2", "n")} | {"reward_sum": np.zeros(0), "duration_sum": np.zeros(0), "n_states": 1, "n_actions": 8},
+    }
+    return write_snapshot(tmp_path / "snapshot.h5", {"config": "{}", "inputs": "[]"}, groups)
+
+
+def test_logs_are_checksummed_and_skip_the_probe_snapshots_are_probed(log, snapshot):
+    assert guard.metadata_checksummed(log) and not guard.metadata_checksummed(snapshot)
+
+
+def test_a_crash_while_walking_the_file_is_one_line(snapshot, monkeypatch):
+    monkeypatch.setattr(guard, "_walk", lambda path: os.kill(os.getpid(), signal.SIGSEGV))
+    with pytest.raises(InputError, match="crashed reading it: signal 11"):
+        read_snapshot(snapshot)
+
+
+def test_a_hang_while_walking_the_file_is_one_line_within_the_timeout(snapshot, monkeypatch):
+    monkeypatch.setattr(guard, "_walk", lambda path: time.sleep(60))
+    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 0.5)
+    started = time.monotonic()
+    with pytest.raises(InputError, match="hung"):
+        read_snapshot(snapshot)
+    assert time.monotonic() - started < 5
+
+
+def test_a_walk_that_raises_leaves_the_message_to_the_reader(snapshot, monkeypatch):
+    monkeypatch.setattr(guard, "_walk", lambda path: 1 / 0)
+    assert read_snapshot(snapshot).n_states == 1
+
+
+def test_a_dataset_claiming_more_rows_than_the_file_holds_is_refused(log):
+    with h5py.File(log, "r+") as f:
+        f["steps/obs"].resize(10**9, axis=0)  # unallocated chunks: the header claims 96 GB
+        f["meta/n_committed"][0] = 10**9
+    with pytest.raises(InputError, match="more than the file holds"):
+        read_log(log)
+
+
+@pytest.mark.parametrize("edit,needle", [
+    (lambda f: f["meta/n_committed"].__setitem__(0, -5), "negative"),
+    (lambda f: f["steps/end_reason"].__setitem__(0, 99), "end reason"),
+    (lambda f: f.attrs.__setitem__("n_actions", -1), "n_actions"),
+    (lambda f: f.attrs.__setitem__("runs", "[{"), "runs"),
+])
+def test_edited_log_metadata_is_one_line(log, edit, needle):
+    with h5py.File(log, "r+") as f:
+        edit(f)
+    with pytest.raises(InputError, match=needle):
+        read_log(log).runs
+
+
+def test_a_snapshot_with_nan_is_not_written(tmp_path):
+    out = tmp_path / "s.h5"
+    with pytest.raises(InputError, match="NaN or infinite"):
+        write_snapshot(out, {}, {"values": {"V": np.array([1.0, np.inf])}})
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_stale_temporary_files_of_dead_writers_are_removed(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid_dead = int(dead.stdout)
+    out = tmp_path / "snapshot.h5"
+    stale = tmp_path / f".snapshot.h5.{pid_dead}.tmp"
+    alive = tmp_path / f".snapshot.h5.{os.getppid()}.tmp"  # a live writer's file stays
+    other = tmp_path / f".other.h5.{pid_dead}.tmp"
+    for p in (stale, alive, other):
+        p.write_bytes(b"partial")
+    write_snapshot(out, {}, {"values": {"V": np.zeros(2)}})
+    assert out.is_file() and not stale.exists() and alive.exists() and other.exists()
+    remove_stale_temps(tmp_path / "other.h5")
+    assert not other.exists()
+
+
+def test_same_file_sees_hard_links_and_spelled_differently_paths(tmp_path, monkeypatch):
+    a = tmp_path / "a.h5"
+    a.write_bytes(b"x")
+    os.link(a, tmp_path / "b.h5")
+    monkeypatch.chdir(tmp_path)
+    assert same_file(a, "b.h5") and same_file(a, "./sub/../a.h5")
+    assert not same_file(a, tmp_path / "missing.h5")
+    with pytest.raises(InputError, match="also an input"):
+        check_output_path(tmp_path / "b.h5", overwrite=True, inputs=[str(a)])
