@@ -34,8 +34,9 @@ from modelac_cli.store.h5io import attr_str, open_h5
 
 MAX_DEFLATE_RATIO = 1100
 """zlib cannot expand data by more than about 1032:1, so no gzip dataset holds more."""
-PROBE_TIMEOUT_S = 4.0
-"""The probe of any intact modelac file takes milliseconds; one that runs longer is stuck."""
+PROBE_TIMEOUT_S = 2.5
+"""The probe of an intact snapshot takes milliseconds; one that runs longer is stuck (and the
+whole read stays under 5 s on a loaded machine)."""
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 PROBE_FULL_READ_BYTES = 1 << 20
 """Datasets up to this size are read whole by the probe (all of a snapshot, all of a small log)."""
