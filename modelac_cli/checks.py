@@ -51,7 +51,8 @@ def integer(flag: str, value, *, low=None, high=None) -> int:
         raise InputError(f"{flag} must be a whole number, got {value!r}")
     if (low is not None and value < low) or (high is not None and value > high):
         if high is None:
-            raise InputError(f"{flag} must be at least {low}, got {value}")
+            rule = {0: "zero or positive", 1: "positive"}.get(low, f"at least {low}")
+            raise InputError(f"{flag} must be {rule}, got {value}")
         raise InputError(f"{flag} must be in [{low}, {high}], got {value}")
     return int(value)
 

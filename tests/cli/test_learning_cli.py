@@ -187,7 +187,7 @@ def test_train_replay_refuses_bad_logs(files, tmp_path, bad, needle):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--states", "0"], "--states must be at least 1"),
+        (["--states", "0"], "--states must be positive"),
         (["--threshold", "-1"], "--threshold must be positive"),
         (["--threshold", "0"], "--threshold must be positive"),
         (["--states", "13", "--threshold", "2"], "not both"),
@@ -225,7 +225,7 @@ def test_train_refuses_nonsense_options(tmp_path, args, needle):
     refused(tmp_path, "train", "--out", tmp_path / "run", *args, needle=needle)
 
 
-@pytest.mark.parametrize("args, needle", [(["--steps", "0"], "--steps and --trials must be positive"), (["--trials", "0"], "--trials"), (["--robot", "real4leg"], "not 'real4leg'")])
+@pytest.mark.parametrize("args, needle", [(["--steps", "0"], "--steps must be positive"), (["--trials", "0"], "--trials"), (["--robot", "real4leg"], "not 'real4leg'")])
 def test_evaluate_refuses_nonsense_options(files, tmp_path, args, needle):
     refused(tmp_path, "evaluate", files["plan"], *args, needle=needle)
 
