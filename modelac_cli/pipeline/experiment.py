@@ -347,7 +347,10 @@ def run_experiment(config: ExperimentConfig, *, command_line: str = "", on_progr
     payloads = expand(grid)
     results = finished_results(folder, payloads)
     todo = [p for p in payloads if p["id"] not in results]
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{folder}: cannot create the folder ({exc.strerror or exc})") from None
     _write_json(folder / "experiment.json", {"grid": asdict(grid), "command_line": command_line, "n_trials": len(payloads)})
     state = {"total": len(payloads), "done": len(results), "running": 0, "failed": 0, "skipped": len(results)}
     ran, failed = [], {}

@@ -178,6 +178,7 @@ BAD = [
     ("experiment paper --trials 0 --out {dir}/e", "--trials"),
     ("experiment paper --minutes nan --out {dir}/e", "--minutes"),
     ("experiment paper --out {log}", "not a folder"),
+    ("experiment fig7 --trials 1 --out /proc/e", "cannot create"),
     # emulate
     ("emulate --speed nan", "--speed"),
     ("emulate --speed inf", "--speed"),
