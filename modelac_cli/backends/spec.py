@@ -176,6 +176,10 @@ def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
         u1 = np.array(joints["u1"], dtype=np.float64)
     except KeyError as exc:
         raise InputError(f"{folder / 'robot.toml'}: [joints] lacks {exc}") from None
+    except (TypeError, ValueError):
+        raise InputError(f"{folder / 'robot.toml'}: [joints] names must be a list of names, u0 and u1 lists of numbers") from None
+    if u0.ndim != 1 or u1.ndim != 1 or not all(isinstance(n, str) for n in names) or not np.all(np.isfinite(np.r_[u0, u1])):
+        raise InputError(f"{folder / 'robot.toml'}: [joints] names must be a list of names, u0 and u1 lists of numbers")
     if not (len(names) == len(u0) == len(u1)) or np.any(u0 == u1):
         raise InputError(f"{folder / 'robot.toml'}: joints names/u0/u1 must match and u0 != u1")
     poses = load_poses(poses_file or folder / "poses.toml", len(names))

@@ -113,3 +113,4 @@ def test_same_file_sees_hard_links_and_spelled_differently_paths(tmp_path, monke
     assert not same_file(a, tmp_path / "missing.h5")
     with pytest.raises(InputError, match="also an input"):
         check_output_path(tmp_path / "b.h5", overwrite=True, inputs=[str(a)])
+
