@@ -254,7 +254,9 @@ def _timeout(signum, frame):
 
 
 def run_main(argv: list[str], capsys) -> tuple[int, str, str]:
+    """main(argv) in this process: (exit code, stdout, stderr); the signal handlers it installs are undone."""
     old = signal.signal(signal.SIGALRM, _timeout)
+    old_term = signal.getsignal(signal.SIGTERM)
     signal.alarm(CASE_TIMEOUT_S)
     try:
         main(argv)
@@ -265,6 +267,7 @@ def run_main(argv: list[str], capsys) -> tuple[int, str, str]:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, old_term)
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 
