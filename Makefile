@@ -19,9 +19,10 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 # The long fuzz run of issue 14: 33,334 mutated files of each kind (log, snapshot, plan: 10^5 in
-# all) and 10^6 serial byte streams per property (about an hour on one core).
+# all) and 10^6 serial byte streams per property: about 3 hours on a busy 2-core machine, where a
+# tenth of it (MODELAC_FUZZ_FILES=3334 MODELAC_FUZZ_STREAMS=100000) took 18.5 minutes.
 fuzz: setup
-	MODELAC_FUZZ_FILES=33334 MODELAC_FUZZ_STREAMS=1000000 $(BIN)/python -m pytest -q -p no:randomly \
+	MODELAC_FUZZ_FILES=33334 MODELAC_FUZZ_STREAMS=1000000 $(BIN)/python -m pytest -q \
 		tests/store/test_fuzz_readers.py tests/backends/test_protocol_fuzz.py
 
 # The demo pipeline, as file targets: each stage's output depends on its inputs, so a change
