@@ -28,6 +28,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from h5py._objects import phil as h5py_lock
 
 from modelac_cli.errors import InputError
 from modelac_cli.store.h5io import attr_str, open_h5
@@ -133,7 +134,8 @@ def probe(path: str | Path, what: str) -> None:
     path = Path(path)
     if metadata_checksummed(path):
         return
-    pid = os.fork()
+    with h5py_lock:  # no other thread of ours is inside HDF5 while we fork (a dask worker runs several)
+        pid = os.fork()
     if pid == 0:  # the child: never return into the caller's code
         code = 0
         try:

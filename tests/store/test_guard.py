@@ -114,3 +114,28 @@ def test_same_file_sees_hard_links_and_spelled_differently_paths(tmp_path, monke
     with pytest.raises(InputError, match="also an input"):
         check_output_path(tmp_path / "b.h5", overwrite=True, inputs=[str(a)])
 
+
+
+def test_probing_while_other_threads_read_never_hangs(snapshot):
+    import threading
+
+    errors, stop = [], threading.Event()
+
+    def keep_reading():
+        try:
+            while not stop.is_set():
+                read_snapshot(snapshot)
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=keep_reading) for _ in range(2)]
+    for t in threads:
+        t.start()
+    try:
+        for _ in range(30):
+            read_snapshot(snapshot)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join()
+    assert errors == []
