@@ -170,6 +170,8 @@ BAD = [
     ("experiment --grid {dir} --out {dir}/e", "folder"),
     ("experiment --grid {grid_lam} --out {dir}/e", "--lambda"),
     ("experiment --grid {grid_methods_text} --out {dir}/e", "methods"),
+    ("experiment --grid {grid_preset_bogus} --out {dir}/e", "--preset"),
+    ("experiment --grid {grid_model_actor_ac} --out {dir}/e", "--model-actor"),
     ("experiment --grid {grid_unknown_key} --out {dir}/e", "unknown key"),
     ("experiment --grid {dir}/nosuch.toml --out {dir}/e", "no such file"),
     ("experiment paper --jobs 0 --out {dir}/e", "--jobs"),
@@ -203,6 +205,8 @@ GRIDS = {
     "grid_train_number": "train = 5\n",
     "grid_methods_text": 'methods = "modelac"\n',
     "grid_unknown_key": "bogus = 1\n",
+    "grid_preset_bogus": 'trials = 1\n[train]\npreset = "bogus"\n',
+    "grid_model_actor_ac": 'trials = 1\nmethods = ["ac"]\n[train]\nmodel_actor = 0.5\n',
 }
 
 
