@@ -68,7 +68,7 @@ def file_kind(path: str | Path) -> str:
 
 
 def _limit(obj, file_size: int) -> int:
-    """Most bytes the dataset or attribute can hold, given the file's size."""
+    """Most bytes the dataset can hold, given the file's size."""
     filtered = isinstance(obj, h5py.Dataset) and obj.id.get_create_plist().get_nfilters() > 0
     return file_size * (MAX_DEFLATE_RATIO if filtered else 1)
 
@@ -118,7 +118,7 @@ def _walk(path: Path) -> None:
 def metadata_checksummed(path: Path) -> bool:
     """True for a file in HDF5's newer format (superblock version 2 or 3, as `libver="latest"`
     writes: our logs): there every piece of metadata carries a checksum that the library checks
-    before using it, so damage gives an exception, not a crash. 3,000 mutated logs read without
+    before using it, so damage gives an exception, not a crash. 4,834 mutated logs read without
     the probe gave no crash and no hang (issue 14), so these files skip it."""
     try:
         with open(path, "rb") as fh:
