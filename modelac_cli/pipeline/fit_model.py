@@ -181,7 +181,8 @@ def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict
 
 def fit_model(config: FitConfig, *, command_line: str = "", on_progress=None) -> dict:
     check_config(config)
-    out = check_output_path(config.out, overwrite=True, inputs=config.logs)
+    points_file = () if config.init in ("poses", "none") else (config.init,)
+    out = check_output_path(config.out, overwrite=True, inputs=(*config.logs, *points_file))
     started = time.perf_counter()
     spec, logs = read_logs(config.logs, fields=STEP_KEYS)
     steps = concat_steps(logs)

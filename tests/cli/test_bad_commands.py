@@ -54,6 +54,7 @@ BAD = [
     ("fit-model {log} --out {hard_log}", "also an input"),
     ("fit-model {log} --out {dir}/./log.h5", "also an input"),
     ("fit-model {log} {empty_log} --out {log}", "also an input"),
+    ("fit-model {log} --init {points} --out {points}", "also an input"),
     ("fit-model {log} --states 0 --out {dir}/n.h5", "--states"),
     ("fit-model {log} --threshold -1 --out {dir}/n.h5", "--threshold"),
     ("fit-model {log} --threshold nan --out {dir}/n.h5", "--threshold"),
@@ -232,6 +233,8 @@ def files(tmp_path_factory) -> dict[str, str]:
     os.link(model, d / "hard-model.h5")
     out.update(hard_log=str(d / "hard-log.h5"), hard_model=str(d / "hard-model.h5"))
     out["empty_log"] = str(write_random_log(d / "empty-log.h5", 0))
+    (d / "points.toml").write_text("[[point]]\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [1, 1, 1, 1]\n")
+    out["points"] = str(d / "points.toml")
     (d / "empty.h5").write_bytes(b"")
     (d / "text.h5").write_text("not hdf5\n")
     (d / "truncated_log.h5").write_bytes(log.read_bytes()[: log.stat().st_size // 3])
