@@ -5,6 +5,8 @@ field added to a config without a check in its command's check function fails he
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from dataclasses import fields, replace
 
 import pytest
@@ -12,7 +14,7 @@ import pytest
 from modelac_cli import checks
 from modelac_cli.backends.emulator import EmulatorConfig
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline import collect, evaluate, experiment, fit_model, plan, split, train
+from modelac_cli.pipeline import collect, evaluate, experiment, fit_model, plan, split, train, video
 
 CONFIGS = [
     (train.TrainConfig(), train.check_config),
@@ -23,6 +25,7 @@ CONFIGS = [
     (evaluate.EvaluateConfig(), evaluate.check_config),
     (EmulatorConfig(), EmulatorConfig.check),
     (experiment.Grid(), experiment.check_grid),
+    (video.VideoSettings(path=os.path.join(tempfile.gettempdir(), f"modelac-option-check-{os.getpid()}.gif")), video.check_settings),
 ]
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.store.h5io import check_output_path
 
@@ -64,8 +65,7 @@ def check_settings(settings: VideoSettings) -> None:
         raise InputError(f"--video-size must be between 16x16 and 1920x1080, got {settings.width}x{settings.height}")
     if path.suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
         raise InputError("--video-size of an .mp4 must have an even width and height")
-    if not settings.fps > 0:
-        raise InputError(f"--video-fps must be positive, got {settings.fps}")
+    checks.number("--video-fps", settings.fps, above=0)
     if settings.every is not None and settings.every <= 0:
         raise InputError(f"--video-every must be positive, got {settings.every}")
     if path.suffix.lower() == ".mp4":
