@@ -1,0 +1,187 @@
+"""Reading files that may be damaged: every failure becomes one `InputError` line.
+
+Three layers, cheapest first:
+- `reading(path, what)`: a context around a reader that turns what the HDF5 library and our own
+  decoding raise on damage (OSError, KeyError, RuntimeError, TypeError, ValueError incl. JSON and
+  UTF-8 errors, IndexError, MemoryError, OverflowError) into "PATH: damaged WHAT (...)".
+- `checked_read(ds, path)`: a dataset's size, as its header claims, bounded by the file's own size
+  before reading (an unfiltered dataset cannot hold more bytes than the file; a compressed one at
+  most MAX_DEFLATE_RATIO times more), so an edited shape cannot make a read run for ever.
+- `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged file
+  of the older format, whose metadata carry no checksums (our snapshots; logs use the newer,
+  checksummed format and skip it). No exception can be caught there, so a forked child walks the
+  file first: the file's and groups' attributes, every dataset's header and whole chunk index
+  (walked by the library, in C), and the whole content of small datasets. A child that dies by a
+  signal or outlives PROBE_TIMEOUT_S means a damaged file; the parent then reads only a file whose
+  structure the library got through once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import faulthandler
+import os
+import select
+import signal
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+from h5py._objects import phil as h5py_lock
+
+from modelac_cli.errors import InputError
+from modelac_cli.store.h5io import attr_str, open_h5
+
+MAX_DEFLATE_RATIO = 1100
+"""zlib cannot expand data by more than about 1032:1, so no gzip dataset holds more."""
+PROBE_TIMEOUT_S = 2.5
+"""The probe of an intact snapshot takes milliseconds; one that runs longer is stuck (and the
+whole read stays under 5 s on a loaded machine)."""
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+PROBE_FULL_READ_BYTES = 1 << 20
+"""Datasets up to this size are read whole by the probe (all of a snapshot, all of a small log)."""
+
+DAMAGE = (OSError, KeyError, RuntimeError, TypeError, ValueError, IndexError, MemoryError, OverflowError)
+
+
+@contextlib.contextmanager
+def reading(path: str | Path, what: str):
+    """Turn a damaged file's exceptions into one line naming the file."""
+    try:
+        yield
+    except InputError:
+        raise
+    except DAMAGE as exc:
+        detail = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(f"{path}: damaged {what} ({detail})") from None
+
+
+def file_kind(path: str | Path) -> str:
+    """The `kind` attribute of a modelac file, or one line for anything else."""
+    probe(path, "HDF5 file")
+    with reading(path, "HDF5 file"), open_h5(path) as f:
+        kind = attr_str(f, "kind")
+    if kind is None:
+        raise InputError(f"{path}: an HDF5 file but not a modelac file (no 'kind' attribute)")
+    return kind
+
+
+def _limit(obj, file_size: int) -> int:
+    """Most bytes the dataset can hold, given the file's size."""
+    filtered = isinstance(obj, h5py.Dataset) and obj.id.get_create_plist().get_nfilters() > 0
+    return file_size * (MAX_DEFLATE_RATIO if filtered else 1)
+
+
+def checked_read(ds: h5py.Dataset, path: str | Path, rows: int | None = None) -> np.ndarray:
+    """ds[()] (or its first `rows` rows), refused when the header claims more than the file holds."""
+    shape = ds.shape if rows is None else (rows, *ds.shape[1:])
+    nbytes = int(np.prod(shape, dtype=np.float64) * ds.dtype.itemsize)
+    if nbytes > _limit(ds, Path(path).stat().st_size):
+        raise InputError(f"{path}: damaged file ({ds.name} claims {nbytes} bytes, more than the file holds)")
+    return ds[()] if rows is None else ds[:rows]
+
+
+def checked_attrs(obj, path: str | Path, file_size: int) -> dict:
+    """All of obj's attributes, each refused when its header claims more bytes than the file holds."""
+    attrs, out = obj.attrs, {}
+    for key in attrs:
+        aid = attrs.get_id(key)
+        if int(np.prod(aid.shape or (), dtype=np.float64) * aid.dtype.itemsize) > file_size:
+            raise InputError(f"{path}: damaged file (attribute {key!r} claims more bytes than the file holds)")
+        out[key] = attrs[key]
+    return out
+
+
+def _walk(path: Path) -> None:
+    """Touch everything a reader will: the file's and groups' attributes (our readers never read a
+    dataset's), dataset headers, chunk indexes, small datasets."""
+    size = path.stat().st_size
+    with open_h5(path) as f:
+        objects = [f]
+        f.visititems(lambda name, obj: objects.append(obj))
+        for obj in objects:
+            if not isinstance(obj, h5py.Dataset):
+                checked_attrs(obj, path, size)
+                continue
+            nbytes = obj.size * obj.dtype.itemsize
+            if nbytes > _limit(obj, size):
+                raise InputError("too large")
+            if obj.chunks is not None:  # walks the whole chunk index, in C
+                most = np.prod([-(-n // c) for n, c in zip(obj.shape, obj.chunks)], dtype=np.float64)
+                if obj.id.get_num_chunks() > most:
+                    raise InputError("more chunks than the shape holds")
+            if nbytes <= PROBE_FULL_READ_BYTES:
+                obj[()]
+
+
+def metadata_checksummed(path: Path) -> bool:
+    """True for a file in HDF5's newer format (superblock version 2 or 3, as `libver="latest"`
+    writes: our logs): there every piece of metadata carries a checksum that the library checks
+    before using it, so damage gives an exception, not a crash. 4,834 mutated logs read without
+    the probe gave no crash and no hang (issue 14), so these files skip it."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(9)
+    except OSError:
+        return False
+    return len(head) == 9 and head[:8] == HDF5_SIGNATURE and head[8] >= 2
+
+
+def probe(path: str | Path, what: str) -> None:
+    """Walk the file in a forked child; raise one line if the walk crashed or hung. A walk that
+    ended with an ordinary exception passes: the parent's own read then reports it precisely."""
+    path = Path(path)
+    if metadata_checksummed(path):
+        return
+    with h5py_lock:  # no other thread of ours is inside HDF5 while we fork (a dask worker runs several)
+        pid = os.fork()
+    if pid == 0:  # the child: never return into the caller's code
+        code = 0
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            faulthandler.disable()  # a crash here is the expected answer, not a report for the user
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 2)
+            _walk(path)
+        except BaseException:  # noqa: BLE001 - the parent's read says what went wrong
+            code = 1
+        finally:
+            os._exit(code)
+    status = _wait(pid, PROBE_TIMEOUT_S)
+    if status is None:
+        raise InputError(f"{path}: damaged {what} (the HDF5 library hung reading it)")
+    if os.WIFSIGNALED(status):
+        raise InputError(f"{path}: damaged {what} (the HDF5 library crashed reading it: signal {os.WTERMSIG(status)})")
+
+
+def _wait(pid: int, timeout_s: float) -> int | None:
+    """The child's exit status, or None after killing a child that outlived timeout_s. Sleeps on
+    the child's pidfd (woken the moment it ends) where the system has one, else polls."""
+    deadline = time.monotonic() + timeout_s
+    try:
+        fd = os.pidfd_open(pid) if hasattr(os, "pidfd_open") else None
+    except OSError:
+        fd = None
+    try:
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return status
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            if fd is not None:
+                select.select([fd], [], [], left)
+            else:
+                time.sleep(min(0.005, left))
+    except BaseException:  # Ctrl-C while waiting: leave no child behind
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    finally:
+        if fd is not None:
+            os.close(fd)
+    os.kill(pid, signal.SIGKILL)
+    os.waitpid(pid, 0)
+    return None
