@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.spec import robots_root
+from modelac_cli.errors import InputError
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
@@ -28,14 +29,23 @@ METHODS = ("modelac", "ac", "rnd-dp")
 
 
 def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000) -> Path:
+    """The shared representation: random data at data_seed, fit-model --states N. Where no
+    threshold gives exactly N states on that data (24 on seed 1000: the count jumps from 23 to 25),
+    the next data set is used (data_seed + 10000 j, j = 1..4), as `modelac experiment` does."""
     folder.mkdir(parents=True, exist_ok=True)
-    log = folder / "random.h5"
-    if not log.exists():
-        collect(CollectConfig(policy="random", steps=random_steps, seed=data_seed, out=str(log)))
     model = folder / f"model-{states}.h5"
-    if not model.exists():
-        fit_model(FitConfig(logs=(str(log),), out=str(model), states=states))
-    return model
+    if model.exists():
+        return model
+    for j in range(5):
+        log = folder / ("random.h5" if j == 0 else f"random-{data_seed + 10000 * j}.h5")
+        if not log.exists():
+            collect(CollectConfig(policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log)))
+        try:
+            fit_model(FitConfig(logs=(str(log),), out=str(model), states=states))
+            return model
+        except InputError:
+            continue
+    raise InputError(f"no data set of seeds {data_seed} + 10000 j (j < 5) gives exactly {states} states")
 
 
 def trial(job: dict) -> dict:
