@@ -23,7 +23,9 @@ def test_version():
 
 
 def test_shell_completion_script_and_choice_completion():
-    script = run_modelac("--show-completion", "bash")
+    # with shell detection on, typer asks the parent process for the shell (pytest here, or a CI
+    # runner: no shell); this typer switch makes --show-completion take the shell given
+    script = run_modelac("--show-completion", "bash", env={"_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION": "1"})
     assert script.returncode == 0 and "_MODELAC_COMPLETE" in script.stdout
     env = {"_MODELAC_COMPLETE": "complete_bash", "COMP_WORDS": "modelac train --method ", "COMP_CWORD": "3"}
     done = run_modelac(env=env)
