@@ -32,6 +32,25 @@ def open_log(path, spec: RobotSpec, run: dict, *, append: bool = False, flush_in
     )
 
 
+def log_step(writer: LogWriter, obs: np.ndarray, action: int, target_u: np.ndarray, result: StepResult, episode: int) -> None:
+    """One decision step as a log row: obs (J + 4,) before it, the commanded pose, what came back."""
+    writer.add(
+        obs=obs,
+        next_obs=result.obs,
+        action=action,
+        target_u=target_u,
+        reward=result.reward,
+        duration_s=result.duration_s,
+        end_reason=result.end_reason,
+        touch=result.obs[-N_TOUCH:],
+        body_pose=result.body_pose,
+        wall_time=time.time(),
+        robot_time_s=result.robot_time_s,
+        episode=episode,
+        substeps=result.substeps,
+    )
+
+
 class Controller(Protocol):
     def act(self, obs: np.ndarray, step: int) -> int:
         """The pose index to command next, given the current raw observation."""
@@ -118,21 +137,7 @@ def rollout(
         result = robot.execute(targets[action])
         stats.add(result)
         if writer is not None:
-            writer.add(
-                obs=obs,
-                next_obs=result.obs,
-                action=action,
-                target_u=targets[action],
-                reward=result.reward,
-                duration_s=result.duration_s,
-                end_reason=result.end_reason,
-                touch=result.obs[-N_TOUCH:],
-                body_pose=result.body_pose,
-                wall_time=time.time(),
-                robot_time_s=result.robot_time_s,
-                episode=episode,
-                substeps=result.substeps,
-            )
+            log_step(writer, obs, action, targets[action], result, episode)
         controller.observe(obs, action, result)
         obs = result.obs
         if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset

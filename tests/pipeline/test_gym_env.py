@@ -1,0 +1,115 @@
+"""The Gymnasium env on the pybullet crawler: Gymnasium's own checker, registration, and the same
+decision steps as `collect`, checked against the log collect writes (trust the wire)."""
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import modelac_cli  # noqa: F401  (registers the ids)
+from modelac_cli.pipeline.collect import CollectConfig, collect
+from modelac_cli.pipeline.gym_env import ModelacEnv
+from modelac_cli.pipeline.gym_registration import env_id
+from modelac_cli.store.episode_log import read_log
+from tests.conftest import REPO
+
+
+def test_check_env_passes_without_warnings():
+    env = gym.make("modelac/Crawler-v0", render_mode="rgb_array").unwrapped  # with its spec: render modes get checked
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env, skip_render_check=False)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("order", ["import gymnasium as gym, modelac_cli", "import modelac_cli, gymnasium as gym"])
+def test_gymnasium_make_finds_the_ids_in_either_import_order(order):
+    code = f"{order}; e = gym.make('modelac/Crawler-v0'); o, _ = e.reset(seed=0); print(o.shape, e.spec.max_episode_steps); e.close()"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["(12,)", "1000"]
+
+
+def test_importing_modelac_does_not_load_gymnasium():
+    code = "import modelac_cli, sys; print('gymnasium' in sys.modules, 'numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert out.stdout.split() == ["False", "False"], out.stderr
+
+
+def test_env_ids_follow_the_robot_folders():
+    assert env_id("crawler") == "modelac/Crawler-v0"
+    assert env_id("my_robot") == "modelac/MyRobot-v0"
+    assert "modelac/Real4leg-v0" in gym.registry
+
+
+def test_same_seed_and_actions_give_the_steps_collect_logged(tmp_path):
+    """collect --seed 7 --episode-steps 15 (30 steps, two episodes) against the env driven with
+    the logged actions: reset(seed=7), 15 steps, reset(), 15 steps."""
+    log_path = tmp_path / "collect.h5"
+    collect(CollectConfig(policy="random", steps=30, seed=7, episode_steps=15, out=str(log_path)))
+    steps = read_log(log_path).steps
+    env_log = tmp_path / "env.h5"
+    env = ModelacEnv("crawler", log=str(env_log))
+    try:
+        got = {"obs": [], "next_obs": [], "reward": [], "duration_s": [], "robot_time_s": [], "end_reason": []}
+        for i, action in enumerate(steps["action"]):
+            if i % 15 == 0:
+                obs, info = env.reset(seed=7) if i == 0 else env.reset()
+                assert info["episode"] == i // 15
+            got["obs"].append(obs)
+            obs, reward, terminated, truncated, info = env.step(int(action))
+            assert not terminated and not truncated
+            for key, value in (("next_obs", obs), ("reward", reward), ("duration_s", info["duration_s"]), ("robot_time_s", info["robot_time_s"])):
+                got[key].append(value)
+            got["end_reason"].append(("reached", "touch", "stall", "timeout").index(info["end_reason"]))
+    finally:
+        env.close()
+    for key, values in got.items():
+        np.testing.assert_array_equal(np.array(values), steps[key], err_msg=key)
+    written = read_log(env_log)
+    assert written.attrs["policy"] == "gymnasium"
+    for key in ("obs", "next_obs", "action", "reward", "duration_s", "end_reason", "episode", "substeps", "body_pose"):
+        np.testing.assert_array_equal(written.steps[key], steps[key], err_msg=key)
+
+
+def test_action_mask_leaves_out_the_held_pose_and_the_step_still_runs():
+    env = ModelacEnv("crawler")
+    try:
+        env.reset(seed=0)
+        for _ in range(6):  # all legs down and back: reached once the joints settle
+            obs, _, _, _, info = env.step(0)
+        mask = info["action_mask"]
+        assert mask.dtype == bool and not mask[0] and mask[1:].all()
+        assert np.array_equal(env.action_masks(), mask)
+        _, reward, _, _, info = env.step(0)  # executed anyway, as collect would
+        assert info["substeps"] >= 24 and abs(reward) < 1.0
+    finally:
+        env.close()
+    allow = ModelacEnv("crawler", held_pose="allow")
+    try:
+        allow.reset(seed=0)
+        for _ in range(6):
+            allow.step(0)
+        assert allow.action_masks().all()
+    finally:
+        allow.close()
+
+
+def test_render_gives_an_rgb_frame_and_bad_arguments_are_refused():
+    env = ModelacEnv("crawler", render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 0
+        with pytest.raises(Exception, match="pose index"):
+            env.step(8)
+    finally:
+        env.close()
+    with pytest.raises(Exception, match="render_mode"):
+        ModelacEnv("crawler", render_mode="human")
