@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test fuzz demo bench clean
+.PHONY: setup test fuzz baselines test-baselines demo bench clean
 .DELETE_ON_ERROR:
 
 setup: $(STAMP)
@@ -24,6 +24,18 @@ test: setup
 fuzz: setup
 	MODELAC_FUZZ_FILES=33334 MODELAC_FUZZ_STREAMS=1000000 $(BIN)/python -m pytest -q \
 		tests/store/test_fuzz_readers.py tests/backends/test_protocol_fuzz.py
+
+# The SB3 baselines (train --method ppo|dqn|a2c): stable-baselines3 and the CPU build of torch.
+BASELINES := $(VENV)/.baselines
+
+baselines: $(BASELINES)
+
+$(BASELINES): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,baselines]'
+	touch $(BASELINES)
+
+test-baselines: $(BASELINES)
+	$(BIN)/python -m pytest -q -m baselines
 
 # The demo pipeline, as file targets: each stage's output depends on its inputs, so a change
 # reruns only what is downstream of it. `make -n demo` prints the commands to copy.

@@ -27,6 +27,7 @@ from modelac_cli.cli import collect as _collect  # noqa: F401  (registers the co
 from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
+from modelac_cli.cli import interop as _interop  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
 from modelac_cli.cli import plot as _plot  # noqa: F401
 from modelac_cli.cli import show as _show  # noqa: F401

@@ -16,6 +16,10 @@ later `reset()` resets it with s + k for episode k, which is what `collect --see
 --episode-steps N` does at every N steps. The same seed and actions give the same observations
 as `collect` (the test compares with the log collect writes).
 
+Info after a step (numbers only, so recorders such as Minari's keep them): `duration_s` and
+`robot_time_s` (robot time of the step and since reset, s), `end_reason` (code into END_REASONS:
+0 reached, 1 touch, 2 stall, 3 timeout), `substeps`, `body_pose` (7,), `action_mask` (A,).
+
 Held pose (DESIGN 7): like `collect`, the env executes every pose it is given, the pose the robot
 already holds included (on the crawler that step still takes `min_substeps` of robot time).
 `info["action_mask"]` and `action_masks()` say which poses the held-pose rule offers next
@@ -35,7 +39,7 @@ import numpy as np
 from gymnasium import spaces
 
 from modelac_cli.backends.base import open_robot
-from modelac_cli.backends.spec import END_REASONS, N_TOUCH, load_robot
+from modelac_cli.backends.spec import N_TOUCH, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose
 from modelac_cli.pipeline.rollout import log_step, open_log
@@ -134,7 +138,7 @@ class ModelacEnv(gym.Env):
         self._obs = np.array(result.obs, dtype=np.float64)
         info = {
             "duration_s": float(result.duration_s),
-            "end_reason": END_REASONS[result.end_reason],
+            "end_reason": int(result.end_reason),
             "robot_time_s": float(result.robot_time_s),
             "substeps": int(result.substeps),
             "body_pose": np.array(result.body_pose, dtype=np.float64),

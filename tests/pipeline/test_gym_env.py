@@ -67,7 +67,7 @@ def test_same_seed_and_actions_give_the_steps_collect_logged(tmp_path):
             assert not terminated and not truncated
             for key, value in (("next_obs", obs), ("reward", reward), ("duration_s", info["duration_s"]), ("robot_time_s", info["robot_time_s"])):
                 got[key].append(value)
-            got["end_reason"].append(("reached", "touch", "stall", "timeout").index(info["end_reason"]))
+            got["end_reason"].append(info["end_reason"])
     finally:
         env.close()
     for key, values in got.items():

@@ -1,0 +1,85 @@
+"""Minari export and import through the real command line, checked against what Minari itself
+loads (trust the wire): every array of a 2-episode log, the metadata, the round trip, bad inputs."""
+
+import json
+
+import minari
+import numpy as np
+import pytest
+
+from modelac_cli.backends.spec import load_robot
+from modelac_cli.pipeline.collect import CollectConfig, collect
+from modelac_cli.pipeline.rollout import open_log
+from modelac_cli.store.episode_log import read_log
+from tests.conftest import assert_one_line_error, run_modelac
+
+DATASET = "modelac/crawler/test-v0"
+
+
+@pytest.fixture
+def minari_root(tmp_path, monkeypatch):
+    root = tmp_path / "minari"
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
+    return {"MINARI_DATASETS_PATH": str(root)}
+
+
+@pytest.fixture(scope="module")
+def two_episodes(tmp_path_factory):
+    path = tmp_path_factory.mktemp("minari-log") / "two.h5"
+    collect(CollectConfig(policy="random", steps=24, seed=5, episode_steps=10, out=str(path)))  # episodes of 10, 10, 4 steps
+    return path
+
+
+def test_export_holds_every_array_of_the_log_and_import_gives_the_same_steps(two_episodes, minari_root, tmp_path):
+    result = run_modelac("export", "minari", two_episodes, "--dataset-id", DATASET, "--json", env=minari_root)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["episodes"] == 3
+    log = read_log(two_episodes)
+    st = log.steps
+    dataset = minari.load_dataset(DATASET)
+    assert dataset.total_episodes == 3 and dataset.total_steps == 24
+    meta = dataset.storage.metadata
+    assert meta["modelac_robot"] == "crawler" and meta["modelac_reward_unit"] == "mm"
+    assert meta["modelac_poses"] == load_robot("crawler").poses.patterns()
+    assert dataset.action_space.n == 8 and dataset.observation_space.shape == (12,)
+    for ep, (start, stop) in zip(dataset.iterate_episodes(), ((0, 10), (10, 20), (20, 24))):
+        np.testing.assert_array_equal(ep.observations[:-1], st["obs"][start:stop])
+        np.testing.assert_array_equal(ep.observations[1:], st["next_obs"][start:stop])
+        np.testing.assert_array_equal(ep.actions, st["action"][start:stop])
+        np.testing.assert_array_equal(ep.rewards, st["reward"][start:stop])
+        assert not ep.terminations.any()
+        assert ep.truncations.tolist() == [False] * (stop - start - 1) + [True]
+        for key in ("duration_s", "robot_time_s", "end_reason", "substeps", "body_pose", "wall_time", "episode"):
+            np.testing.assert_array_equal(ep.infos[key][1:], st[key][start:stop], err_msg=key)
+    back = tmp_path / "back.h5"
+    result = run_modelac("import", "minari", DATASET, "--out", back, env=minari_root)
+    assert result.returncode == 0, result.stderr
+    imported = read_log(back)
+    assert imported.attrs["robot"] == "crawler" and imported.attrs["poses"] == log.attrs["poses"]
+    assert set(imported.steps) == set(st)
+    for key in st:
+        np.testing.assert_array_equal(imported.steps[key], st[key], err_msg=key)
+
+
+def _relabelled_log(source, out, robot):
+    """The source log's rows under another robot's name (same joints and poses: real4leg)."""
+    spec = load_robot(robot)
+    steps = read_log(source).steps
+    with open_log(out, spec, {"seed": 0, "policy": "random", "command_line": "", "config": {}}) as writer:
+        writer.add_batch(**steps)
+    return out
+
+
+def test_bad_inputs_exit_2_with_one_line(two_episodes, minari_root, tmp_path):
+    other = _relabelled_log(two_episodes, tmp_path / "real4leg.h5", "real4leg")
+    assert_one_line_error(run_modelac("export", "minari", two_episodes, other, "--dataset-id", DATASET, env=minari_root), "robot")
+    assert not (tmp_path / "minari" / DATASET).exists()
+    assert_one_line_error(run_modelac("import", "minari", "modelac/crawler/nothing-v0", "--out", tmp_path / "x.h5", env=minari_root), "no local Minari dataset")
+    assert_one_line_error(run_modelac("export", "minari", two_episodes, "--dataset-id", "not an id", env=minari_root), "dataset id")
+    assert run_modelac("export", "minari", two_episodes, "--dataset-id", DATASET, env=minari_root).returncode == 0
+    assert_one_line_error(run_modelac("export", "minari", two_episodes, "--dataset-id", DATASET, env=minari_root), "already exists", "--force")
+    forced = run_modelac("export", "minari", other, "--dataset-id", DATASET, "--force", "--json", env=minari_root)
+    assert forced.returncode == 0, forced.stderr
+    assert json.loads(forced.stdout)["robot"] == "real4leg"  # stdout is the JSON alone
+    assert_one_line_error(run_modelac("import", "minari", DATASET, "--robot", "crawler", "--out", tmp_path / "y.h5", env=minari_root), "real4leg", "crawler")
+    assert not (tmp_path / "x.h5").exists() and not (tmp_path / "y.h5").exists()
