@@ -96,7 +96,7 @@ def table(results: list[dict], states: int = 13) -> str:
              + (f"{ceiling:.1f} mm/s" if ceiling else "not measured (bench/ceiling.py --write)"), "",
              "| method | policy | mean mm/s | median | min | max | >= 0.25 gait | >= 0.5 gait | mean / gait | mean / ceiling | per seed |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
-    for method in (*METHODS, "random"):
+    for method in dict.fromkeys([*METHODS, *(r["method"] for r in results), "random"]):  # SB3 methods after the paper's
         rows = [r for r in results if r["method"] == method]
         if not rows:
             continue

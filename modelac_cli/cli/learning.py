@@ -82,7 +82,7 @@ def train(
         Optional[Path],
         typer.Option("--config", help="Start from the settings of a run's config.json or a TOML file of train settings; options given here override them."),
     ] = None,
-    method: Annotated[Optional[Method], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration).")] = None,
+    method: Annotated[Optional[Method], typer.Option("--method", help="modelac (DP critic in the learned model, the paper's), ac (TD(0) critic), rnd-dp (random actions, then value iteration); ppo, dqn, a2c: Stable-Baselines3 (make baselines).")] = None,
     preset: Annotated[Optional[TrainPreset], typer.Option("--preset", help="Settings the options below start from: default (the project's measured best, docs/learning.md) or paper (gamma 0.9, alpha 0.02, lambda 1, temperature 1, none of the actor options) [default: default].")] = None,
     steps: Annotated[Optional[int], typer.Option("--steps", help="Decision steps to run [default: 3000].")] = None,
     minutes: Annotated[Optional[float], typer.Option("--minutes", help="Robot-time budget in minutes (stops at whichever of --steps and --minutes comes first).")] = None,

@@ -10,6 +10,7 @@ import typer
 # Fixed choices, spelled here so that `--help` needs no pipeline import; tests/cli/test_conventions.py
 # checks them against the pipeline's own tuples.
 METHODS = ("modelac", "ac", "rnd-dp")
+TRAIN_METHODS = (*METHODS, "ppo", "dqn", "a2c")  # the paper's, then the SB3 baselines
 UNTRIED_RULES = ("optimistic", "self-loop", "prior")
 HELD_POSE_RULES = ("exclude", "allow")
 SPLIT_SCORES = ("heldout", "bic")
@@ -34,7 +35,7 @@ def _robot_names() -> tuple[str, ...]:
         return ("crawler",)
 
 
-Method = one_of(METHODS)
+Method = one_of(TRAIN_METHODS)
 Untried = one_of(UNTRIED_RULES)
 HeldPose = one_of(HELD_POSE_RULES)
 SplitScore = one_of(SPLIT_SCORES)

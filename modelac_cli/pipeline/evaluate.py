@@ -46,7 +46,9 @@ class EvaluateConfig:
     """Record the first trial's measured steps (after the warm-up) to a GIF or MP4."""
 
 
-def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray, float, bool]:
+def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray | None, float, bool]:
+    if "sb3" in snap.groups:  # an SB3 model (train --method ppo|dqn|a2c): no theta
+        return None, 1.0, bool(int(snap.groups["sb3"].get("greedy_default", 0))) if greedy is None else greedy
     if "policy" not in snap.groups:
         raise InputError(f"{snap.path}: snapshot has no policy (stage {snap.attrs.get('stage')}); run plan or train first")
     pol = snap.groups["policy"]
@@ -55,6 +57,10 @@ def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray, float, b
 
 
 def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None, spec: RobotSpec, held_pose: str = "exclude"):
+    if "sb3" in snap.groups:
+        from modelac_cli.pipeline.sb3_policy import make_sb3_controller
+
+        return make_sb3_controller(snap, rng, greedy, HeldPose.of(spec, held_pose))
     theta, tau, use_greedy = policy_of(snap, greedy)
     held = HeldPose.of(spec, held_pose)
     return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy, held=held), use_greedy

@@ -66,6 +66,7 @@ class ModelacEnv(gym.Env):
         robot: str = "crawler",
         *,
         port: str | None = None,
+        gui: bool = False,
         held_pose: str = "exclude",
         render_mode: str | None = None,
         log: str | Path | LogWriter | None = None,
@@ -81,7 +82,7 @@ class ModelacEnv(gym.Env):
         self.observation_space = observation_space(self.robot_spec)
         self._held = HeldPose.of(self.robot_spec, held_pose)
         self._targets = self.robot_spec.poses.targets_u
-        self._robot = open_robot(self.robot_spec, seed=0, port=port)
+        self._robot = open_robot(self.robot_spec, seed=0, gui=gui, port=port)
         if render_mode == "rgb_array" and not hasattr(self._robot, "frame"):
             self._robot.close()
             raise InputError(f"robot {robot!r} cannot render frames (no simulator camera)")

@@ -30,10 +30,11 @@ from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
 from modelac_cli.pipeline.representation import Representation, new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
+from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_writable_folder
 
-METHODS = ("modelac", "ac", "rnd-dp")
+METHODS = ("modelac", "ac", "rnd-dp", *SB3_METHODS)
 
 
 @dataclass(frozen=True)
@@ -379,6 +380,10 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
     if resume:
         config = replace(read_run_config(folder), out=config.out, port=config.port, gui=config.gui)
     check_config(config)
+    if config.method in SB3_METHODS:  # Stable-Baselines3 learners: their own loop (train_sb3)
+        from modelac_cli.pipeline.train_sb3 import train_sb3
+
+        return train_sb3(config, command_line=command_line, on_progress=on_progress, resume=resume)
     if not resume:
         _prepare_folder(folder)
     spec = load_robot(config.robot)
@@ -519,6 +524,8 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     started = time.perf_counter()
     tcfg = config.train
     check_config(replace(tcfg, steps=max(tcfg.steps, 1)))
+    if tcfg.method in SB3_METHODS:
+        raise InputError(f"--replay is for modelac's own learners; --method {tcfg.method} cannot be rebuilt from a log")
     folder = Path(tcfg.out)
     _prepare_folder(folder)
     log = read_log(config.log)
