@@ -113,3 +113,25 @@ def test_render_gives_an_rgb_frame_and_bad_arguments_are_refused():
         env.close()
     with pytest.raises(Exception, match="render_mode"):
         ModelacEnv("crawler", render_mode="human")
+
+
+def test_the_real4leg_env_drives_the_emulated_robot_and_the_wire_carries_each_pose(tmp_path):
+    """real4leg over `modelac emulate` on a pty: each env step sends exactly the commanded pose's
+    calibrated, clamped servo counts (the emulator's record of the link), and close() stops the robot."""
+    from tests.backends.test_real4leg import CAL, SPEC as REAL, Emulator
+
+    actions = [6, 7, 6, 7, 0, 3]
+    with Emulator(tmp_path) as emu:
+        env = gym.make("modelac/Real4leg-v0", port=emu.port)
+        try:
+            obs, _ = env.reset(seed=0)
+            assert env.observation_space.contains(obs)
+            for a in actions:
+                obs, reward, terminated, truncated, info = env.step(a)
+                assert np.isfinite(reward) and info["duration_s"] > 0 and not terminated
+        finally:
+            env.close()
+        sent = [e["counts"] for e in emu.events("targets")][1:]  # the first is the driver's reset to the start pose
+        assert emu.wait_for("stop")
+    expected = [CAL.safe_counts(REAL.u_to_angle(REAL.poses.targets_u[a])).tolist() for a in actions]
+    assert sent == expected
