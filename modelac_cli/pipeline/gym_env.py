@@ -5,7 +5,8 @@
 
 Spaces: `Discrete(A)`, the robot's pose set in its file order; `Box` (J + 4,) float64, joint
 angles in radians in [-pi, pi] then the debounced touch bits in {0, 1}, exactly the
-observation a log stores. Reward: the step's forward travel in the robot's unit (mm by default).
+observation a log stores. Reward: the step's learning signal in the robot's unit, as `collect`
+logs it (mm of forward travel by default; see the backend for turning penalties).
 
 Episodes: the robot has no terminal state (it can always command another pose), so `terminated`
 is always False; `truncated` comes from the registered step limit (TimeLimit wrapper). A real
@@ -17,7 +18,8 @@ later `reset()` resets it with s + k for episode k, which is what `collect --see
 as `collect` (the test compares with the log collect writes).
 
 Info after a step (numbers only, so recorders such as Minari's keep them): `duration_s` and
-`robot_time_s` (robot time of the step and since reset, s), `end_reason` (code into END_REASONS:
+`robot_time_s` (robot time of the step and since reset, s), `progress` (mm of travel along the
+heading at reset, what reported speeds are made of; the reward may also charge turning), `end_reason` (code into END_REASONS:
 0 reached, 1 touch, 2 stall, 3 timeout), `substeps`, `body_pose` (7,), `action_mask` (A,).
 
 Held pose (DESIGN 7): like `collect`, the env executes every pose it is given, the pose the robot
@@ -139,6 +141,7 @@ class ModelacEnv(gym.Env):
         self._obs = np.array(result.obs, dtype=np.float64)
         info = {
             "duration_s": float(result.duration_s),
+            "progress": float(result.progress),
             "end_reason": int(result.end_reason),
             "robot_time_s": float(result.robot_time_s),
             "substeps": int(result.substeps),
