@@ -19,7 +19,8 @@ Gymnasium id, so `dataset.recover_environment(eval_env=True)` gives a live env.
 
 Import reverses the mapping into a log of the dataset's robot (or `--robot` for data recorded
 elsewhere, checked against the dataset's spaces); target_u and touch come from the pose set and
-the observation. Both directions check every input first and leave no partial output.
+the observation. Both directions check every input first and leave no partial output: export
+builds the dataset in a hidden folder and renames it into place, import writes a temporary file.
 """
 
 from __future__ import annotations
@@ -27,11 +28,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time
 import warnings
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from gymnasium.spaces import Discrete
 
 from modelac_cli import __version__
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
@@ -171,28 +175,59 @@ def export_minari(config: ExportConfig, *, command_line: str = "") -> dict:
         raise InputError(f"dataset {config.dataset_id!r} already exists at {target} (use --force to replace it)")
     register_envs()
     buffers = list(episode_buffers(logs))
-    if target.exists():
-        shutil.rmtree(target)  # --force (minari.delete_dataset would print on stdout)
     policies = sorted({str(log.attrs.get("policy", "")) for log in logs})
+    root = get_dataset_path()
+    stage = root / f".modelac-export-{os.getpid()}-{time.monotonic_ns()}"  # hidden: Minari lists no dot folders
     try:
-        with warnings.catch_warnings():
+        with _datasets_path(stage), warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # Minari warns for every metadata field left empty
             dataset = minari.create_dataset_from_buffers(
                 config.dataset_id, buffers, env=None, eval_env=env_id(spec.name),
                 algorithm_name="modelac " + "+".join(policies), author=config.author,
                 code_permalink=f"modelac {__version__}",
-                action_space=__import__("gymnasium").spaces.Discrete(spec.poses.n_actions), observation_space=observation_space(spec),
+                action_space=Discrete(spec.poses.n_actions), observation_space=observation_space(spec),
                 description=f"modelac experience of robot {spec.name}: {sum(log.n_steps for log in logs)} decision steps from {len(logs)} log(s). {command_line}".strip(),
                 data_format="hdf5",
             )
             dataset.storage.update_metadata(_robot_metadata(logs, spec))
-    except BaseException:
-        shutil.rmtree(target, ignore_errors=True)
-        raise
+        _publish(stage / config.dataset_id, target, config.dataset_id, root)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return {
         "dataset_id": config.dataset_id, "path": str(target), "robot": spec.name, "episodes": len(buffers),
         "steps": int(sum(len(b.rewards) for b in buffers)), "logs": [str(log.path) for log in logs],
     }
+
+
+@contextmanager
+def _datasets_path(path: Path):
+    """Minari's root folder (MINARI_DATASETS_PATH, read at every call) set to `path` for a while."""
+    saved = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ["MINARI_DATASETS_PATH"]
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = saved
+
+
+def _publish(built: Path, target: Path, dataset_id: str, root: Path) -> None:
+    """Move a complete dataset folder into place with renames: a reader (or a kill) sees the old
+    dataset or the new one, never a half-written one. An old one (--force) goes via a hidden folder."""
+    from minari.dataset.minari_dataset import parse_dataset_id
+    from minari.namespace import create_namespace, list_local_namespaces
+
+    namespace = parse_dataset_id(dataset_id)[0]
+    if namespace is not None and namespace not in list_local_namespaces():
+        create_namespace(namespace)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    trash = root / f".modelac-replaced-{os.getpid()}-{time.monotonic_ns()}"
+    if target.exists():
+        os.rename(target, trash)
+    os.rename(built, target)
+    shutil.rmtree(trash, ignore_errors=True)
 
 
 def _load_dataset(dataset_id: str):

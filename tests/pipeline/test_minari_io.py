@@ -59,6 +59,8 @@ def test_export_holds_every_array_of_the_log_and_import_gives_the_same_steps(two
     assert set(imported.steps) == set(st)
     for key in st:
         np.testing.assert_array_equal(imported.steps[key], st[key], err_msg=key)
+    fitted = run_modelac("fit-model", back, "--out", tmp_path / "model.h5", "--json")  # data from elsewhere feeds the pipeline
+    assert fitted.returncode == 0, fitted.stderr
 
 
 def _relabelled_log(source, out, robot):
@@ -83,3 +85,41 @@ def test_bad_inputs_exit_2_with_one_line(two_episodes, minari_root, tmp_path):
     assert json.loads(forced.stdout)["robot"] == "real4leg"  # stdout is the JSON alone
     assert_one_line_error(run_modelac("import", "minari", DATASET, "--robot", "crawler", "--out", tmp_path / "y.h5", env=minari_root), "real4leg", "crawler")
     assert not (tmp_path / "x.h5").exists() and not (tmp_path / "y.h5").exists()
+
+
+def test_a_killed_export_leaves_no_dataset_or_a_complete_one(random_log, minari_root, tmp_path):
+    """SIGKILL `export minari` (20 copies of a 2000-step log) at moments spread over an
+    uninterrupted export's wall time: Minari then lists either no dataset or one that loads with
+    every step, never a half-written one."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.conftest import REPO
+
+    env = {**os.environ, "PYTHONPATH": str(REPO), **minari_root}
+
+    def start(dataset_id):
+        return subprocess.Popen([sys.executable, "-m", "modelac_cli", "export", "minari", *[str(random_log)] * 20, "--dataset-id", dataset_id],
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    t0 = time.monotonic()
+    assert start("modelac/crawler/whole-v0").wait() == 0
+    whole_s = time.monotonic() - t0
+    outcomes = []
+    for k, fraction in enumerate((0.5, 0.65, 0.75, 0.85, 0.92, 0.97)):
+        dataset_id = f"modelac/crawler/kill{k}-v0"
+        proc = start(dataset_id)
+        time.sleep(fraction * whole_s)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if dataset_id in minari.list_local_datasets():
+            assert minari.load_dataset(dataset_id).total_steps == 40000
+            outcomes.append("complete")
+        else:
+            assert not (tmp_path / "minari" / dataset_id).exists()
+            outcomes.append("none")
+    assert "none" in outcomes, outcomes  # at least one kill landed before the end
+    assert set(minari.list_local_datasets()) <= {"modelac/crawler/whole-v0", *(f"modelac/crawler/kill{k}-v0" for k in range(6))}
