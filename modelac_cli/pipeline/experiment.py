@@ -32,7 +32,7 @@ from modelac_cli import checks
 from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
-from modelac_cli.pipeline.train import METHODS, TrainConfig, check_config as check_train_config, train_config
+from modelac_cli.pipeline.train import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, train_config
 
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 
@@ -166,7 +166,7 @@ def check_grid(grid: Grid) -> None:
     checks.integer("--trials", grid.trials, low=1)
     checks.number("--minutes", grid.minutes, above=0)
     for method in grid.methods:
-        checks.choice("grid method", method, METHODS)
+        checks.choice("grid method", method, TRAIN_METHODS)
     for n in (*grid.states, grid.stage_states):
         checks.integer("grid states", n, low=1)
     for stage in grid.stages:

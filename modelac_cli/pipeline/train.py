@@ -34,7 +34,9 @@ from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_writable_folder
 
-METHODS = ("modelac", "ac", "rnd-dp", *SB3_METHODS)
+METHODS = ("modelac", "ac", "rnd-dp")
+TRAIN_METHODS = (*METHODS, *SB3_METHODS)
+"""What --method accepts: the paper's methods, then the SB3 baselines (train_sb3)."""
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,7 @@ def config_from_dict(data: dict) -> TrainConfig:
 
 
 def check_config(config: TrainConfig) -> None:
-    checks.choice("--method", config.method, METHODS)
+    checks.choice("--method", config.method, TRAIN_METHODS)
     checks.choice("--preset", config.preset, PRESETS)
     checks.integer("--steps", config.steps, low=1)
     checks.seed(config.seed)

@@ -117,3 +117,14 @@ def test_without_the_extra_the_methods_fail_with_one_line(tmp_path):
                             capture_output=True, text=True, cwd=REPO, timeout=120)
     assert_one_line_error(result, "make baselines")
     assert not out.exists()
+
+
+def test_experiment_grids_accept_the_sb3_methods_and_the_paper_preset_keeps_its_own(tmp_path):
+    from modelac_cli.pipeline.experiment import ExperimentConfig, expand, resolve_grid
+
+    grid = tmp_path / "sb3.toml"
+    grid.write_text('methods = ["modelac", "ppo", "dqn"]\nstates = [13]\n')
+    payloads = expand(resolve_grid(ExperimentConfig(preset=None, grid_file=str(grid), trials=2)))
+    assert sorted({p["method"] for p in payloads if p["kind"] == "train"}) == ["dqn", "modelac", "ppo"]
+    paper = resolve_grid(ExperimentConfig(preset="paper"))
+    assert paper.methods == ("modelac", "ac", "rnd-dp")
