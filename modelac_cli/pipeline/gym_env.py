@@ -8,8 +8,10 @@ angles in radians in [-pi, pi] then the debounced touch bits in {0, 1}, exactly 
 observation a log stores. Reward: the step's learning signal in the robot's unit, as `collect`
 logs it (mm of forward travel by default; see the backend for turning penalties).
 
-Episodes: the robot has no terminal state (it can always command another pose), so `terminated`
-is always False; `truncated` comes from the registered step limit (TimeLimit wrapper). A real
+Episodes: the one terminal state is a fall (end reason FALLEN: the crawler tilted over, reward
+and progress 0), after which `terminated` is True and the next `reset()` starts a new episode, as
+the decision loop of `collect` resets a fallen robot; otherwise the robot can always command
+another pose, and `truncated` comes from the registered step limit (TimeLimit wrapper). A real
 robot's fault raises `RobotFault`, as in `collect`.
 
 Seeding: `reset(seed=s)` resets the robot with seed s and starts counting episodes at 0; each
@@ -20,7 +22,7 @@ as `collect` (the test compares with the log collect writes).
 Info after a step (numbers only, so recorders such as Minari's keep them): `duration_s` and
 `robot_time_s` (robot time of the step and since reset, s), `progress` (mm of travel along the
 heading at reset, what reported speeds are made of; the reward may also charge turning), `end_reason` (code into END_REASONS:
-0 reached, 1 touch, 2 stall, 3 timeout), `substeps`, `body_pose` (7,), `action_mask` (A,).
+0 reached, 1 touch, 2 stall, 3 timeout, 4 fallen), `substeps`, `body_pose` (7,), `action_mask` (A,).
 
 Held pose (DESIGN 7): like `collect`, the env executes every pose it is given, the pose the robot
 already holds included (on the crawler that step still takes `min_substeps` of robot time).
@@ -40,7 +42,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.base import FALLEN, open_robot
 from modelac_cli.backends.spec import N_TOUCH, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose
@@ -148,7 +150,7 @@ class ModelacEnv(gym.Env):
             "body_pose": np.array(result.body_pose, dtype=np.float64),
             "action_mask": self.action_masks(),
         }
-        return self._obs.copy(), float(result.reward), False, False, info
+        return self._obs.copy(), float(result.reward), result.end_reason == FALLEN, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -6,8 +6,8 @@ chain, i.e. next_obs[i] == obs[i + 1]; a break starts a new Minari episode):
     observations (T + 1, J + 4)  obs of each step, then next_obs of the last one
     actions      (T,)            pose index
     rewards      (T,)            forward travel per step in the dataset's `modelac_reward_unit`
-    terminations (T,)            all False: a robot has no terminal state (as in the Gymnasium env)
-    truncations  (T,)            True on the last step only: the episode was cut by a reset or the log's end
+    terminations (T,)            True on a last step that ended FALLEN (the env's one terminal state)
+    truncations  (T,)            True on any other last step: the episode was cut by a reset or the log's end
     infos        (T + 1,) each   duration_s, robot_time_s, end_reason, substeps, body_pose (7,),
                                  wall_time, episode (the log's id); row 0 stands for the reset
                                  (zeros, body_pose NaN), as Minari's DataCollector records it
@@ -38,6 +38,7 @@ import numpy as np
 from gymnasium.spaces import Discrete
 
 from modelac_cli import __version__
+from modelac_cli.backends.base import FALLEN
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.gym_env import observation_space
@@ -131,8 +132,9 @@ def episode_buffers(logs: list[ExperienceLog]):
         for sl in episode_slices(st):
             T = sl.stop - sl.start
             obs = np.concatenate([st["obs"][sl], st["next_obs"][sl.stop - 1][None]])
-            trunc = np.zeros(T, dtype=bool)
-            trunc[-1] = True
+            term, trunc = np.zeros(T, dtype=bool), np.zeros(T, dtype=bool)
+            fell = int(st["end_reason"][sl.stop - 1]) == FALLEN
+            term[-1], trunc[-1] = fell, not fell
             infos = {
                 "duration_s": _reset_row(st["duration_s"][sl], 0.0),
                 "robot_time_s": _reset_row(st["robot_time_s"][sl], 0.0),
@@ -144,7 +146,7 @@ def episode_buffers(logs: list[ExperienceLog]):
             }
             yield EpisodeBuffer(
                 id=k, observations=obs, actions=st["action"][sl].astype(np.int64), rewards=st["reward"][sl].astype(np.float64),
-                terminations=np.zeros(T, dtype=bool), truncations=trunc, infos=infos,
+                terminations=term, truncations=trunc, infos=infos,
             )
             k += 1
 

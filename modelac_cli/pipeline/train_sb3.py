@@ -146,6 +146,12 @@ def check_sb3_config(config, resume: bool) -> None:
         raise InputError(f"--resume is not available for --method {config.method}: SB3 keeps optimiser and rollout state a log cannot rebuild; start a new run")
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
+    from modelac_cli.pipeline.train import train_config
+
+    preset = train_config(config.preset)  # modelac-only settings count as given when they differ from the preset's
+    for name, option in (("gamma_per_s", "--gamma-per-s"), ("policies", "--policies")):
+        if getattr(config, name) != getattr(preset, name):
+            raise InputError(f"{option} is an option of modelac's learners; --method {config.method} discounts per step by --gamma")
 
 
 def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False) -> dict:

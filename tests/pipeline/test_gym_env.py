@@ -135,3 +135,33 @@ def test_the_real4leg_env_drives_the_emulated_robot_and_the_wire_carries_each_po
         assert emu.wait_for("stop")
     expected = [CAL.safe_counts(REAL.u_to_angle(REAL.poses.targets_u[a])).tolist() for a in actions]
     assert sent == expected
+
+
+def test_a_fall_terminates_the_episode_as_collect_resets_it(tmp_path, monkeypatch):
+    """With a tilt limit below the resting tilt every step is a fall: the env says terminated, and
+    reset() after each gives the observations collect logs when its loop resets the fallen robot."""
+    import dataclasses
+
+    from modelac_cli.backends.base import FALLEN
+    from modelac_cli.backends.spec import load_robot
+    from modelac_cli.pipeline import collect as collect_module, gym_env
+
+    spec = load_robot("crawler")
+    touchy = dataclasses.replace(spec, step={**spec.step, "fallen_tilt_deg": 1e-6})
+    monkeypatch.setattr(collect_module, "load_robot", lambda name, *a, **k: touchy)
+    monkeypatch.setattr(gym_env, "load_robot", lambda name, *a, **k: touchy)
+    log_path = tmp_path / "falls.h5"
+    collect(CollectConfig(policy="cycle:6,7", steps=4, seed=2, out=str(log_path)))
+    steps = read_log(log_path).steps
+    assert (steps["end_reason"] == FALLEN).all() and steps["episode"].tolist() == [0, 1, 2, 3]
+    env = ModelacEnv("crawler")
+    try:
+        obs, _ = env.reset(seed=2)
+        for i, action in enumerate(steps["action"]):
+            np.testing.assert_array_equal(obs, steps["obs"][i])
+            obs, reward, terminated, truncated, info = env.step(int(action))
+            assert terminated and not truncated and reward == 0.0 and info["end_reason"] == FALLEN
+            np.testing.assert_array_equal(obs, steps["next_obs"][i])
+            obs, _ = env.reset()
+    finally:
+        env.close()

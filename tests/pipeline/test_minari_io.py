@@ -123,3 +123,19 @@ def test_a_killed_export_leaves_no_dataset_or_a_complete_one(random_log, minari_
             outcomes.append("none")
     assert "none" in outcomes, outcomes  # at least one kill landed before the end
     assert set(minari.list_local_datasets()) <= {"modelac/crawler/whole-v0", *(f"modelac/crawler/kill{k}-v0" for k in range(6))}
+
+
+def test_an_episode_that_ended_in_a_fall_is_terminated_not_truncated(minari_root, tmp_path, monkeypatch):
+    import dataclasses
+
+    from modelac_cli.pipeline import collect as collect_module
+    from modelac_cli.pipeline.minari_io import ExportConfig, export_minari
+
+    spec = load_robot("crawler")
+    touchy = dataclasses.replace(spec, step={**spec.step, "fallen_tilt_deg": 1e-6})
+    monkeypatch.setattr(collect_module, "load_robot", lambda name, *a, **k: touchy)
+    falls = tmp_path / "falls.h5"
+    collect(CollectConfig(policy="cycle:6,7", steps=3, seed=0, out=str(falls)))  # three one-step episodes, each a fall
+    export_minari(ExportConfig(logs=(str(falls),), dataset_id="modelac/crawler/falls-v0"))
+    episodes = list(minari.load_dataset("modelac/crawler/falls-v0").iterate_episodes())
+    assert [(e.terminations.tolist(), e.truncations.tolist()) for e in episodes] == [([True], [False])] * 3

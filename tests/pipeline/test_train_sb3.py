@@ -84,7 +84,9 @@ def test_dqn_and_a2c_stop_at_the_robot_time_budget(method, tmp_path):
     summary = train_cli(out, "--method", method, "--steps", 100000, "--minutes", 0.1, "--episode-steps", 40, "--seed", 0)
     st = read_log(out / "log.h5").steps
     assert summary["robot_time_s"] >= 6.0 > summary["robot_time_s"] - st["duration_s"][-1]  # the step that crossed 6 s was the last
-    assert st["episode"].max() == (summary["steps"] - 1) // 40  # --episode-steps resets the robot, as in collect
+    lengths = np.bincount(st["episode"])  # --episode-steps resets the robot (a new episode), as in collect
+    ended_by_fall = st["end_reason"][np.cumsum(lengths) - 1] == 4
+    assert lengths.max() <= 40 and np.all((lengths[:-1] == 40) | ended_by_fall[:-1]) and len(lengths) >= summary["steps"] // 40
     ev = json.loads(run_modelac("evaluate", out / "snapshot.h5", "--steps", 20, "--trials", 1, "--json").stdout)
     assert ev["greedy"] is (method == "dqn")
 
@@ -102,6 +104,7 @@ def test_an_experiment_trial_runs_ppo(tmp_path):
 
 @baselines
 def test_refusals_for_what_sb3_runs_cannot_do(ppo_run, tmp_path):
+    assert_one_line_error(run_modelac("train", "--method", "dqn", "--gamma-per-s", 0.5, "--out", tmp_path / "g"), "--gamma-per-s")
     out, _ = ppo_run
     assert_one_line_error(run_modelac("train", "--resume", "--out", out), "--resume")
     assert_one_line_error(run_modelac("train", "--replay", out / "log.h5", "--out", tmp_path / "r"), "--replay")
