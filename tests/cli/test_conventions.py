@@ -29,7 +29,7 @@ def test_shell_completion_script_and_choice_completion():
     assert script.returncode == 0 and "_MODELAC_COMPLETE" in script.stdout
     env = {"_MODELAC_COMPLETE": "complete_bash", "COMP_WORDS": "modelac train --method ", "COMP_CWORD": "3"}
     done = run_modelac(env=env)
-    assert done.returncode == 0 and set(done.stdout.split()) == {"modelac", "ac", "rnd-dp"}
+    assert done.returncode == 0 and set(done.stdout.split()) == {"modelac", "ac", "rnd-dp", "ppo", "dqn", "a2c"}
 
 
 def test_choice_tuples_match_the_pipeline():
@@ -39,16 +39,16 @@ def test_choice_tuples_match_the_pipeline():
     from modelac_cli.core.refine import SCORES
     from modelac_cli.pipeline.agent import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment import PRESETS
-    from modelac_cli.pipeline.train import METHODS, PRESETS as TRAIN_PRESETS
+    from modelac_cli.pipeline.train import METHODS, PRESETS as TRAIN_PRESETS, TRAIN_METHODS
 
-    assert options.METHODS == METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
+    assert options.METHODS == METHODS and options.TRAIN_METHODS == TRAIN_METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
     assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
     assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS) and options.TD_SCALES == TD_SCALES
     assert options._robot_names() == tuple(available_robots())
 
 
 @pytest.mark.parametrize("args, option, shown", [
-    (["train", "--out", "x", "--method", "sarsa"], "--method", "modelac|ac|rnd-dp"),
+    (["train", "--out", "x", "--method", "sarsa"], "--method", "modelac|ac|rnd-dp|ppo|dqn|a2c"),
     (["fit-model", "l.h5", "--out", "m.h5", "--untried", "zero"], "--untried", "optimistic|self-loop|prior"),
     (["split", "m.h5", "l.h5", "--out", "s.h5", "--score", "aic"], "--score", "heldout|bic"),
     (["evaluate", "random", "--held-pose", "keep"], "--held-pose", "exclude|allow"),
