@@ -98,7 +98,8 @@ class SB3Run:
             "representation": snapshots.representation_group(self.states.rep, self.spec),
             "model": snapshots.model_group(self.counts),
             "sb3": sb3_group(self.model, self.config.method, self.settings),
-            "progress": {"step": self.curve.step, "robot_time_s": self.curve.robot_time, "curve": json.dumps(self.curve.rows),
+            # rng_state null: SB3 keeps its own generators (torch, numpy) inside the model; no resume
+            "progress": {"step": self.curve.step, "robot_time_s": self.curve.robot_time, "rng_state": "null", "curve": json.dumps(self.curve.rows),
                          "curve_state": json.dumps(self.curve.state())},
         }
         snapshots.save(path, stage="train", spec=self.spec, config=self.config, seed=self.config.seed,
