@@ -102,6 +102,7 @@ def train(
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
     td_scale: Annotated[Optional[TdScale], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
     entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
+    prob_floor: Annotated[Optional[float], typer.Option("--prob-floor", help="Exploration floor f in [0, 1): act with (1 - f) softmax + f uniform over the offered poses, so no pose is ever dropped in any state (0 = none).")] = None,
     policies: Annotated[Optional[int], typer.Option("--policies", help="modelac: improve this many policies at once from the shared model, taking turns on the robot (--segment-steps each), and keep the best [default: 1].")] = None,
     segment_steps: Annotated[Optional[int], typer.Option("--segment-steps", help="Decision steps per turn of each policy with --policies [default: 300].")] = None,
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
@@ -133,7 +134,7 @@ def train(
         "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
-        "policies": policies, "segment_steps": segment_steps,
+        "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}

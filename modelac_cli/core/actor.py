@@ -34,10 +34,13 @@ class SoftmaxActor:
     tau: temperature (in units of theta).  theta: initial (S, A) or None (zeros: uniform).
     """
 
-    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, theta=None):
+    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, theta=None, floor: float = 0.0):
         if not tau > 0:
             raise ValueError(f"tau must be > 0, got {tau}")
+        if not 0.0 <= floor < 1.0:
+            raise ValueError(f"floor must be in [0, 1), got {floor}")
         self.tau = float(tau)
+        self.floor = float(floor)
         self.n_actions = int(n_actions)
         if theta is None:
             theta = np.zeros((n_states, n_actions))
@@ -58,13 +61,29 @@ class SoftmaxActor:
         """(S, A) the whole stochastic policy (a copy)."""
         return self.pi.copy()
 
-    def row(self, s: int, allowed=None):
-        """(A,) pi(.|s), or with allowed ((A,) bool) the softmax restricted to the allowed
-        actions: pi(a|s) / sum_{b allowed} pi(b|s), 0 for the others."""
+    def softmax_row(self, s: int, allowed=None):
+        """(A,) the softmax pi(.|s), or with allowed ((A,) bool) the softmax restricted to the
+        allowed actions: pi(a|s) / sum_{b allowed} pi(b|s), 0 for the others."""
         if allowed is None:
             return self.pi[s]
         p = np.where(allowed, self.pi[s], 0.0)
         return p / p.sum()
+
+    def row(self, s: int, allowed=None):
+        """(A,) the behaviour policy in s: the (restricted) softmax, mixed with `floor` of the
+        uniform distribution over the offered actions when floor > 0, so that no offered action
+        falls below floor / (number offered)."""
+        p = self.softmax_row(s, allowed)
+        if not self.floor:
+            return p
+        offered = np.ones(self.n_actions, dtype=bool) if allowed is None else np.asarray(allowed, dtype=bool)
+        return (1.0 - self.floor) * p + self.floor * offered / offered.sum()
+
+    def behaviour_policy(self):
+        """(S, A) the policy the actor samples (softmax, with the floor mixed in)."""
+        if not self.floor:
+            return self.pi
+        return (1.0 - self.floor) * self.pi + self.floor / self.n_actions
 
     def sample(self, s: int, rng, allowed=None) -> int:
         """Draw a ~ pi(.|s) (restricted to `allowed` when given) with one uniform from rng
@@ -87,15 +106,20 @@ class SoftmaxActor:
         """(A,) row s of d log pi(a|s) / d theta: (onehot(a) - pi(.|s)) / tau (eq. 2), with the
         restricted softmax when `allowed` is given (then 0 on the actions not allowed).
 
-        All other rows of the gradient are zero."""
-        g = -self.row(s, allowed).copy()
+        With a floor f, log of p_a = (1 - f) q_a + f / n (q the softmax row): the gradient is
+        (1 - f) q_a (onehot(a) - q) / (tau p_a).  All other rows of the gradient are zero."""
+        q = self.softmax_row(s, allowed)
+        g = -q.copy()
         g[a] += 1.0
+        if self.floor:
+            g *= (1.0 - self.floor) * q[a] / self.row(s, allowed)[a]
         return g / self.tau
 
     def entropy_gradient(self, s: int, allowed=None):
         """(A,) d H(pi(.|s)) / d theta[s] = -pi_a (log pi_a + H) / tau, with the restricted
-        softmax when `allowed` is given (0 on the actions not allowed)."""
-        p = self.row(s, allowed)
+        softmax when `allowed` is given (0 on the actions not allowed); the softmax's entropy,
+        the floor left out."""
+        p = self.softmax_row(s, allowed)
         logp = np.log(np.where(p > 0.0, p, 1.0))
         H = -float(np.dot(p, logp))
         return -p * (logp + H) / self.tau

@@ -131,14 +131,22 @@ class _PolicyGradientLearner(_ModelLearner):
       entropy c: after the trace step, theta[s_t] += alpha c dH/dtheta[s_t], H the entropy of
           pi(.|s_t) over the offered actions, dH/dtheta_a = -pi_a (log pi_a + H) / tau: a pull
           toward uniform that keeps every action tried (exploration that does not collapse).
+      prob_floor f: the actor acts with (1 - f) pi + f uniform over the offered actions, and its
+          eligibility and the critic's policy are those of that mixture: in every state every
+          offered action keeps at least f / (number offered), however peaked theta gets.
+          Snapshots keep theta; a stored policy is the softmax without the floor.
     """
 
+    @property
+    def prob_floor(self) -> float:
+        return self.actor.floor
+
     _SCALARS: tuple[str, ...] = ()
-    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s")
+    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
-                 td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0):
+                 td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -154,7 +162,7 @@ class _PolicyGradientLearner(_ModelLearner):
         self.trace_prune = float(trace_prune)
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
         self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
-        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta)
+        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)
 
     def act(self, s: int, rng, allowed=None) -> int:
@@ -222,7 +230,7 @@ class _PolicyGradientLearner(_ModelLearner):
         # files written before the actor options: the paper's actor
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
-                "gamma_per_s": float(d.get("gamma_per_s", 0.0))}
+                "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
                    trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
@@ -276,7 +284,7 @@ class ModelAC(_PolicyGradientLearner):
 
     def evaluate(self):
         """Run the critic's DP now (step 3) and return (V, sweeps)."""
-        pi, gamma = self.actor.pi, self.critic_gamma()
+        pi, gamma = self.actor.behaviour_policy(), self.critic_gamma()
         if self.n_states <= DENSE_MAX_STATES:
             return solve_policy(self.model, pi, gamma), 0
         return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,

@@ -104,6 +104,10 @@ class TrainConfig:
     weighted actor updates), taking turns on the robot; the best-scored one is kept (1: one)."""
     segment_steps: int = 300
     """Decision steps each policy of a population acts before the next one takes over."""
+    prob_floor: float = 0.0
+    """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
+    poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
+    state; snapshots keep the softmax without it (0: none, the paper's)."""
     model_actor: float = 0.0
     """Method modelac: each step, theta += this x (Q_pi - V_pi) from the model on every tried pair
     (divided by the TD scale with td_scale rms): the model improves the actor in every state."""
@@ -120,7 +124,8 @@ class TrainConfig:
 
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
-                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1}
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
+                  "prob_floor": 0.0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -162,6 +167,7 @@ def check_config(config: TrainConfig) -> None:
     checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
     for name in ("entropy", "model_actor"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
+    checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     if config.model_actor and config.method != "modelac":
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
     if config.policies < 1 or config.segment_steps < 1:
@@ -180,7 +186,8 @@ def learner_kwargs(config: TrainConfig) -> dict:
     if config.method == "rnd-dp":
         return {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "untried": config.untried}
     kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
-          "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy}
+          "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
+          "prob_floor": config.prob_floor}
     if config.method == "ac":
         kw["beta"] = config.beta
     else:

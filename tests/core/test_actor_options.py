@@ -212,3 +212,39 @@ def test_importance_ratios_leave_the_acting_policy_on_policy():
     np.testing.assert_array_equal(pop.members[0].actor.theta, lone.actor.theta)
     np.testing.assert_array_equal(pop.members[1].actor.theta[0], [50.0, -50.0])
     assert not pop.members[1].actor.active.any()
+
+
+def test_a_probability_floor_keeps_every_offered_pose_and_its_gradient_is_exact():
+    rng = np.random.default_rng(1)
+    theta = rng.normal(size=(2, 5)) * 10.0
+    actor = SoftmaxActor(2, 5, tau=0.8, theta=theta, floor=0.2)
+    allowed = np.array([True, False, True, True, True])
+    p = actor.row(1, allowed)
+    assert p[1] == 0.0 and p.sum() == pytest.approx(1.0) and (p[allowed] >= 0.2 / 4 - 1e-15).all()
+
+    def logp(row, a):
+        other = SoftmaxActor(1, 5, tau=0.8, theta=row[None], floor=0.2)
+        return np.log(other.row(0, allowed)[a])
+
+    eps = 1e-6
+    for a in (0, 3):
+        g = actor.grad_log_pi(1, a, allowed)
+        for k in range(5):
+            up, down = theta[1].copy(), theta[1].copy()
+            up[k] += eps
+            down[k] -= eps
+            assert g[k] == pytest.approx((logp(up, a) - logp(down, a)) / (2 * eps), abs=1e-6)
+
+
+def test_the_floor_is_learned_with_and_survives_a_round_trip():
+    world = SparseWorld(6, 3, seed=7)
+    a = make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3)
+    b = make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3)
+    rng_a, rng_b = np.random.default_rng(2), np.random.default_rng(2)
+    run(a, world, 400, rng_a)
+    run(b, world, 400, rng_b)
+    b = learner_from_state_dict(b.state_dict())
+    run(a, world, 400, rng_a)
+    run(b, world, 400, rng_b)
+    assert_same_state(a.state_dict(), b.state_dict())
+    assert b.prob_floor == 0.3 and (b.actor.behaviour_policy() >= 0.1 - 1e-12).all()
