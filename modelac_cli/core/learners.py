@@ -282,9 +282,11 @@ class ModelAC(_PolicyGradientLearner):
         if model is not None and model.nnz:
             self.V, _ = self.evaluate()  # the first TD error already uses the model's values
 
-    def evaluate(self):
-        """Run the critic's DP now (step 3) and return (V, sweeps)."""
-        pi, gamma = self.actor.behaviour_policy(), self.critic_gamma()
+    def evaluate(self, gamma=None):
+        """Run the critic's DP now (step 3) and return (V, sweeps); gamma: `critic_gamma()` when
+        the caller has it already."""
+        pi = self.actor.behaviour_policy()
+        gamma = self.critic_gamma() if gamma is None else gamma
         if self.n_states <= DENSE_MAX_STATES:
             return solve_policy(self.model, pi, gamma), 0
         return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,
@@ -300,21 +302,23 @@ class ModelAC(_PolicyGradientLearner):
         policy of a population learns here with its importance ratio rho)."""
         discount = self.discount(duration)
         delta = r + discount * self.V[s2] - self.V[s]
-        self.V, sweeps = self.evaluate()
+        gamma = self.critic_gamma()
+        self.V, sweeps = self.evaluate(gamma)
         sigma = self.td_sigma(delta)
         self._actor_update(s, a, delta, allowed, sigma, discount, rho)
         if self.model_actor:
-            self._model_actor_step(sigma)
+            self._model_actor_step(sigma, gamma)
         self.steps += 1
         return {"td_error": float(delta), "dp_sweeps": sweeps}
 
-    def _model_actor_step(self, sigma: float) -> None:
-        """Step 7: theta += eta A_pi / sigma on every tried pair of the model."""
+    def _model_actor_step(self, sigma: float, gamma) -> None:
+        """Step 7: theta += eta A_pi / sigma on every tried pair of the model (gamma: this
+        step's critic discount)."""
         tried = self.model.visits() > 0
         rows = np.flatnonzero(tried.any(axis=1))
         if not rows.size:
             return
-        Q = Backup(self.model).q_values(self.V, self.critic_gamma())
+        Q = Backup(self.model).q_values(self.V, gamma)
         adv = np.where(tried, Q - self.V[:, None], 0.0)
         self.actor.add_to_rows(rows, (self.model_actor / sigma) * adv[rows])
 

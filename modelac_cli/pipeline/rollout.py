@@ -97,6 +97,14 @@ class RolloutStats:
         }
 
 
+def _next_episode(robot: Robot, controller: Controller, seed: int, episode: int) -> tuple[int, np.ndarray]:
+    """End `episode` (the controller's `end_episode` when it has one) and reset the robot for the
+    next, seeded seed + its id. Returns (new episode id, the reset observation)."""
+    if hasattr(controller, "end_episode"):
+        controller.end_episode()
+    return episode + 1, robot.reset(seed + episode + 1)
+
+
 def rollout(
     robot: Robot,
     controller: Controller,
@@ -129,10 +137,7 @@ def rollout(
         if until_robot_time_s is not None and robot_time_before + stats.robot_time_s >= until_robot_time_s:
             break
         if episode_steps and i > 0 and i % episode_steps == 0 and (i > start_step or reset_at_start):
-            episode += 1
-            if hasattr(controller, "end_episode"):
-                controller.end_episode()
-            obs = robot.reset(seed + episode)
+            episode, obs = _next_episode(robot, controller, seed, episode)
         action = int(controller.act(obs, i))
         result = robot.execute(targets[action])
         stats.add(result)
@@ -141,10 +146,7 @@ def rollout(
         controller.observe(obs, action, result)
         obs = result.obs
         if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
-            episode += 1
-            if hasattr(controller, "end_episode"):
-                controller.end_episode()
-            obs = robot.reset(seed + episode)
+            episode, obs = _next_episode(robot, controller, seed, episode)
         if on_progress is not None:
             on_progress(
                 {
