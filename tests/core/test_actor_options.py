@@ -39,6 +39,20 @@ def actions_of(learner, world, steps, seed):
     return taken
 
 
+def assert_resumes_exactly(make, world, steps, seed):
+    """Two learners from `make` run `steps` each on `world`; the second is rebuilt from its state
+    dict; both run `steps` more: their states must be identical. Returns the rebuilt one."""
+    a, b = make(), make()
+    rng_a, rng_b = np.random.default_rng(seed), np.random.default_rng(seed)
+    run(a, world, steps, rng_a)
+    run(b, world, steps, rng_b)
+    b = learner_from_state_dict(b.state_dict())
+    run(a, world, steps, rng_a)
+    run(b, world, steps, rng_b)
+    assert_same_state(a.state_dict(), b.state_dict())
+    return b
+
+
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_a_normalised_run_does_not_depend_on_the_reward_unit(method):
     world = SparseWorld(6, 3, seed=4)
@@ -118,16 +132,7 @@ def test_options_survive_a_state_dict_round_trip(method):
     kw = {"alpha": 0.05, "td_scale": "rms", "td_scale_rate": 0.05, "entropy": 0.02}
     if method == "modelac":
         kw["model_actor"] = 0.01
-    world = SparseWorld(6, 3, seed=2)
-    a = make_learner(method, 6, 3, **kw)
-    b = make_learner(method, 6, 3, **kw)
-    rng_a, rng_b = np.random.default_rng(5), np.random.default_rng(5)
-    run(a, world, 500, rng_a)
-    run(b, world, 500, rng_b)
-    b = learner_from_state_dict(b.state_dict())
-    run(a, world, 500, rng_a)
-    run(b, world, 500, rng_b)
-    assert_same_state(a.state_dict(), b.state_dict())
+    b = assert_resumes_exactly(lambda: make_learner(method, 6, 3, **kw), SparseWorld(6, 3, seed=2), 500, seed=5)
     assert b.td_scale == "rms" and b.entropy == 0.02
 
 
@@ -237,14 +242,6 @@ def test_a_probability_floor_keeps_every_offered_pose_and_its_gradient_is_exact(
 
 
 def test_the_floor_is_learned_with_and_survives_a_round_trip():
-    world = SparseWorld(6, 3, seed=7)
-    a = make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3)
-    b = make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3)
-    rng_a, rng_b = np.random.default_rng(2), np.random.default_rng(2)
-    run(a, world, 400, rng_a)
-    run(b, world, 400, rng_b)
-    b = learner_from_state_dict(b.state_dict())
-    run(a, world, 400, rng_a)
-    run(b, world, 400, rng_b)
-    assert_same_state(a.state_dict(), b.state_dict())
+    b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3),
+                               SparseWorld(6, 3, seed=7), 400, seed=2)
     assert b.prob_floor == 0.3 and (b.actor.behaviour_policy() >= 0.1 - 1e-12).all()
