@@ -126,7 +126,8 @@ def train(
         modelac train --resume --out runs/train-s0
         modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
     """
-    from modelac_cli.pipeline.train import replay as run_replay, replay_config, train as run_train, train_config
+    from modelac_cli.pipeline.replay import replay as run_replay, replay_config
+    from modelac_cli.pipeline.train import train as run_train, train_config
 
     given = {
         "method": method, "steps": steps, "minutes": minutes, "seed": seed,

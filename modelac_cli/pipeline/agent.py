@@ -74,8 +74,6 @@ class LearningController:
         self.rng = rng
         self.held = held
         self.states = StateCache(rep, grow=not freeze_states, on_new_state=learner.grow)
-        self.last_info: dict = {}
-        self.hooks: list = []
 
     @property
     def rep(self) -> Representation:
@@ -90,12 +88,10 @@ class LearningController:
     def learn(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, duration_s: float) -> None:
         s = self.states.state(obs)
         s2 = self.states.state(next_obs)
-        self.last_info = self.learner.update(s, int(action), float(reward), s2, float(duration_s), self.allowed(obs))
+        self.learner.update(s, int(action), float(reward), s2, float(duration_s), self.allowed(obs))
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
         self.learn(obs, action, result.reward, result.obs, result.duration_s)
-        for hook in self.hooks:
-            hook(result)
 
     def end_episode(self) -> None:
         """The episode ended: clear the learner's traces; the next step belongs to episode + 1."""

@@ -32,7 +32,7 @@ from modelac_cli import checks
 from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
-from modelac_cli.pipeline.train import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, train_config
+from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, train_config
 
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 

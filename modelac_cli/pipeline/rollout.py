@@ -97,7 +97,7 @@ class RolloutStats:
         }
 
 
-def _next_episode(robot: Robot, controller: Controller, seed: int, episode: int) -> tuple[int, np.ndarray]:
+def next_episode(robot: Robot, controller: Controller, seed: int, episode: int) -> tuple[int, np.ndarray]:
     """End `episode` (the controller's `end_episode` when it has one) and reset the robot for the
     next, seeded seed + its id. Returns (new episode id, the reset observation)."""
     if hasattr(controller, "end_episode"):
@@ -110,34 +110,27 @@ def rollout(
     controller: Controller,
     n_steps: int,
     *,
-    writer=None,
+    writer: LogWriter | None = None,
     first_episode: int = 0,
     episode_steps: int = 0,
     seed: int = 0,
     on_progress: ProgressFn | None = None,
     obs: np.ndarray | None = None,
-    start_step: int = 0,
-    until_robot_time_s: float | None = None,
-    robot_time_before: float = 0.0,
-    reset_at_start: bool = False,
 ) -> RolloutStats:
-    """Run `n_steps` decision steps; log each to `writer` (a LogWriter) when given.
+    """Run `n_steps` decision steps from `obs` (default: a reset seeded `seed`); log each to
+    `writer` when given, numbering episodes from `first_episode`.
 
     episode_steps > 0 resets the robot every that many steps, and a FALLEN step resets it at once
-    (each a new episode id; the controller's `end_episode` is called when it has one). Step indices run from `start_step` (a resumed run);
-    `until_robot_time_s` stops early once `robot_time_before` plus this rollout's robot time reaches
-    it. `reset_at_start`: a resumed run whose first step starts a new episode. Returns totals.
+    (each a new episode id; the controller's `end_episode` is called when it has one). Returns totals.
     """
     stats = RolloutStats()
     episode = first_episode
     if obs is None:
         obs = robot.reset(seed)
     targets = robot.spec.poses.targets_u
-    for i in range(start_step, start_step + n_steps):
-        if until_robot_time_s is not None and robot_time_before + stats.robot_time_s >= until_robot_time_s:
-            break
-        if episode_steps and i > 0 and i % episode_steps == 0 and (i > start_step or reset_at_start):
-            episode, obs = _next_episode(robot, controller, seed, episode)
+    for i in range(n_steps):
+        if episode_steps and i > 0 and i % episode_steps == 0:
+            episode, obs = next_episode(robot, controller, seed, episode)
         action = int(controller.act(obs, i))
         result = robot.execute(targets[action])
         stats.add(result)
@@ -146,16 +139,7 @@ def rollout(
         controller.observe(obs, action, result)
         obs = result.obs
         if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
-            episode, obs = _next_episode(robot, controller, seed, episode)
+            episode, obs = next_episode(robot, controller, seed, episode)
         if on_progress is not None:
-            on_progress(
-                {
-                    "done": stats.steps,
-                    "total": n_steps,
-                    "step": i + 1,
-                    "robot_time_total_s": robot_time_before + stats.robot_time_s,
-                    "robot_time_s": stats.robot_time_s,
-                    "speed_mm_s": stats.speed,
-                }
-            )
+            on_progress({"done": stats.steps, "total": n_steps, "robot_time_s": stats.robot_time_s, "speed_mm_s": stats.speed})
     return stats

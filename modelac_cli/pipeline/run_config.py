@@ -17,7 +17,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.train import PRESETS, TrainConfig, config_from_dict, train_config
+from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, train_config
 
 RUN_SPECIFIC = ("out", "gui", "port")
 """Fields a rerun never takes from the file: where it writes and how it reaches the robot."""

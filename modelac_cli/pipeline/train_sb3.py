@@ -37,6 +37,8 @@ from modelac_cli.pipeline.representation import new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log
 from modelac_cli.pipeline.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
+from modelac_cli.pipeline.train_config import train_config
+from modelac_cli.pipeline.train_run import prepare_folder
 
 
 class Recorder(gym.Wrapper):
@@ -147,8 +149,6 @@ def check_sb3_config(config, resume: bool) -> None:
         raise InputError(f"--resume is not available for --method {config.method}: SB3 keeps optimiser and rollout state a log cannot rebuild; start a new run")
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
-    from modelac_cli.pipeline.train import train_config
-
     preset = train_config(config.preset)  # modelac-only settings count as given when they differ from the preset's
     for name, option in (("gamma_per_s", "--gamma-per-s"), ("policies", "--policies")):
         if getattr(config, name) != getattr(preset, name):
@@ -157,8 +157,6 @@ def check_sb3_config(config, resume: bool) -> None:
 
 def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False) -> dict:
     """Train an SB3 learner on a robot (config: a TrainConfig with method in SB3_METHODS)."""
-    from modelac_cli.pipeline.train import _prepare_folder
-
     if config.method not in SB3_METHODS:
         raise InputError(f"--method {config.method!r} is not an SB3 method")
     check_sb3_config(config, resume)
@@ -167,7 +165,7 @@ def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None 
 
     started = time.perf_counter()
     folder = Path(config.out)
-    _prepare_folder(folder)
+    prepare_folder(folder)
     spec = load_robot(config.robot)
     rep, inputs = _representation(config, spec)
     counts = TransitionModel(rep.quantizer.n_states, spec.poses.n_actions, untried=config.untried)

@@ -1,0 +1,87 @@
+"""A train run's learner: built from its config and input snapshots, and turned into the snapshot
+groups (representation, model, learner, policy, values) every checkpoint and final snapshot holds."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from modelac_cli.backends.spec import RobotSpec
+from modelac_cli.core import make_learner, theta_from_q
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.representation import Representation, new_representation
+from modelac_cli.pipeline.train_config import TrainConfig
+
+RND_DP_GREEDY_PROB = 0.9
+"""rnd-dp's stored policy: softmax(theta) gives the greedy action of Q this probability in each state."""
+
+
+def learner_kwargs(config: TrainConfig) -> dict:
+    """make_learner's keyword arguments for `config.method`."""
+    if config.method == "rnd-dp":
+        return {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "untried": config.untried}
+    kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
+          "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
+          "prob_floor": config.prob_floor}
+    if config.method == "ac":
+        kw["beta"] = config.beta
+    else:
+        kw["model_actor"] = config.model_actor
+        if config.policies > 1:
+            kw.update(policies=config.policies, segment_steps=config.segment_steps)
+    return kw
+
+
+def input_records(config: TrainConfig) -> list[dict]:
+    """The input files a run starts from (--model, --init-policy), as snapshot input records."""
+    return [snapshots.input_record(path) for path in (config.model, config.init_policy) if path]
+
+
+def new_learner(config: TrainConfig, spec: RobotSpec):
+    """The learner and representation a run starts from: (learner, representation)."""
+    if config.model:
+        snap = snapshots.read(config.model)
+        snapshots.robot_of(snap, spec.name)
+        rep = snapshots.load_representation(snap)
+    else:
+        rep, snap = new_representation(spec, config.init, config.threshold), None
+    S, A = rep.quantizer.n_states, spec.poses.n_actions
+    kw = learner_kwargs(config)
+    if config.init_policy:
+        kw["theta"] = _initial_theta(config.init_policy, rep, S, A, spec)
+    if snap is not None and not config.fresh_model:
+        kw["model"] = snapshots.load_model(snap, untried=config.untried)
+    return make_learner(config.method, S, A, **kw), rep
+
+
+def _initial_theta(path: str, rep: Representation, S: int, A: int, spec: RobotSpec) -> np.ndarray:
+    """(S, A) theta: the snapshot's policy on its states, zeros on the states the training
+    representation has beyond them."""
+    policy_snap = snapshots.read(path)
+    snapshots.robot_of(policy_snap, spec.name)
+    if "policy" not in policy_snap.groups:
+        raise InputError(f"{path}: snapshot has no policy (run plan or train first)")
+    theta = policy_snap.groups["policy"]["theta"]
+    points = policy_snap.groups["representation"]["points"]
+    if theta.shape[0] > S or not np.array_equal(points, rep.quantizer.points[: theta.shape[0]]):
+        raise InputError(f"{path}: its representation differs from the training representation (plan from the same --model)")
+    full = np.zeros((S, A))
+    full[: theta.shape[0]] = theta
+    return full
+
+
+def learner_groups(learner, rep: Representation, spec: RobotSpec, method: str) -> dict:
+    """Snapshot groups of a learner: representation, model, learner state, policy and values."""
+    groups = {
+        "representation": snapshots.representation_group(rep, spec),
+        "model": snapshots.model_group(learner.model),
+        "learner": snapshots.learner_group(learner.state_dict()),
+    }
+    if method == "rnd-dp":
+        V, Q = learner.finalize()
+        groups["policy"] = {"theta": theta_from_q(Q, 1.0, greedy_prob=RND_DP_GREEDY_PROB), "temperature": 1.0, "source": "rnd-dp", "greedy_default": 1}
+        groups["values"] = {"V": V, "Q": Q}
+    else:
+        groups["policy"] = {"theta": learner.actor.theta.copy(), "temperature": learner.actor.tau, "source": method, "greedy_default": 0}
+        groups["values"] = {"V": learner.V.copy()}
+    return groups

@@ -1,0 +1,160 @@
+"""Settings of `modelac train`: TrainConfig (one field per option, a docstring under each), the
+presets it starts from, and the checks every config passes before a robot moves."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+from modelac_cli import checks
+from modelac_cli.core import TD_SCALES, UNTRIED_RULES
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline.agent import HELD_POSE_RULES
+from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
+from modelac_cli.pipeline.sb3_policy import SB3_METHODS
+
+METHODS = ("modelac", "ac", "rnd-dp")
+TRAIN_METHODS = (*METHODS, *SB3_METHODS)
+"""What --method accepts: the paper's methods, then the SB3 baselines (train_sb3)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Resolved settings of one `train` run; written to the run folder and every snapshot."""
+
+    preset: str = "default"
+    """Which settings the fields not given explicitly came from: default (the project's measured
+    best, docs/learning.md) or paper (the paper's: gamma 0.9, alpha 0.02, lambda 1, temperature
+    1, no actor options). Recorded in config.json and every snapshot."""
+    robot: str = "crawler"
+    """Robot name (a folder under robots/)."""
+    method: str = "modelac"
+    """Learner: modelac (DP critic), ac (TD(0) critic), rnd-dp (random behaviour, then value iteration)."""
+    steps: int = 3000
+    """Decision steps to run (the run also stops when `minutes` of robot time are used)."""
+    minutes: float | None = None
+    """Robot-time budget in minutes; None: only `steps` limits the run."""
+    seed: int = 0
+    """Seed of the action sampling and the robot."""
+    out: str = "runs/train"
+    """Run folder."""
+    model: str | None = None
+    """Snapshot giving the initial representation (and, unless fresh_model, the transition counts)."""
+    init_policy: str | None = None
+    """Snapshot whose policy (theta) starts the actor, e.g. from `plan`."""
+    freeze_states: bool = False
+    """Keep the representation fixed: no new states during training."""
+    fresh_model: bool = False
+    """With `model`: take its representation only, start the counts at zero."""
+    threshold: float = DEFAULT_THRESHOLD
+    """Distance for generating new states, when no `model` is given."""
+    init: str = "poses"
+    """Initial points when no `model` is given: poses, none or a TOML points file."""
+    untried: str = "optimistic"
+    """Rule for untried state-action pairs: optimistic, self-loop or prior."""
+    held_pose: str = "exclude"
+    """exclude: the pose the robot already holds is not offered as an action (no standing still
+    by commanding it); allow: every pose is always offered."""
+    gamma: float = 0.9
+    """Discount per decision step (when gamma_per_s is 0)."""
+    gamma_per_s: float = 0.0
+    """Discount per second of robot time: a step of d seconds is discounted by gamma_per_s ** d
+    (TD error, critic and traces), so the learner values travel per second, not per step.
+    0: discount per decision step with gamma (the paper's)."""
+    alpha: float = 0.002
+    """Actor learning rate (the paper's 0.02 makes the policy nearly deterministic within a
+    minute of robot time; 0.002 is the measured best, docs/learning.md section 3)."""
+    lam: float = 1.0
+    """Actor trace decay lambda."""
+    temperature: float = 1.0
+    """Softmax temperature of the actor."""
+    beta: float = 0.4
+    """TD(0) critic learning rate (method ac)."""
+    td_scale: str = "none"
+    """Actor step on the TD error as it is (none, the paper's) or divided by its running RMS (rms):
+    alpha then counts typical TD errors and a run does not depend on the reward's unit."""
+    td_scale_rate: float = 0.01
+    """Rate of the running mean square of the TD errors (td_scale rms)."""
+    entropy: float = 0.0
+    """Entropy bonus: each step pulls the visited state's policy toward uniform by alpha times this
+    times the entropy gradient (0: none, the paper's)."""
+    policies: int = 1
+    """Method modelac: this many policies improved at once from the shared model (importance-
+    weighted actor updates), taking turns on the robot; the best-scored one is kept (1: one)."""
+    segment_steps: int = 300
+    """Decision steps each policy of a population acts before the next one takes over."""
+    prob_floor: float = 0.0
+    """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
+    poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
+    state; snapshots keep the softmax without it (0: none, the paper's)."""
+    model_actor: float = 0.0
+    """Method modelac: each step, theta += this x (Q_pi - V_pi) from the model on every tried pair
+    (divided by the TD scale with td_scale rms): the model improves the actor in every state."""
+    checkpoint_every: int = 1000
+    """Decision steps between checkpoints."""
+    curve_every: int = 100
+    """Decision steps per learning-curve row."""
+    episode_steps: int = 0
+    """Reset the robot every this many steps; 0 keeps one episode."""
+    gui: bool = False
+    """pybullet GUI."""
+    port: str | None = None
+    """Serial link of a real robot."""
+
+
+PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
+                  "prob_floor": 0.0}
+"""The paper's learner settings (section 4): every field a preset sets."""
+PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
+"""Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
+
+
+def train_config(preset: str = "default", **given) -> TrainConfig:
+    """A TrainConfig from a preset, with the fields in `given` (explicit options) winning."""
+    if preset not in PRESETS:
+        raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+    return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+
+
+def config_from_dict(data: dict) -> TrainConfig:
+    """The TrainConfig a run folder or log stored. Files from before presets existed name none
+    and ran the paper's actor: the settings they lack are the paper's."""
+    known = {f.name for f in fields(TrainConfig)}
+    stored = {k: v for k, v in data.items() if k in known}
+    if "preset" not in stored:
+        stored = {**PAPER_SETTINGS, **stored, "preset": "paper"}
+    return TrainConfig(**stored)
+
+
+def check_config(config: TrainConfig) -> None:
+    checks.choice("--method", config.method, TRAIN_METHODS)
+    checks.choice("--preset", config.preset, PRESETS)
+    checks.integer("--steps", config.steps, low=1)
+    checks.seed(config.seed)
+    checks.integer("--episode-steps", config.episode_steps, low=0)
+    if config.minutes is not None:
+        checks.number("--minutes", config.minutes, above=0)
+    checks.choice("--untried", config.untried, UNTRIED_RULES)
+    checks.choice("--held-pose", config.held_pose, HELD_POSE_RULES)
+    checks.number("--gamma", config.gamma, low=0, below=1)
+    checks.number("--gamma-per-s", config.gamma_per_s, low=0, below=1)
+    checks.number("--lambda", config.lam, low=0, high=1)
+    for name in ("alpha", "temperature", "threshold", "beta"):
+        checks.number(f"--{name}", getattr(config, name), above=0)
+    checks.choice("--td-scale", config.td_scale, TD_SCALES)
+    checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
+    for name in ("entropy", "model_actor"):
+        checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
+    checks.number("--prob-floor", config.prob_floor, low=0, below=1)
+    if config.model_actor and config.method != "modelac":
+        raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
+    if config.policies < 1 or config.segment_steps < 1:
+        raise InputError("--policies and --segment-steps must be at least 1")
+    if config.policies > 1 and config.method != "modelac":
+        raise InputError("--policies above 1 needs --method modelac (every policy's critic comes from the shared model)")
+    if config.checkpoint_every <= 0 or config.curve_every <= 0:
+        raise InputError("--checkpoint-every and --curve-every must be positive")
+    if config.init_policy and config.method == "rnd-dp":
+        raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
+    if config.freeze_states and not config.model:
+        raise InputError("--freeze-states needs --model (the representation to keep)")

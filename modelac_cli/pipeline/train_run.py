@@ -1,0 +1,160 @@
+"""One train run in memory and on disk.
+
+Run folder (DESIGN 3): config.json (resolved config and command line), log.h5 (the training log,
+the same format as `collect`), checkpoints/step-NNNNNNN.h5 (snapshots with the learner state and
+the random generator), snapshot.h5 (the final one), curve.csv and curve.png (learning curve).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from modelac_cli.backends.spec import RobotSpec
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.agent import HeldPose, LearningController
+from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
+from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
+from modelac_cli.pipeline.representation import Representation
+from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict
+from modelac_cli.store.h5io import check_writable_folder
+
+
+class TrainRun:
+    """Everything one training run holds in memory while it goes: the learner behind its
+    controller, the learning curve, the steps taken, and where it saves."""
+
+    def __init__(self, config: TrainConfig, spec: RobotSpec, controller: LearningController, curve: CurveRecorder, *,
+                 inputs: list[dict], command_line: str, folder: Path, step: int = 0):
+        self.config, self.spec, self.controller, self.curve = config, spec, controller, curve
+        self.inputs, self.command_line, self.folder = inputs, command_line, folder
+        self.step = step
+        self.episode = controller.episode
+        """Episode id of the last step taken (the log's numbering)."""
+
+    @classmethod
+    def start(cls, config: TrainConfig, spec: RobotSpec, *, command_line: str, folder: Path, first_inputs: tuple[dict, ...] = ()) -> "TrainRun":
+        """A new run: the learner from the config and its input snapshots (recorded after
+        `first_inputs`), the generator from the seed."""
+        learner, rep = new_learner(config, spec)
+        controller = _controller(learner, rep, np.random.default_rng(config.seed), config, spec, episode=0)
+        return cls(config, spec, controller, CurveRecorder(config.curve_every), inputs=[*first_inputs, *input_records(config)],
+                   command_line=command_line, folder=folder)
+
+    @classmethod
+    def restore(cls, checkpoint: Path, config: TrainConfig, spec: RobotSpec, *, command_line: str, folder: Path) -> "TrainRun":
+        """The run as it was at a checkpoint: learner, representation, generator, curve and the
+        input files it began from."""
+        snap = snapshots.read(checkpoint)
+        progress = snap.groups["progress"]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = json.loads(progress["rng_state"])
+        controller = _controller(snapshots.load_learner(snap), snapshots.load_representation(snap), rng, config, spec, episode=int(progress["episode"]))
+        step = int(progress["step"])
+        curve = CurveRecorder.restore(config.curve_every, json.loads(progress["curve"]), json.loads(progress.get("curve_state", "null")))
+        curve.step = step
+        return cls(config, spec, controller, curve, inputs=json.loads(snap.attrs.get("inputs", "[]")), command_line=command_line, folder=folder, step=step)
+
+    @property
+    def learner(self):
+        return self.controller.learner
+
+    @property
+    def n_states(self) -> int:
+        return self.controller.rep.quantizer.n_states
+
+    def record(self, reward: float, duration_s: float, episode: int) -> None:
+        """One step taken: count it and add it to the learning curve."""
+        self.step += 1
+        self.episode = episode
+        self.curve.add(reward, duration_s, self.n_states)
+
+    def groups(self) -> dict:
+        groups = learner_groups(self.learner, self.controller.rep, self.spec, self.config.method)
+        groups["progress"] = {
+            "step": self.step,
+            "episode": self.episode,
+            "rng_state": json.dumps(self.controller.rng.bit_generator.state),
+            "robot_time_s": self.curve.robot_time,
+            "curve": json.dumps(self.curve.rows),
+            "curve_state": json.dumps(self.curve.state()),
+        }
+        return groups
+
+    def save(self, path: Path) -> None:
+        snapshots.save(path, stage="train", spec=self.spec, config=self.config, seed=self.config.seed,
+                       command_line=self.command_line, inputs=self.inputs, groups=self.groups())
+
+    def checkpoint(self) -> None:
+        """checkpoints/step-NNNNNNN.h5 and curve.csv; the caller flushes the log first, so a
+        checkpoint never runs ahead of it."""
+        folder = self.folder / "checkpoints"
+        folder.mkdir(exist_ok=True)
+        self.save(folder / f"step-{self.step:07d}.h5")
+        self.curve.write_csv(self.folder / "curve.csv")
+
+    def finish(self, session: dict, wall_time_s: float) -> dict:
+        """Write curve.csv, snapshot.h5 and curve.png; the run's summary."""
+        self.curve.write_csv(self.folder / "curve.csv")
+        self.save(self.folder / "snapshot.h5")
+        plotted = plot_curve(self.curve.rows, self.folder / "curve.png", f"{self.config.method} on {self.spec.name}, seed {self.config.seed}")
+        curve = self.curve
+        return {
+            "out": str(self.folder),
+            "method": self.config.method,
+            "seed": self.config.seed,
+            "steps": self.step,
+            "robot_time_s": curve.robot_time,
+            "n_states": self.n_states,
+            "forward_speed_mm_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
+            "final_window_speed_mm_s": curve.window_speed,
+            "snapshot": str(self.folder / "snapshot.h5"),
+            "curve_png": str(self.folder / "curve.png") if plotted else None,
+            "this_session": session,
+            "wall_time_s": round(wall_time_s, 3),
+        }
+
+
+def _controller(learner, rep: Representation, rng: np.random.Generator, config: TrainConfig, spec: RobotSpec, *, episode: int) -> LearningController:
+    return LearningController(learner, rep, rng, freeze_states=config.freeze_states, held=HeldPose.of(spec, config.held_pose), episode=episode)
+
+
+def prepare_folder(out: Path) -> None:
+    """Refuse a run folder that cannot be made, or holds something already."""
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{out}: folder {parent} does not exist")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(f"{out}: already exists and is not empty (use --resume to continue that run, or choose another folder)")
+    check_writable_folder(parent, out)
+
+
+def write_config(folder: Path, config: TrainConfig, command_line: str) -> None:
+    (folder / "config.json").write_text(json.dumps({"config": asdict(config), "command_line": command_line}, indent=2) + "\n")
+
+
+def read_run_config(folder: Path) -> TrainConfig:
+    path = folder / "config.json"
+    if not path.is_file():
+        raise InputError(f"{folder}: not a train run folder (no config.json)")
+    try:
+        return config_from_dict(json.loads(path.read_text())["config"])
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: damaged run config ({exc})") from None
+
+
+def latest_checkpoint(folder: Path, max_step: int) -> Path | None:
+    """The newest checkpoint at or before `max_step` (the steps the log holds), or None."""
+    found = []
+    for path in (folder / "checkpoints").glob("step-*.h5"):
+        try:
+            step = int(path.stem.split("-")[1])
+        except ValueError:
+            continue
+        if step <= max_step:
+            found.append((step, path))
+    return max(found)[1] if found else None
