@@ -17,9 +17,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
-
-from modelac_cli.backends.crawler import CrawlerRobot
+from modelac_cli.backends.pybullet_robot import PybulletRobot
+from modelac_cli.backends.pybullet_world import pb
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.pipeline.policies import RandomPolicy
 from modelac_cli.pipeline.rollout import open_log, rollout
@@ -38,7 +37,7 @@ class Recorder(RandomPolicy):
 
 
 def loop_rate(spec, steps: int, seed: int, folder: Path) -> tuple[float, list[int], list[int]]:
-    robot = CrawlerRobot(spec, seed=seed)
+    robot = PybulletRobot(spec, seed=seed)
     policy = Recorder(spec.poses.n_actions, np.random.default_rng(seed))
     out = folder / f"bench-{seed}.h5"
     writer = open_log(
@@ -57,15 +56,15 @@ def loop_rate(spec, steps: int, seed: int, folder: Path) -> tuple[float, list[in
 
 
 def raw_rate(spec, actions: list[int], substeps: list[int], seed: int) -> float:
-    robot = CrawlerRobot(spec, seed=seed)
+    robot = PybulletRobot(spec, seed=seed)
     robot.reset(seed)
-    client = robot.client_id
+    world = robot.world
     targets = spec.u_to_angle(spec.poses.targets_u)
     t0 = time.perf_counter()
     for action, n in zip(actions, substeps):
-        robot.command(targets[action])
+        world.command(targets[action])
         for _ in range(n):
-            pb.stepSimulation(physicsClientId=client)
+            pb.stepSimulation(physicsClientId=world.client)
     elapsed = time.perf_counter() - t0
     robot.close()
     return sum(substeps) / elapsed

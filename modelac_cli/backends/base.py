@@ -101,9 +101,9 @@ def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str |
     if spec.backend == "pybullet":
         if port:
             raise InputError(f"--port is for serial robots; robot {spec.name!r} is simulated")
-        from modelac_cli.backends.crawler import CrawlerRobot
+        from modelac_cli.backends.pybullet_robot import PybulletRobot
 
-        return CrawlerRobot(spec, seed=seed, gui=gui)
+        return PybulletRobot(spec, seed=seed, gui=gui)
     if spec.backend == "serial":
         if not port:
             raise InputError(f"robot {spec.name!r} is driven over a serial link: give --port DEVICE or a pyserial URL")

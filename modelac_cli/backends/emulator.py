@@ -1,7 +1,7 @@
 """The real4leg firmware, emulated: PROTOCOL.md on a pty or a TCP socket, a pybullet crawler behind it.
 
-`Firmware` is the robot's microcontroller: it parses frames, drives a `CrawlerRobot` from
-robots/<[emulator] sim_robot> with the servo targets it receives (counts -> radians through the same
+`Firmware` is the robot's microcontroller: it parses frames, drives a `PybulletWorld` of the
+pybullet robot robots/<[emulator] sim_robot> with the servo targets it receives (counts -> radians through the same
 calibration as the driver), samples joints and foot switches when asked, and integrates two
 measuring wheels from the body's motion. Physics advances in step with wall time times `speed`
 (1 = real time); when the machine cannot keep up, robot time runs slower and the firmware clock
@@ -39,9 +39,8 @@ import numpy as np
 
 from modelac_cli import checks
 from modelac_cli.backends import protocol as P
-from modelac_cli.backends.crawler import CrawlerRobot, pb
-from modelac_cli.backends.real4leg import Real4LegSettings
-from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
+from modelac_cli.backends.pybullet_world import PybulletWorld
+from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
 
 log = logging.getLogger("modelac.emulator")
@@ -124,25 +123,25 @@ class Firmware:
     """The microcontroller: frames in, frames out; physics advanced by `advance()`."""
 
     def __init__(self, real_spec: RobotSpec, config: EmulatorConfig, record: Recorder):
-        self.settings = Real4LegSettings.from_spec(real_spec)
-        self.cal = self.settings.calibration
+        self.settings = real_spec.serial
+        self.cal = P.Calibration.from_settings(self.settings.calibration, self.settings.safety)
         self.config = config
         self.record = record
         self.rng = np.random.default_rng(config.seed)
-        sim_name = str(self.settings.emulator.get("sim_robot", "crawler"))
-        self.sim_spec = load_robot(sim_name)
-        if self.sim_spec.joint_names != real_spec.joint_names:
+        sim_name = self.settings.emulator.sim_robot
+        sim_spec = load_robot(sim_name)
+        if sim_spec.physics is None:
+            raise InputError(f"robot {sim_name!r} ([emulator] sim_robot of {real_spec.name!r}) is not a pybullet robot")
+        if sim_spec.joint_names != real_spec.joint_names:
             raise InputError(f"robot {sim_name!r} has other joints than {real_spec.name!r}")
-        self.sim = CrawlerRobot(self.sim_spec, seed=config.seed)
-        self._find_ids()
-        self.dt = float(self.sim_spec.physics.get("time_step_s", 1.0 / 240.0))
-        self.touch_threshold = float(self.sim_spec.physics.get("touch_force_threshold_n", 0.2))
+        self.world = PybulletWorld(sim_spec.physics, sim_spec.joint_names, sim_spec.folder)
+        self.world.build(sim_spec.u_to_angle(np.asarray(sim_spec.physics.start_u, dtype=np.float64)))
+        self.dt = self.world.dt
         self.n_substeps = 0
         self.status = P.STATUS_HOLDING
-        q0 = np.asarray([s[0] for s in pb.getJointStates(self.body, self.joints, physicsClientId=self.client)])
-        self.targets = self.cal.safe_counts(q0)
-        self.sim.command(self.cal.counts_to_angle(self.targets))
-        self.wheel_offset_x = float(self.settings.emulator.get("wheel_offset_x_m", 0.0))
+        self.targets = self.cal.safe_counts(np.asarray(self._angles()))
+        self.world.command(self.cal.counts_to_angle(self.targets))
+        self.wheel_offset_x = self.settings.emulator.wheel_offset_x_m
         self.wheel_counts = [0.0, 0.0]
         self._wheel_pos = self._wheel_points()
         self.parser = P.FrameParser()
@@ -151,20 +150,8 @@ class Firmware:
         self.last_frame_wall = time.monotonic()
         self.dead = False
 
-    def _find_ids(self) -> None:
-        c = self.client = self.sim.client_id
-        bodies = [pb.getBodyUniqueId(i, physicsClientId=c) for i in range(pb.getNumBodies(physicsClientId=c))]
-        robots = [b for b in bodies if pb.getNumJoints(b, physicsClientId=c) > 0]
-        planes = [b for b in bodies if pb.getNumJoints(b, physicsClientId=c) == 0]
-        self.body, self.plane = robots[0], planes[0]
-        by_joint, by_link = {}, {}
-        for i in range(pb.getNumJoints(self.body, physicsClientId=c)):
-            info = pb.getJointInfo(self.body, i, physicsClientId=c)
-            by_joint[info[1].decode()] = i
-            by_link[info[12].decode()] = i
-        self.joints = [by_joint[n] for n in self.sim_spec.joint_names]
-        feet = self.sim_spec.physics.get("foot_links", ["fl_foot", "fr_foot", "bl_foot", "br_foot"])
-        self.foot_slot = {by_link[n]: k for k, n in enumerate(feet)}
+    def _angles(self) -> list[float]:
+        return [s[0] for s in self.world.joint_states()]
 
     # -------------------------------------------------------------- physics
 
@@ -174,17 +161,14 @@ class Firmware:
 
     def _wheel_points(self) -> list[tuple[float, float, float]]:
         """World positions of the left (+y) and right (-y) wheel contact points, and the body's forward axis."""
-        pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        m = pb.getMatrixFromQuaternion(orn)
-        fwd = (m[0], m[3], m[6])
-        left = (m[1], m[4], m[7])
+        pos, fwd, left = self.world.base_axes()
         half = self.cal.track_width_m / 2.0
         x = self.wheel_offset_x
         pts = [tuple(pos[i] + x * fwd[i] + side * half * left[i] for i in range(3)) for side in (1.0, -1.0)]
         return [*pts, fwd]
 
     def substep(self) -> None:
-        pb.stepSimulation(physicsClientId=self.client)
+        self.world.substep()
         self.n_substeps += 1
         new = self._wheel_points()
         fx, fy = new[2][0], new[2][1]
@@ -203,32 +187,22 @@ class Firmware:
         for _ in range(n):
             self.substep()
         if (
-            self.settings.firmware_watchdog_s > 0
+            self.settings.safety.firmware_watchdog_s > 0
             and not self.status & P.STATUS_RELAXED
             and self.first_frame_wall is not None
-            and time.monotonic() - self.last_frame_wall > self.settings.firmware_watchdog_s
+            and time.monotonic() - self.last_frame_wall > self.settings.safety.firmware_watchdog_s
         ):
             self._relax()
             self.status |= P.STATUS_WATCHDOG
             self.record("watchdog", time_us=self.time_us)
 
     def _relax(self) -> None:
-        pb.setJointMotorControlArray(
-            self.body, self.joints, pb.VELOCITY_CONTROL, targetVelocities=[0.0] * len(self.joints),
-            forces=[RELAX_FORCE_N] * len(self.joints), physicsClientId=self.client,
-        )
+        self.world.relax(RELAX_FORCE_N)
         self.status = (self.status | P.STATUS_RELAXED) & ~P.STATUS_HOLDING
 
     def sample(self) -> P.State:
-        c = self.client
-        states = pb.getJointStates(self.body, self.joints, physicsClientId=c)
-        counts = np.clip(self.cal.angle_to_counts([s[0] for s in states]), 0, 0xFFFF)
-        force = [0.0] * N_TOUCH
-        for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=c):
-            k = self.foot_slot.get(cp[3])
-            if k is not None:
-                force[k] += cp[9]
-        touch = sum(1 << k for k in range(N_TOUCH) if force[k] > self.touch_threshold)
+        counts = np.clip(self.cal.angle_to_counts(self._angles()), 0, 0xFFFF)
+        touch = self.world.touch()
         wl, wr = (int(round(w)) for w in self.wheel_counts)
         wrap = lambda v: ((v + 2**31) % 2**32) - 2**31  # noqa: E731 - int32 encoder counters wrap
         return P.State(self.time_us, tuple(int(v) for v in counts), touch, self.status, wrap(wl), wrap(wr))
@@ -285,32 +259,31 @@ class Firmware:
         if t == P.SET_TARGETS:
             counts = np.asarray(P.decode_targets(frame.body), dtype=np.int64)
             ok = self.cal.in_limits(counts)
-            pos = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0]
+            pos = self.world.base_pose()[0]
             self.record("targets", counts=counts.tolist(), in_range=bool(ok.all()), time_us=self.time_us,
                         body_x=round(pos[0], 6), body_y=round(pos[1], 6))
             if not ok.all():
                 self.record("out_of_range", counts=counts.tolist(), joints=np.flatnonzero(~ok).tolist())
                 return P.ERROR, P.encode_error(P.ERR_TARGET_OUT_OF_RANGE, t)
             self.targets = counts
-            self.sim.command(self.cal.counts_to_angle(counts))
+            self.world.command(self.cal.counts_to_angle(counts))
             self.status &= ~(P.STATUS_RELAXED | P.STATUS_HOLDING | P.STATUS_WATCHDOG)
             return P.STATE, P.encode_state(self.sample())
         if t == P.STOP:
             mode = frame.body[0]
-            pos = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0]
+            pos = self.world.base_pose()[0]
             self.record("stop", mode="relax" if mode == P.STOP_RELAX else "hold", time_us=self.time_us,
                         body_x=round(pos[0], 6), body_y=round(pos[1], 6))
             if mode == P.STOP_RELAX:
                 self._relax()
             else:
-                q = [s[0] for s in pb.getJointStates(self.body, self.joints, physicsClientId=self.client)]
-                self.sim.command(np.asarray(q))
+                self.world.command(np.asarray(self._angles()))
                 self.status = (self.status | P.STATUS_HOLDING) & ~P.STATUS_RELAXED
             return P.STOPPED, bytes((mode,))
         return P.ERROR, P.encode_error(P.ERR_UNKNOWN_TYPE, t)
 
     def close(self) -> None:
-        self.sim.close()
+        self.world.close()
 
 
 # -------------------------------------------------------------------- line

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modelac_cli.backends.settings import STOP_MODE_NAMES, SerialCalibration, SerialSafety
+
 PROTOCOL_VERSION = 1
 SOF = 0xA5
 HEADER_BYTES = 4  # SOF, LEN, SEQ, TYPE
@@ -51,7 +53,7 @@ MESSAGE_NAMES = {
 
 # STOP modes
 STOP_HOLD, STOP_RELAX = 0, 1
-STOP_MODES = {"hold": STOP_HOLD, "relax": STOP_RELAX}
+STOP_MODES = dict(zip(STOP_MODE_NAMES, (STOP_HOLD, STOP_RELAX)))
 
 # STATE status bits
 STATUS_RELAXED = 0x01
@@ -302,25 +304,21 @@ class Calibration:
     track_width_m: float
 
     @classmethod
-    def from_tables(cls, cal: dict, safety: dict, n_joints: int) -> Calibration:
-        def arr(table: dict, key: str) -> np.ndarray:
-            value = table[key]
-            a = np.full(n_joints, float(value)) if isinstance(value, (int, float)) else np.asarray(value, dtype=np.float64)
-            if a.shape != (n_joints,):
-                raise ValueError(f"{key} must be a number or {n_joints} numbers")
-            return a
+    def from_settings(cls, cal: SerialCalibration, safety: SerialSafety) -> Calibration:
+        """The calibration of a serial robot's [calibration] and [safety] tables.
 
-        lo, hi = arr(safety, "limit_lo_rad"), arr(safety, "limit_hi_rad")
+        Raises ValueError when a limit is not below its partner or maps outside the servo counts."""
+        lo, hi = np.asarray(safety.limit_lo_rad, dtype=np.float64), np.asarray(safety.limit_hi_rad, dtype=np.float64)
         if np.any(lo >= hi):
             raise ValueError("every limit_lo_rad must be below its limit_hi_rad")
         c = cls(
-            zero_counts=arr(cal, "zero_counts"),
-            counts_per_rad=arr(cal, "counts_per_rad"),
+            zero_counts=np.asarray(cal.zero_counts, dtype=np.float64),
+            counts_per_rad=np.asarray(cal.counts_per_rad, dtype=np.float64),
             limit_lo_rad=lo,
             limit_hi_rad=hi,
-            wheel_radius_m=float(cal["wheel_radius_m"]),
-            wheel_counts_per_rev=int(cal["wheel_counts_per_rev"]),
-            track_width_m=float(cal["track_width_m"]),
+            wheel_radius_m=cal.wheel_radius_m,
+            wheel_counts_per_rev=cal.wheel_counts_per_rev,
+            track_width_m=cal.track_width_m,
         )
         lo_c, hi_c = c.count_limits()
         if np.any(lo_c < 0) or np.any(hi_c > 0xFFFF) or np.any(lo_c > hi_c):

@@ -29,9 +29,7 @@ import atexit
 import logging
 import threading
 import time
-import tomllib
 import weakref
-from dataclasses import dataclass
 
 import numpy as np
 import serial
@@ -47,68 +45,6 @@ READ_CHUNK_TIMEOUT_S = 0.005
 """pyserial read timeout: the granularity at which the driver checks its deadlines."""
 STOP_BUDGET_S = 0.5
 """Wall seconds a STOP may take to be acknowledged before the driver gives up on it."""
-
-
-@dataclass(frozen=True)
-class Real4LegSettings:
-    """robots/real4leg/robot.toml beyond [joints]: calibration, safety, link and step rules."""
-
-    calibration: P.Calibration
-    state_deadline_s: float
-    firmware_watchdog_s: float
-    stop_mode: int
-    baud: int
-    reply_timeout_s: float
-    max_retries: int
-    poll_period_s: float
-    heartbeat_idle_s: float
-    tolerance_rad: float
-    min_step_s: float
-    debounce_polls: int
-    stall_s: float
-    stall_velocity: float
-    timeout_s: float
-    start_u: np.ndarray
-    reset_timeout_s: float
-    emulator: dict
-
-    @classmethod
-    def from_spec(cls, spec: RobotSpec) -> Real4LegSettings:
-        path = spec.folder / "robot.toml" if spec.folder else None
-        if path is None or not path.is_file():
-            raise InputError(f"robot {spec.name!r} has no robot.toml to read its calibration from")
-        doc = tomllib.loads(path.read_text())
-        cal, safety, link, step = (dict(doc.get(k, {})) for k in ("calibration", "safety", "link", "step"))
-        try:
-            calibration = P.Calibration.from_tables(cal, safety, spec.n_joints)
-            mode = str(safety.get("stop_mode", "relax"))
-            if mode not in P.STOP_MODES:
-                raise ValueError(f"stop_mode must be one of {sorted(P.STOP_MODES)}, got {mode!r}")
-            start_u = np.asarray(step.get("start_u", [0.5] * spec.n_joints), dtype=np.float64)
-            if start_u.shape != (spec.n_joints,):
-                raise ValueError(f"[step] start_u must have {spec.n_joints} numbers")
-            return cls(
-                calibration=calibration,
-                state_deadline_s=float(safety.get("state_deadline_s", 0.3)),
-                firmware_watchdog_s=float(safety.get("firmware_watchdog_s", 0.5)),
-                stop_mode=P.STOP_MODES[mode],
-                baud=int(link.get("baud", 115200)),
-                reply_timeout_s=float(link.get("reply_timeout_s", 0.05)),
-                max_retries=int(link.get("max_retries", 4)),
-                poll_period_s=float(link.get("poll_period_s", 0.01)),
-                heartbeat_idle_s=float(link.get("heartbeat_idle_s", 0.1)),
-                tolerance_rad=float(step.get("tolerance_rad", 0.035)),
-                min_step_s=float(step.get("min_step_s", 0.1)),
-                debounce_polls=int(step.get("debounce_polls", 2)),
-                stall_s=float(step.get("stall_s", 0.1)),
-                stall_velocity=float(step.get("stall_velocity", 0.05)),
-                timeout_s=float(step.get("timeout_s", 1.0)),
-                start_u=start_u,
-                reset_timeout_s=float(step.get("reset_timeout_s", 2.0)),
-                emulator=dict(doc.get("emulator", {})),
-            )
-        except (KeyError, ValueError, TypeError) as exc:
-            raise InputError(f"{path}: bad calibration or settings: {exc}") from None
 
 
 class _LinkFailure(Exception):
@@ -129,10 +65,13 @@ class Real4LegRobot(RobotLifecycle):
         self.spec = spec
         self.seed = seed
         self.port = port
-        self.settings = s = Real4LegSettings.from_spec(spec)
+        if spec.serial is None:
+            raise InputError(f"robot {spec.name!r} is not a serial robot")
+        self.settings = spec.serial
+        link = spec.serial.link
         if spec.n_joints != P.N_JOINTS:
             raise InputError(f"robot {spec.name!r}: the protocol carries {P.N_JOINTS} joints, the spec has {spec.n_joints}")
-        self._cal = s.calibration
+        self._cal = P.Calibration.from_settings(spec.serial.calibration, spec.serial.safety)
         self._lock = threading.RLock()
         self._parser = P.FrameParser()
         self._seq = 0
@@ -145,7 +84,7 @@ class Real4LegRobot(RobotLifecycle):
         """Requests resent so far (bad CRC, lost reply): a measure of link quality."""
         try:
             self._ser = serial.serial_for_url(
-                port, baudrate=s.baud, bytesize=8, parity="N", stopbits=1, timeout=READ_CHUNK_TIMEOUT_S, write_timeout=0.5
+                port, baudrate=link.baud, bytesize=8, parity="N", stopbits=1, timeout=READ_CHUNK_TIMEOUT_S, write_timeout=0.5
             )
         except (serial.SerialException, ValueError, OSError) as exc:
             raise InputError(f"cannot open the serial port {port!r}: {exc}") from None
@@ -209,7 +148,7 @@ class Real4LegRobot(RobotLifecycle):
 
         Raises _LinkFailure when every try failed (bad CRC, no reply), the firmware answered with
         an ERROR, or the monotonic `deadline` passed."""
-        s = self.settings
+        s = self.settings.link
         name = P.MESSAGE_NAMES[msg_type]
         corrupted = timeouts = malformed = 0
         with self._lock:
@@ -263,7 +202,7 @@ class Real4LegRobot(RobotLifecycle):
         return P.decode_state(frame.body)
 
     def _heartbeat_loop(self) -> None:
-        idle = self.settings.heartbeat_idle_s
+        idle = self.settings.link.heartbeat_idle_s
         while not self._closed:
             time.sleep(idle / 2)
             if self._closed or time.monotonic() - self._last_traffic < idle:
@@ -283,7 +222,7 @@ class Real4LegRobot(RobotLifecycle):
 
         Never raises (a stop must not mask the error that caused it); bounded by STOP_BUDGET_S.
         Returns None when the robot acknowledged, else why not."""
-        mode = self.settings.stop_mode if mode is None else mode
+        mode = P.STOP_MODES[self.settings.safety.stop_mode] if mode is None else mode
         if self._link_lost:
             return "the link is lost"
         try:
@@ -312,7 +251,7 @@ class Real4LegRobot(RobotLifecycle):
         if seed is not None:
             self.seed = seed
         self._check_open()
-        s = self.settings
+        s = self.spec.step
         self._run(s.start_u, min_s=0.0, timeout_s=s.reset_timeout_s, use_touch=False)
         self._touch = self._state.touch
         self._time_s = 0.0
@@ -321,7 +260,7 @@ class Real4LegRobot(RobotLifecycle):
     def observe(self) -> np.ndarray:
         self._check_open()
         with self._guard():
-            self._absorb(self._read_state(deadline=time.monotonic() + self.settings.state_deadline_s))
+            self._absorb(self._read_state(deadline=time.monotonic() + self.settings.safety.state_deadline_s))
         return self._obs()
 
     def body_pose(self) -> np.ndarray:
@@ -332,7 +271,7 @@ class Real4LegRobot(RobotLifecycle):
 
         reward: mm, mean of the two wheel travels minus their absolute difference."""
         self._check_open()
-        s = self.settings
+        s = self.spec.step
         start, end, reason, polls = self._run(target_u, min_s=s.min_step_s, timeout_s=s.timeout_s, use_touch=True)
         cal = self._cal
         mm = cal.mm_per_wheel_count
@@ -355,14 +294,14 @@ class Real4LegRobot(RobotLifecycle):
 
     def _run(self, target_u, *, min_s: float, timeout_s: float, use_touch: bool):
         """Set the targets once, then poll until an end rule fires. Returns (first state, last state, reason, polls)."""
-        s = self.settings
+        s, deadline_s = self.spec.step, self.settings.safety.state_deadline_s
         cal = self._cal
         u = np.asarray(target_u, dtype=np.float64)
         counts = cal.safe_counts(self.spec.u_to_angle(u))
         q_target = cal.counts_to_angle(counts)
         with self._guard():
             wall = time.monotonic()
-            start = self._read_state(deadline=wall + s.state_deadline_s, targets=counts)
+            start = self._read_state(deadline=wall + deadline_s, targets=counts)
             self._absorb(start)
             last_fresh_wall, prev, prev_q = time.monotonic(), start, self._q
             touch = self._touch
@@ -371,12 +310,12 @@ class Real4LegRobot(RobotLifecycle):
             polls = 0
             while True:
                 self._pace(prev, last_fresh_wall)
-                state = self._read_state(deadline=last_fresh_wall + s.state_deadline_s)
+                state = self._read_state(deadline=last_fresh_wall + deadline_s)
                 now = time.monotonic()
                 dt_us = P.wrap_diff(state.time_us, prev.time_us, 32)
                 if dt_us <= 0:
-                    if now - last_fresh_wall > s.state_deadline_s:
-                        raise _LinkFailure(f"watchdog: no fresh state for {s.state_deadline_s:.2f} s (firmware clock stopped)")
+                    if now - last_fresh_wall > deadline_s:
+                        raise _LinkFailure(f"watchdog: no fresh state for {deadline_s:.2f} s (firmware clock stopped)")
                     continue
                 self._ratio = 0.7 * self._ratio + 0.3 * min(100.0, max(0.05, dt_us / 1e6 / max(now - last_fresh_wall, 1e-4)))
                 last_fresh_wall = now
@@ -409,7 +348,7 @@ class Real4LegRobot(RobotLifecycle):
 
     def _pace(self, prev: P.State, prev_wall: float) -> None:
         """Sleep so that polls come every `poll_period_s` of robot time (robot/wall ratio estimated)."""
-        wait = self.settings.poll_period_s / self._ratio - (time.monotonic() - prev_wall)
+        wait = self.settings.link.poll_period_s / self._ratio - (time.monotonic() - prev_wall)
         if wait > 0:
             time.sleep(wait)
 
@@ -434,7 +373,7 @@ class Real4LegRobot(RobotLifecycle):
             failed = self.send_stop()
             if failed and not self._faulted:
                 log.warning("could not stop the robot on %s: %s; its firmware watchdog relaxes it within %.1f s",
-                            self.port, failed, self.settings.firmware_watchdog_s)
+                            self.port, failed, self.settings.safety.firmware_watchdog_s)
         finally:
             try:
                 ser.close()
@@ -463,7 +402,7 @@ class _StopOnError:
             why = "link lost" if robot._link_lost else "no reply"
             outcome = "robot stopped" if failed is None else (
                 f"STOP not acknowledged ({why}): the firmware watchdog relaxes the robot within "
-                f"{robot.settings.firmware_watchdog_s:.1f} s"
+                f"{robot.settings.safety.firmware_watchdog_s:.1f} s"
             )
             raise RobotFault(f"{robot.port}: {exc}; {outcome}") from None
         return False

@@ -11,16 +11,29 @@ radians at u=0 and u=1; their order encodes the sign, so mirrored legs just swap
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from modelac_cli.backends.protocol import Calibration
+from modelac_cli.backends.settings import (
+    BACKEND_TABLES,
+    N_TOUCH,
+    JointSettings,
+    PybulletPhysics,
+    PybulletStepRules,
+    RewardSettings,
+    SerialSettings,
+    SerialStepRules,
+    parse_table,
+)
 from modelac_cli.errors import InputError
 
-N_TOUCH = 4
+__all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "robots_root"]
 
 END_REASONS = ("reached", "touch", "stall", "timeout", "fallen")
 """Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
@@ -64,15 +77,14 @@ class PoseSet:
         return ["".join(str(int(b)) for b in row) for row in self.bits]
 
 
-REWARD_FRAMES = ("step", "reset")
-
-
 @dataclass(frozen=True)
 class RobotSpec:
     """Everything the algorithm and the stores need to know about one robot.
 
     Angles in radians, forces in newtons, times in seconds. The observation vector is
-    (q_0..q_{J-1} in radians, c_0..c_3 touch bits), dimension J + 4.
+    (q_0..q_{J-1} in radians, c_0..c_3 touch bits), dimension J + 4. The backend's settings are
+    typed (backends/settings.py), read and checked once by `load_robot`: `step` (the end rules of a
+    decision step) for every robot, `physics` for a pybullet robot, `serial` for a serial one.
     """
 
     name: str
@@ -80,15 +92,11 @@ class RobotSpec:
     joint_names: tuple[str, ...]
     u0: np.ndarray
     u1: np.ndarray
-    reward_unit: str
     poses: PoseSet
-    reward_frame: str = "step"
-    """Which heading the reward measures forward travel along: "step" (the body's heading at the
-    start of each decision step, as wheels on the body would) or "reset" (the heading at reset)."""
-    turn_penalty_mm_per_rad: float = 0.0
-    """mm subtracted from a step's reward per radian the body turned during it (crawler)."""
-    physics: dict = field(default_factory=dict)
-    step: dict = field(default_factory=dict)
+    step: PybulletStepRules | SerialStepRules
+    reward: RewardSettings = RewardSettings()
+    physics: PybulletPhysics | None = None
+    serial: SerialSettings | None = None
     digest: str = ""
     folder: Path | None = None
 
@@ -122,9 +130,9 @@ class RobotSpec:
             "robot": self.name,
             "robot_digest": self.digest,
             "joint_names": ",".join(self.joint_names),
-            "reward_unit": self.reward_unit,
-            "reward_frame": self.reward_frame,
-            "turn_penalty_mm_per_rad": self.turn_penalty_mm_per_rad,
+            "reward_unit": self.reward.unit,
+            "reward_frame": self.reward.frame,
+            "turn_penalty_mm_per_rad": self.reward.turn_penalty_mm_per_rad,
             "poses": ",".join(self.poses.patterns()),
             "pose_names": ",".join(self.poses.names),
             "pose_margin": self.poses.margin,
@@ -161,50 +169,63 @@ def load_poses(path: Path, n_joints: int) -> PoseSet:
     return PoseSet(tuple(names), np.array(rows, dtype=np.int8), margin, digest)
 
 
+TOP_LEVEL_KEYS = ("backend", "joints", "reward")
+"""What every robot.toml holds besides its backend's tables (settings.BACKEND_TABLES)."""
+
+
 def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
-    """Load robots/<name>/robot.toml and its poses.toml (or another poses file)."""
+    """Load robots/<name>/robot.toml and its poses.toml (or another poses file).
+
+    Every table is read into its settings class here, once; an unknown or missing key is one line
+    naming the file and the key (InputError)."""
     root = robots_root()
     folder = root / name
     if not (folder / "robot.toml").is_file():
         known = ", ".join(available_robots())
         raise InputError(f"unknown robot {name!r} (known: {known})")
-    doc, digest = _load_toml(folder / "robot.toml")
-    joints = doc.get("joints", {})
-    try:
-        names = tuple(joints["names"])
-        u0 = np.array(joints["u0"], dtype=np.float64)
-        u1 = np.array(joints["u1"], dtype=np.float64)
-    except KeyError as exc:
-        raise InputError(f"{folder / 'robot.toml'}: [joints] lacks {exc}") from None
-    except (TypeError, ValueError):
-        raise InputError(f"{folder / 'robot.toml'}: [joints] names must be a list of names, u0 and u1 lists of numbers") from None
-    if u0.ndim != 1 or u1.ndim != 1 or not all(isinstance(n, str) for n in names) or not np.all(np.isfinite(np.r_[u0, u1])):
-        raise InputError(f"{folder / 'robot.toml'}: [joints] names must be a list of names, u0 and u1 lists of numbers")
-    if not (len(names) == len(u0) == len(u1)) or np.any(u0 == u1):
-        raise InputError(f"{folder / 'robot.toml'}: joints names/u0/u1 must match and u0 != u1")
-    poses = load_poses(poses_file or folder / "poses.toml", len(names))
-    reward = doc.get("reward", {})
-    frame = str(reward.get("frame", "step"))
-    if frame not in REWARD_FRAMES:
-        raise InputError(f"{folder / 'robot.toml'}: [reward] frame must be one of {', '.join(REWARD_FRAMES)}, got {frame!r}")
-    try:
-        turn_penalty = float(reward.get("turn_penalty_mm_per_rad", 0.0))
-    except (TypeError, ValueError):
-        turn_penalty = float("nan")
-    if not (np.isfinite(turn_penalty) and turn_penalty >= 0.0):
-        raise InputError(f"{folder / 'robot.toml'}: [reward] turn_penalty_mm_per_rad must be a number >= 0")
-    return RobotSpec(
+    path = folder / "robot.toml"
+    doc, digest = _load_toml(path)
+    backend = doc.get("backend")
+    if backend not in BACKEND_TABLES:
+        raise InputError(f"{path}: backend must be one of {', '.join(BACKEND_TABLES)}, got {backend!r}")
+    tables = BACKEND_TABLES[backend]
+    for key in doc:
+        if key not in TOP_LEVEL_KEYS and key not in tables:
+            raise InputError(f"{path}: unknown table or key {key!r} (a {backend} robot has {', '.join([*TOP_LEVEL_KEYS, *tables])})")
+    joints_doc = doc.get("joints", {})
+    names = joints_doc.get("names") if isinstance(joints_doc, dict) else None
+    n_joints = len(names) if isinstance(names, list) else 0
+    joints = parse_table(JointSettings, joints_doc, path, "joints", n_joints)
+    u0, u1 = np.array(joints.u0, dtype=np.float64), np.array(joints.u1, dtype=np.float64)
+    if not names or np.any(u0 == u1):
+        raise InputError(f"{path}: [joints] needs at least one joint, and u0 != u1 for every joint")
+    parsed = {}
+    for table, cls in tables.items():
+        if table not in doc and not any(f.default is dataclasses.MISSING for f in dataclasses.fields(cls)):
+            parsed[table] = cls()
+            continue
+        if table not in doc:
+            raise InputError(f"{path}: the table [{table}] is missing")
+        parsed[table] = parse_table(cls, doc[table], path, table, n_joints)
+    serial = None
+    if backend == "serial":
+        serial = SerialSettings(parsed["calibration"], parsed["safety"], parsed["link"], parsed["emulator"])
+        try:
+            Calibration.from_settings(serial.calibration, serial.safety)
+        except ValueError as exc:
+            raise InputError(f"{path}: [calibration] and [safety] do not fit: {exc}") from None
+    spec = RobotSpec(
         name=name,
-        backend=str(doc.get("backend", name)),
-        joint_names=names,
+        backend=backend,
+        joint_names=joints.names,
         u0=u0,
         u1=u1,
-        reward_unit=str(reward.get("unit", "mm")),
-        poses=poses,
-        reward_frame=frame,
-        turn_penalty_mm_per_rad=turn_penalty,
-        physics=dict(doc.get("physics", {})),
-        step=dict(doc.get("step", {})),
+        poses=load_poses(poses_file or folder / "poses.toml", n_joints),
+        step=parsed["step"],
+        reward=parse_table(RewardSettings, doc.get("reward", {}), path, "reward", n_joints),
+        physics=parsed.get("physics"),
+        serial=serial,
         digest=digest,
         folder=folder,
     )
+    return spec

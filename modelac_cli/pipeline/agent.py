@@ -49,7 +49,7 @@ class HeldPose:
 
     @classmethod
     def of(cls, spec, rule: str = "exclude") -> "HeldPose":
-        return cls(spec.u_to_angle(spec.poses.targets_u), float(spec.step.get("tolerance_rad", 0.03)), rule)
+        return cls(spec.u_to_angle(spec.poses.targets_u), spec.step.tolerance_rad, rule)
 
     def allowed(self, obs: np.ndarray) -> np.ndarray | None:
         """(A,) bool, or None when every action is offered."""

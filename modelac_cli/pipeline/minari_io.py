@@ -299,8 +299,8 @@ def import_minari(config: ImportConfig, *, command_line: str = "") -> dict:
     dataset = _load_dataset(config.dataset_id)
     spec = _dataset_robot(dataset, config)
     unit = dataset.storage.metadata.get("modelac_reward_unit")
-    if unit is not None and unit != spec.reward_unit:
-        raise InputError(f"dataset {config.dataset_id!r} has rewards in {unit}, robot {spec.name!r} in {spec.reward_unit}")
+    if unit is not None and unit != spec.reward.unit:
+        raise InputError(f"dataset {config.dataset_id!r} has rewards in {unit}, robot {spec.name!r} in {spec.reward.unit}")
     episodes = [_episode_columns(ep, spec, k) for k, ep in enumerate(dataset.iterate_episodes())]
     columns = {name: np.concatenate([e[name] for e in episodes]) for name in episodes[0]} if episodes else None
     if columns is None or len(columns["action"]) == 0:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH
-from modelac_cli.backends.crawler import CrawlerRobot
+from modelac_cli.backends.pybullet_robot import PybulletRobot
 from modelac_cli.backends.spec import load_robot
 
 SPEC = load_robot("crawler")
@@ -24,12 +24,12 @@ N_STEPS = 300
 
 @pytest.fixture(scope="module")
 def robot():
-    r = CrawlerRobot(SPEC, seed=0)
+    r = PybulletRobot(SPEC, seed=0)
     yield r
     r.close()
 
 
-def run(robot: CrawlerRobot, actions) -> tuple[float, collections.Counter, list]:
+def run(robot: PybulletRobot, actions) -> tuple[float, collections.Counter, list]:
     """Speed in mm/s of robot time, end-reason counts, and the step results."""
     robot.reset(0)
     results = [robot.execute(TARGETS[a]) for a in actions]
@@ -45,7 +45,7 @@ def random_run(robot):
 
 def test_best_cycle_crawls_a_third_of_a_body_length_per_second_and_beats_random(robot, random_run):
     speed, _, results = run(robot, [BEST_CYCLE[i % len(BEST_CYCLE)] for i in range(N_STEPS)])
-    body_mm = 1000.0 * SPEC.physics["body_length_m"]
+    body_mm = 1000.0 * SPEC.physics.body_length_m
     random_speed = random_run[0]
     assert speed >= body_mm / 3.0, f"gait {BEST_CYCLE} moves {speed:.0f} mm/s"
     assert speed >= 5.0 * abs(random_speed), f"gait {speed:.0f} mm/s vs random {random_speed:.0f} mm/s"
@@ -73,15 +73,15 @@ def test_reward_is_travel_along_the_step_heading_minus_turning_and_progress_alon
         dx, dy = after[0] - before[0], after[1] - before[1]
         yaw_a, yaw_b = _yaw(before), _yaw(after)
         turn = abs(np.angle(np.exp(1j * (yaw_b - yaw_a))))
-        expected = 1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - SPEC.turn_penalty_mm_per_rad * turn
+        expected = 1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - SPEC.reward.turn_penalty_mm_per_rad * turn
         assert result.reward == pytest.approx(expected, abs=1e-6)
         assert result.progress == pytest.approx(1000.0 * (dx * np.cos(yaw0) + dy * np.sin(yaw0)), abs=1e-6)
         turned += turn
         before = after
-    assert SPEC.reward_frame == "step" and SPEC.turn_penalty_mm_per_rad > 0
+    assert SPEC.reward.frame == "step" and SPEC.reward.turn_penalty_mm_per_rad > 0
     assert turned > 1.0  # rad: the random run did turn, so the test could tell the frames apart
-    reset_frame = dataclasses.replace(SPEC, reward_frame="reset", turn_penalty_mm_per_rad=0.0)
-    with CrawlerRobot(reset_frame, seed=0) as other:
+    reset_frame = dataclasses.replace(SPEC, reward=dataclasses.replace(SPEC.reward, frame="reset", turn_penalty_mm_per_rad=0.0))
+    with PybulletRobot(reset_frame, seed=0) as other:
         steps = [other.execute(TARGETS[a]) for a in np.random.default_rng(0).integers(0, SPEC.poses.n_actions, 50)]
     assert all(r.reward == r.progress for r in steps)
     assert x0 == pytest.approx(0.0, abs=0.05) and y0 == pytest.approx(0.0, abs=0.05)
@@ -91,13 +91,13 @@ def test_random_steps_end_by_touch_and_reaching_not_by_timeouts(random_run):
     _, reasons, results = random_run
     assert reasons[TIMEOUT] < 0.2 * N_STEPS
     assert reasons[TOUCH] > 0 and reasons[REACHED] > 0
-    assert all(r.substeps >= 1 and r.duration_s == pytest.approx(r.substeps * SPEC.physics["time_step_s"])
+    assert all(r.substeps >= 1 and r.duration_s == pytest.approx(r.substeps * SPEC.physics.time_step_s)
                for r in results)
     times = [r.robot_time_s for r in results]
     assert times == pytest.approx(np.cumsum([r.duration_s for r in results]).tolist())
 
 
-def settle(robot: CrawlerRobot, pose: int, max_steps: int = 30):
+def settle(robot: PybulletRobot, pose: int, max_steps: int = 30):
     """Command one pose until a step ends by reaching it; returns that step."""
     for _ in range(max_steps):
         result = robot.execute(TARGETS[pose])
@@ -115,7 +115,7 @@ def test_touch_reads_planted_feet_1_and_lifted_feet_0(robot):
         result = settle(robot, pose)
         knees_lifted = SPEC.poses.bits[pose, 1::2]
         assert result.obs[8:].tolist() == (1 - knees_lifted).tolist(), SPEC.poses.patterns()[pose]
-        assert np.allclose(result.obs[:8], SPEC.u_to_angle(TARGETS[pose]), atol=SPEC.step["tolerance_rad"])
+        assert np.allclose(result.obs[:8], SPEC.u_to_angle(TARGETS[pose]), atol=SPEC.step.tolerance_rad)
 
 
 def test_commanding_the_held_pose_costs_the_minimum_step_time(robot):
@@ -123,17 +123,17 @@ def test_commanding_the_held_pose_costs_the_minimum_step_time(robot):
     settle(robot, 1)
     again = robot.execute(TARGETS[1])
     assert again.end_reason == REACHED
-    assert again.substeps == SPEC.step["min_substeps"]
+    assert again.substeps == SPEC.step.min_substeps
     assert abs(again.reward) < 2.0  # mm: standing still earns nothing
 
 
 def test_stall_and_timeout_end_steps():
-    weak = dataclasses.replace(SPEC, physics={**SPEC.physics, "motor_force_n": 0.01})
-    with CrawlerRobot(weak) as robot:
+    weak = dataclasses.replace(SPEC, physics=dataclasses.replace(SPEC.physics, motor_force_n=(0.01,) * SPEC.n_joints))
+    with PybulletRobot(weak) as robot:
         reasons = [robot.execute(TARGETS[0]).end_reason for _ in range(4)]
     assert STALL in reasons
-    hasty = dataclasses.replace(SPEC, step={**SPEC.step, "timeout_s": 0.02})
-    with CrawlerRobot(hasty) as robot:
+    hasty = dataclasses.replace(SPEC, step=dataclasses.replace(SPEC.step, timeout_s=0.02))
+    with PybulletRobot(hasty) as robot:
         result = robot.execute(TARGETS[3])
     assert result.end_reason == TIMEOUT and result.substeps == 5
 
@@ -145,7 +145,7 @@ def test_same_seed_same_actions_give_identical_observations_and_rewards():
         return [(r.obs.tobytes(), r.reward, r.substeps, r.end_reason, r.body_pose.tobytes())
                 for r in (robot.execute(TARGETS[a]) for a in actions)]
 
-    with CrawlerRobot(SPEC, seed=5) as a, CrawlerRobot(SPEC, seed=5) as b:
+    with PybulletRobot(SPEC, seed=5) as a, PybulletRobot(SPEC, seed=5) as b:
         first = trace(a)
         assert trace(b) == first
         a.reset(5)
@@ -155,9 +155,9 @@ def test_same_seed_same_actions_give_identical_observations_and_rewards():
 def test_two_instances_in_one_process_do_not_interfere():
     rng = np.random.default_rng(4)
     xs, ys = rng.integers(0, 8, 40), rng.integers(0, 8, 40)
-    with CrawlerRobot(SPEC) as solo:
+    with PybulletRobot(SPEC) as solo:
         alone = [solo.execute(TARGETS[x]).obs.tobytes() for x in xs]
-    a, b = CrawlerRobot(SPEC), CrawlerRobot(SPEC)
+    a, b = PybulletRobot(SPEC), PybulletRobot(SPEC)
     together = []
     for x, y in zip(xs, ys):
         together.append(a.execute(TARGETS[x]).obs.tobytes())
@@ -177,7 +177,7 @@ def test_headless_frame_has_the_right_shape_and_shows_something(robot):
 
 
 def test_close_is_idempotent_and_pose_is_reported():
-    robot = CrawlerRobot(SPEC)
+    robot = PybulletRobot(SPEC)
     pose = robot.body_pose()
     assert pose.shape == (7,) and abs(pose[0]) < 0.01 and abs(pose[1]) < 0.01
     assert np.linalg.norm(pose[3:]) == pytest.approx(1.0)
@@ -193,7 +193,7 @@ def test_a_fallen_body_ends_the_step_and_the_loop_resets_the_robot():
     from modelac_cli.backends.base import FALLEN
     from modelac_cli.pipeline.rollout import rollout
 
-    touchy = dataclasses.replace(SPEC, step={**SPEC.step, "fallen_tilt_deg": 1e-6})
+    touchy = dataclasses.replace(SPEC, step=dataclasses.replace(SPEC.step, fallen_tilt_deg=1e-6))
 
     class Counting:
         episodes = 0
@@ -208,8 +208,8 @@ def test_a_fallen_body_ends_the_step_and_the_loop_resets_the_robot():
             self.episodes += 1
 
     ctrl = Counting()
-    with CrawlerRobot(touchy) as robot:
+    with PybulletRobot(touchy) as robot:
         stats = rollout(robot, ctrl, 4)
     assert ctrl.episodes == 4 and stats.end_reasons["fallen"] == 4
-    with CrawlerRobot(SPEC) as robot:  # the real limit: the best gait does not count as falling
+    with PybulletRobot(SPEC) as robot:  # the real limit: the best gait does not count as falling
         assert all(robot.execute(TARGETS[BEST_CYCLE[i % 2]]).end_reason != FALLEN for i in range(100))

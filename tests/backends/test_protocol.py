@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 
 from modelac_cli.backends import protocol as P
-from modelac_cli.backends.real4leg import Real4LegSettings
 from modelac_cli.backends.spec import load_robot
 
 SPEC = load_robot("real4leg")
-CAL = Real4LegSettings.from_spec(SPEC).calibration
+CAL = P.Calibration.from_settings(SPEC.serial.calibration, SPEC.serial.safety)
 STATE = P.State(time_us=4_000_000_123, positions=(0, 1, 2048, 4095, 65535, 17, 300, 2222), touch=0b1010,
                 status=P.STATUS_HOLDING, wheel_left=-123456, wheel_right=2**31 - 1)
 

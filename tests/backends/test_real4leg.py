@@ -21,14 +21,14 @@ import serial
 
 from modelac_cli.backends import protocol as P
 from modelac_cli.backends.base import REACHED, TIMEOUT
-from modelac_cli.backends.real4leg import Real4LegRobot, Real4LegSettings
+from modelac_cli.backends.real4leg import Real4LegRobot
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import RobotFault
 
 REPO = Path(__file__).resolve().parents[2]
 SPEC = load_robot("real4leg")
-SETTINGS = Real4LegSettings.from_spec(SPEC)
-CAL = SETTINGS.calibration
+SETTINGS = SPEC.serial
+CAL = P.Calibration.from_settings(SETTINGS.calibration, SETTINGS.safety)
 TARGETS = SPEC.poses.targets_u
 GAIT = (6, 7)  # the crawler's rowing gait (tests/backends/test_crawler.py)
 SPEED = 4.0  # emulator robot seconds per wall second in the tests
@@ -186,13 +186,13 @@ def test_heartbeats_keep_the_firmware_watchdog_quiet_while_the_host_thinks(emula
     robot = Real4LegRobot(SPEC, port=emulator.port)
     robot.execute(TARGETS[0])
     n_watchdog = len(emulator.events("watchdog"))
-    time.sleep(3 * SETTINGS.firmware_watchdog_s)  # the host thinks; the heartbeat thread talks
+    time.sleep(3 * SETTINGS.safety.firmware_watchdog_s)  # the host thinks; the heartbeat thread talks
     robot.execute(TARGETS[1])
     assert len(emulator.events("watchdog")) == n_watchdog
     # a host that vanishes without a word: the firmware relaxes on its own
     robot._closed = True  # stop the heartbeat thread without sending STOP
     robot._ser.close()
-    time.sleep(SETTINGS.firmware_watchdog_s + 0.5)
+    time.sleep(SETTINGS.safety.firmware_watchdog_s + 0.5)
     assert len(emulator.events("watchdog")) == n_watchdog + 1
     assert [e["event"] for e in events_after_last(emulator, "targets")] == ["watchdog"]
 
@@ -210,7 +210,7 @@ def test_a_firmware_that_goes_silent_trips_the_watchdog_within_its_deadline(tmp_
         assert emu.events("dead"), "the emulator never went dead; the test did not test anything"
         assert time.monotonic() - started < 20
         # the failing step: deadline, plus the bounded STOP attempt
-        assert failed_after < SETTINGS.state_deadline_s + 0.6 + 0.2, failed_after
+        assert failed_after < SETTINGS.safety.state_deadline_s + 0.6 + 0.2, failed_after
         assert "no valid reply" in str(info.value) and "timeouts" in str(info.value)
 
 
@@ -223,7 +223,7 @@ def test_corrupted_and_lost_replies_are_detected_and_retried(tmp_path):
         assert robot.retries >= len(emu.events("corrupted")) // 2
         q = np.array([r.obs[:8] for r in results])  # a corrupted frame taken as good shows wild angles
         assert np.all(q >= CAL.limit_lo_rad - 0.3) and np.all(q <= CAL.limit_hi_rad + 0.3)
-        assert all(set(r.obs[-4:]) <= {0.0, 1.0} and 0.0 < r.duration_s <= SETTINGS.timeout_s + 0.1 for r in results)
+        assert all(set(r.obs[-4:]) <= {0.0, 1.0} and 0.0 < r.duration_s <= SPEC.step.timeout_s + 0.1 for r in results)
 
 
 def test_a_socket_url_works_like_a_pty(tmp_path):
@@ -233,7 +233,7 @@ def test_a_socket_url_works_like_a_pty(tmp_path):
         robot.reset(0)
         results = [robot.execute(TARGETS[GAIT[i % 2]]) for i in range(10)]
         robot.close()
-        assert len(results) == 10 and any(r.end_reason != REACHED or r.duration_s >= SETTINGS.min_step_s for r in results)
+        assert len(results) == 10 and any(r.end_reason != REACHED or r.duration_s >= SPEC.step.min_step_s for r in results)
         assert emu.events("client") and emu.events("stop")
 
 

@@ -103,7 +103,7 @@ def test_an_emulator_that_dies_mid_run_stops_the_driver_in_time_and_the_log_keep
         _, stderr = proc.communicate(timeout=30)
         took = time.monotonic() - died
     assert proc.returncode == 3, stderr
-    assert took < SETTINGS.state_deadline_s + 1.5, f"collect took {took:.2f} s to stop after the robot died"
+    assert took < SETTINGS.safety.state_deadline_s + 1.5, f"collect took {took:.2f} s to stop after the robot died"
     (line,) = error_lines(stderr)
     assert line.startswith("modelac: error: robot fault:")
     assert ("serial link lost" if how == "killed" else "no valid reply") in line

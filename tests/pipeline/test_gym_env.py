@@ -147,7 +147,7 @@ def test_a_fall_terminates_the_episode_as_collect_resets_it(tmp_path, monkeypatc
     from modelac_cli.pipeline import collect as collect_module, gym_env
 
     spec = load_robot("crawler")
-    touchy = dataclasses.replace(spec, step={**spec.step, "fallen_tilt_deg": 1e-6})
+    touchy = dataclasses.replace(spec, step=dataclasses.replace(spec.step, fallen_tilt_deg=1e-6))
     monkeypatch.setattr(collect_module, "load_robot", lambda name, *a, **k: touchy)
     monkeypatch.setattr(gym_env, "load_robot", lambda name, *a, **k: touchy)
     log_path = tmp_path / "falls.h5"

@@ -132,7 +132,7 @@ def test_an_episode_that_ended_in_a_fall_is_terminated_not_truncated(minari_root
     from modelac_cli.pipeline.minari_io import ExportConfig, export_minari
 
     spec = load_robot("crawler")
-    touchy = dataclasses.replace(spec, step={**spec.step, "fallen_tilt_deg": 1e-6})
+    touchy = dataclasses.replace(spec, step=dataclasses.replace(spec.step, fallen_tilt_deg=1e-6))
     monkeypatch.setattr(collect_module, "load_robot", lambda name, *a, **k: touchy)
     falls = tmp_path / "falls.h5"
     collect(CollectConfig(policy="cycle:6,7", steps=3, seed=0, out=str(falls)))  # three one-step episodes, each a fall

@@ -1,0 +1,319 @@
+"""Typed robot settings: one frozen dataclass per table of robots/<name>/robot.toml.
+
+Every field is one key of its table. Its metadata names the unit (`setting("s")`: seconds) and,
+for per-joint values, how many numbers it takes; a field with a default is optional in the file
+and its default stands here only. `parse_table` reads a table into its class once, at load: an
+unknown key, a missing key or a value of the wrong kind is refused with one line naming the file,
+the table and the key. Backends read the typed fields and never look into the TOML themselves.
+
+Which tables a robot has depends on its backend (`BACKEND_TABLES`); `[joints]` and `[reward]` are
+common to all and read by `spec.load_robot`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+
+from modelac_cli import checks
+from modelac_cli.errors import InputError
+
+N_TOUCH = 4
+"""Touch sensors of every robot (feet), in the order FL, FR, BL, BR."""
+
+UNITS = {
+    "m": "metres",
+    "s": "seconds",
+    "rad": "radians",
+    "rad/s": "radians per second",
+    "deg": "degrees",
+    "N": "newtons",
+    "N m": "newton metres",
+    "m/s^2": "metres per second squared",
+    "mm/rad": "millimetres of reward per radian of turning",
+    "counts": "servo or encoder counts",
+    "counts/rad": "servo counts per radian",
+    "baud": "bits per second on the serial line",
+    "substeps": "physics substeps",
+    "polls": "state polls of the serial driver",
+    "iterations": "solver iterations",
+    "1": "dimensionless (a coefficient or a gain)",
+    "u": "joint coordinates in [0, 1]",
+    "name": "a name (of a link, a robot, a unit or a mode)",
+    "file": "a file: relative to the robot folder, or pybullet_data:PATH",
+}
+"""Every unit a setting may have, with what it means."""
+
+PER_JOINT_EACH = "each"
+"""Per-joint value: one number for every joint, or a list of one number per joint."""
+PER_JOINT_LIST = "list"
+"""Per-joint value: a list of exactly one number per joint."""
+
+
+def setting(unit: str, default=dataclasses.MISSING, *, per_joint: str | None = None, choices: tuple[str, ...] | None = None,
+            low: float | None = None, above: float | None = None, length: int | None = None):
+    """A settings field: its unit (a key of UNITS), optional default and the checks its value gets.
+
+    per_joint: PER_JOINT_EACH or PER_JOINT_LIST for a tuple with one number per joint; choices:
+    the allowed names; low / above: inclusive / exclusive lower bound; length: a tuple's length."""
+    if unit not in UNITS:
+        raise ValueError(f"unknown unit {unit!r}")
+    meta = {"unit": unit, "per_joint": per_joint, "choices": choices, "low": low, "above": above, "length": length}
+    return dataclasses.field(default=default, metadata=meta)
+
+
+# ------------------------------------------------------------ common tables
+
+
+@dataclass(frozen=True)
+class JointSettings:
+    """[joints]: the joints in leg-major order and their joint coordinates (spec module docstring)."""
+
+    names: tuple[str, ...] = setting("name")
+    """Joint names as in the URDF or the firmware, leg-major (FL, FR, BL, BR)."""
+    u0: tuple[float, ...] = setting("rad", per_joint=PER_JOINT_LIST)
+    """Joint angle at u = 0, per joint."""
+    u1: tuple[float, ...] = setting("rad", per_joint=PER_JOINT_LIST)
+    """Joint angle at u = 1, per joint (the order of u0 and u1 encodes the sign)."""
+
+
+REWARD_FRAMES = ("step", "reset")
+
+
+@dataclass(frozen=True)
+class RewardSettings:
+    """[reward]: what a step's reward measures."""
+
+    unit: str = setting("name", "mm")
+    """The reward's unit (mm: millimetres of forward travel per decision step)."""
+    frame: str = setting("name", "step", choices=REWARD_FRAMES)
+    """Which heading the reward measures forward travel along: "step" (the body's heading at the
+    start of each decision step, as wheels on the body would) or "reset" (the heading at reset)."""
+    turn_penalty_mm_per_rad: float = setting("mm/rad", 0.0, low=0.0)
+    """mm subtracted from a step's reward per radian the body turned during it (pybullet robots)."""
+
+
+# ---------------------------------------------------------- pybullet robots
+
+
+@dataclass(frozen=True)
+class PybulletPhysics:
+    """[physics] of a simulated robot: the world, the motors, the touch sensors, the start pose."""
+
+    urdf: str = setting("file")
+    """The robot's URDF: a path relative to the robot folder, or pybullet_data:PATH (a model of the
+    installed pybullet_data package)."""
+    body_length_m: float = setting("m", above=0.0)
+    """Body length along the heading (speeds are also reported in body lengths)."""
+    time_step_s: float = setting("s", above=0.0)
+    """One physics substep."""
+    solver_iterations: int = setting("iterations", low=1)
+    """Constraint-solver iterations per substep."""
+    gravity_mps2: float = setting("m/s^2", low=0.0)
+    """Gravity, pointing down."""
+    motor_force_n: tuple[float, ...] = setting("N m", per_joint=PER_JOINT_EACH, low=0.0)
+    """Maximum motor torque per joint (for a revolute joint pybullet's force is a torque)."""
+    position_gain: tuple[float, ...] = setting("1", per_joint=PER_JOINT_EACH, low=0.0)
+    """POSITION_CONTROL kp per joint (error = kp * dq + kd * dv)."""
+    velocity_gain: tuple[float, ...] = setting("1", per_joint=PER_JOINT_EACH, low=0.0)
+    """POSITION_CONTROL kd per joint."""
+    max_velocity: tuple[float, ...] = setting("rad/s", per_joint=PER_JOINT_EACH, above=0.0)
+    """Speed limit of the position controller per joint."""
+    foot_friction: float = setting("1", low=0.0)
+    """Lateral friction coefficient of the foot links."""
+    body_friction: float = setting("1", low=0.0)
+    """Lateral friction coefficient of every other link and the base."""
+    touch_force_threshold_n: float = setting("N", low=0.0)
+    """Total normal force on a foot above which it touches."""
+    start_u: tuple[float, ...] = setting("u", per_joint=PER_JOINT_LIST)
+    """Joint coordinates of the start pose."""
+    settle_s: float = setting("s", low=0.0)
+    """Physics time the robot settles in the start pose at reset (not counted as robot time)."""
+    start_height_m: float = setting("m")
+    """Height at which the base is dropped at reset."""
+    foot_links: tuple[str, ...] = setting("name", length=N_TOUCH)
+    """URDF links of the touch sensors, in the order FL, FR, BL, BR."""
+    plane_friction: float = setting("1", 1.0, low=0.0)
+    """Lateral friction coefficient of the ground plane."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepRules:
+    """[step], what every backend has: the end rules of a decision step that need no clock of their own."""
+
+    tolerance_rad: float = setting("rad", above=0.0)
+    """Every joint this close to its target ends the step as "reached" (after the minimum step time)."""
+    stall_velocity: float = setting("rad/s", low=0.0)
+    """Joint speed below which a joint counts as not moving ("stall")."""
+    timeout_s: float = setting("s", above=0.0)
+    """Robot time after which a step ends as "timeout"."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PybulletStepRules(StepRules):
+    """[step] of a simulated robot: the rest of the end rules, counted in physics substeps."""
+
+    debounce_substeps: int = setting("substeps", low=1)
+    """Substeps a new touch vector must hold before it counts (ends the step as "touch")."""
+    min_substeps: int = setting("substeps", low=0)
+    """Substeps a step lasts at least before "reached" may end it (DESIGN 7)."""
+    stall_substeps: int = setting("substeps", low=1)
+    """Substeps of every joint slower than stall_velocity, not at target, that end it as "stall"."""
+    fallen_tilt_deg: float = setting("deg", low=0.0)
+    """Body tilted more than this from upright ends the step as "fallen"."""
+    fallen_below_m: float = setting("m")
+    """Body base below this height (through the floor) ends the step as "fallen"."""
+
+
+# ------------------------------------------------------------ serial robots
+
+
+@dataclass(frozen=True)
+class SerialCalibration:
+    """[calibration]: servo counts <-> joint angle (counts = zero_counts + angle * counts_per_rad), wheels."""
+
+    zero_counts: tuple[float, ...] = setting("counts", per_joint=PER_JOINT_EACH)
+    """Servo count with the joint at angle 0."""
+    counts_per_rad: tuple[float, ...] = setting("counts/rad", per_joint=PER_JOINT_EACH)
+    """Signed servo counts per radian (negative for a mirrored servo)."""
+    wheel_radius_m: float = setting("m", above=0.0)
+    """Radius of each measuring wheel."""
+    wheel_counts_per_rev: int = setting("counts", low=1)
+    """Encoder counts per wheel turn."""
+    track_width_m: float = setting("m", above=0.0)
+    """Distance between the left and right measuring wheels."""
+
+
+STOP_MODE_NAMES = ("hold", "relax")
+
+
+@dataclass(frozen=True)
+class SerialSafety:
+    """[safety]: joint limits, the two watchdogs and what STOP does."""
+
+    limit_lo_rad: tuple[float, ...] = setting("rad", per_joint=PER_JOINT_EACH)
+    """Lower calibrated joint limit: every target is clamped into [lo, hi] before it is encoded."""
+    limit_hi_rad: tuple[float, ...] = setting("rad", per_joint=PER_JOINT_EACH)
+    """Upper calibrated joint limit."""
+    state_deadline_s: float = setting("s", above=0.0)
+    """Wall time without a fresh state after which the host stops the robot (RobotFault)."""
+    firmware_watchdog_s: float = setting("s", low=0.0)
+    """Wall time without a valid frame after which the firmware relaxes the servos (0: never)."""
+    stop_mode: str = setting("name", choices=STOP_MODE_NAMES)
+    """What STOP does on close, error, Ctrl-C, SIGTERM and exit: "relax" (torque off) or "hold"."""
+
+
+@dataclass(frozen=True)
+class SerialLinkSettings:
+    """[link]: the serial line and its request/retry rules."""
+
+    baud: int = setting("baud", low=1)
+    """The firmware's UART rate, 8N1 (ignored on a pty or a socket)."""
+    reply_timeout_s: float = setting("s", above=0.0)
+    """Wall time a request waits for its reply before it is sent again."""
+    max_retries: int = setting("1", low=0)
+    """Resends of one request (bad CRC, lost reply) before the link counts as failed."""
+    poll_period_s: float = setting("s", above=0.0)
+    """Robot time between two state polls during a step."""
+    heartbeat_idle_s: float = setting("s", above=0.0)
+    """Wall time without traffic after which the driver sends a heartbeat."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SerialStepRules(StepRules):
+    """[step] of a serial robot: the rest of the end rules, in robot time of the firmware clock."""
+
+    min_step_s: float = setting("s", low=0.0)
+    """Robot time a step lasts at least before "reached" may end it (DESIGN 7)."""
+    debounce_polls: int = setting("polls", low=1)
+    """Polls a new touch vector must hold before it counts (ends the step as "touch")."""
+    stall_s: float = setting("s", above=0.0)
+    """Time of every joint slower than stall_velocity, not at target, that ends the step as "stall"."""
+    start_u: tuple[float, ...] = setting("u", per_joint=PER_JOINT_LIST)
+    """Joint coordinates of the pose reset() drives to."""
+    reset_timeout_s: float = setting("s", above=0.0)
+    """Robot time reset() waits for the start pose."""
+
+
+@dataclass(frozen=True)
+class EmulatorSettings:
+    """[emulator]: the simulated robot behind the emulated firmware (`modelac emulate`)."""
+
+    sim_robot: str = setting("name")
+    """robots/<name> the emulator simulates (a pybullet robot with the same joints)."""
+    wheel_offset_x_m: float = setting("m")
+    """Wheel axle position along the body, from its centre."""
+
+
+@dataclass(frozen=True)
+class SerialSettings:
+    """The tables of a serial robot beyond [joints], [reward] and [step]."""
+
+    calibration: SerialCalibration
+    safety: SerialSafety
+    link: SerialLinkSettings
+    emulator: EmulatorSettings
+
+
+BACKEND_TABLES: dict[str, dict[str, type]] = {
+    "pybullet": {"physics": PybulletPhysics, "step": PybulletStepRules},
+    "serial": {"calibration": SerialCalibration, "safety": SerialSafety, "link": SerialLinkSettings,
+               "step": SerialStepRules, "emulator": EmulatorSettings},
+}
+"""The settings tables of each backend, by table name."""
+
+
+# ------------------------------------------------------------------ parsing
+
+
+def _value(where: str, f: dataclasses.Field, kind, raw, n_joints: int):
+    meta = f.metadata
+    bounds = {"low": meta["low"], "above": meta["above"]}
+    if kind is float:
+        return checks.number(where, raw, **bounds)
+    if kind is int:
+        low = meta["low"] if meta["low"] is not None else None
+        return checks.integer(where, raw, low=None if low is None else int(low))
+    if kind is str:
+        text = checks.text(where, raw)
+        return checks.choice(where, text, meta["choices"]) if meta["choices"] else text
+    if kind == tuple[str, ...]:
+        if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
+            raise InputError(f"{where} must be a list of names, got {raw!r}")
+        if meta["length"] is not None and len(raw) != meta["length"]:
+            raise InputError(f"{where} must name {meta['length']} items, got {len(raw)}")
+        return tuple(raw)
+    if kind == tuple[float, ...]:
+        if meta["per_joint"] == PER_JOINT_EACH and not isinstance(raw, list):
+            raw = [raw] * n_joints
+        if not isinstance(raw, list) or len(raw) != n_joints:
+            each = "a number or " if meta["per_joint"] == PER_JOINT_EACH else ""
+            raise InputError(f"{where} must be {each}a list of {n_joints} numbers (one per joint), got {raw!r}")
+        return tuple(checks.number(where, v, **bounds) for v in raw)
+    raise TypeError(f"no parser for settings of type {kind}")  # a programming error in this module
+
+
+def parse_table(cls: type, table, path: Path, name: str, n_joints: int):
+    """Read TOML table [name] of the file `path` into the settings class `cls`, checking every key."""
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: [{name}] must be a table")
+    kinds = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in table:
+        if key not in fields:
+            raise InputError(f"{path}: unknown key {key!r} in [{name}] (known: {', '.join(fields)})")
+    values = {}
+    for key, f in fields.items():
+        if key not in table:
+            if f.default is dataclasses.MISSING:
+                raise InputError(f"{path}: [{name}] lacks the key {key!r}")
+            continue
+        values[key] = _value(f"{path}: [{name}] {key}", f, kinds[key], table[key], n_joints)
+    return cls(**values)
+
+
+def unit_of(cls: type, key: str) -> str:
+    """The unit of setting `key` of the settings class `cls`."""
+    return next(f.metadata["unit"] for f in dataclasses.fields(cls) if f.name == key)

@@ -1,0 +1,110 @@
+"""Robot settings are typed, carry their units, and are checked once at load (issue 13).
+
+Every robot folder under robots/ loads; every key of its robot.toml is a field of a frozen settings
+dataclass whose metadata names a known unit; an unknown, a missing or a mistyped key is refused
+with one line naming the file, the table and the key (exit 2 through the CLI).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import signal
+import sys
+import tomllib
+
+import pytest
+
+from modelac_cli.backends import settings as S
+from modelac_cli.backends import spec as spec_module
+from modelac_cli.backends.spec import available_robots, load_robot, robots_root
+from modelac_cli.errors import InputError
+
+ROBOTS = available_robots()
+COMMON = {"joints": S.JointSettings, "reward": S.RewardSettings}
+
+
+def test_there_are_robots_of_both_backends():
+    backends = {load_robot(name).backend for name in ROBOTS}
+    assert {"pybullet", "serial"} <= backends
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_every_setting_of_every_robot_is_a_typed_field_with_a_unit(name):
+    spec = load_robot(name)
+    doc = tomllib.loads((robots_root() / name / "robot.toml").read_text())
+    classes = {**COMMON, **S.BACKEND_TABLES[spec.backend]}
+    assert set(doc) - {"backend"} <= set(classes), f"{name}: tables without a settings class"
+    for table, cls in classes.items():
+        assert dataclasses.is_dataclass(cls) and cls.__dataclass_params__.frozen, cls
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for key in doc.get(table, {}):
+            assert key in fields, f"{name}: [{table}] {key} has no typed field"
+        for f in fields.values():
+            assert f.metadata.get("unit") in S.UNITS, f"{cls.__name__}.{f.name} names no known unit"
+            assert f.type in ("float", "int", "str", "tuple[float, ...]", "tuple[str, ...]"), f"{cls.__name__}.{f.name}: {f.type}"
+    # the parsed values are the typed ones: per-joint settings have one number per joint
+    serial = [getattr(spec.serial, f.name) for f in dataclasses.fields(spec.serial)] if spec.serial else []
+    for settings in filter(None, [spec.step, spec.reward, spec.physics, *serial]):
+        for f in dataclasses.fields(settings):
+            value = getattr(settings, f.name)
+            if f.metadata["per_joint"]:
+                assert isinstance(value, tuple) and len(value) == spec.n_joints and all(isinstance(v, float) for v in value)
+
+
+def test_a_step_tolerance_has_one_place_and_it_is_the_robot_file():
+    """No code default: both backends' [step] require tolerance_rad (it was 0.03 in one place, 0.035 in another)."""
+    for cls in (S.PybulletStepRules, S.SerialStepRules):
+        (tol,) = [f for f in dataclasses.fields(cls) if f.name == "tolerance_rad"]
+        assert tol.default is dataclasses.MISSING and tol.metadata["unit"] == "rad"
+    assert load_robot("crawler").step.tolerance_rad == 0.03 and load_robot("real4leg").step.tolerance_rad == 0.035
+
+
+def _copy_robot(tmp_path, monkeypatch, name: str, edit) -> str:
+    """robots/<name> copied to a robots folder of its own, robot.toml edited; the copy keeps the name."""
+    shutil.copytree(robots_root() / name, tmp_path / name)
+    toml = tmp_path / name / "robot.toml"
+    toml.write_text(edit(toml.read_text()))
+    monkeypatch.setattr(spec_module, "robots_root", lambda: tmp_path)
+    return str(toml)
+
+
+@pytest.mark.parametrize(
+    "name, edit, words",
+    [
+        ("crawler", lambda t: t.replace("tolerance_rad = 0.03 ", "tolerance_radians = 0.03 "), ["unknown key", "'tolerance_radians'", "[step]"]),
+        ("crawler", lambda t: t.replace("settle_s = 0.5 ", "#"), ["[physics]", "lacks", "'settle_s'"]),
+        ("crawler", lambda t: t.replace("min_substeps = 24 ", "min_substeps = 2.5 "), ["[step] min_substeps", "whole number"]),
+        ("crawler", lambda t: t.replace('foot_links = ["fl_foot", ', "foot_links = ["), ["[physics] foot_links", "4"]),
+        ("crawler", lambda t: t.replace("max_velocity = [8.0, ", "max_velocity = ["), ["[physics] max_velocity", "8 numbers"]),
+        ("crawler", lambda t: t + "\n[camera]\nfov_deg = 60\n", ["unknown table or key 'camera'"]),
+        ("real4leg", lambda t: t.replace('stop_mode = "relax"', 'stop_mode = "brake"'), ["[safety] stop_mode", "hold, relax"]),
+        ("real4leg", lambda t: t.replace("max_retries = 4 ", "retries = 4 "), ["unknown key 'retries'", "[link]"]),
+        ("real4leg", lambda t: t.replace("reset_timeout_s = 2.0 ", "#"), ["[step]", "lacks", "'reset_timeout_s'"]),
+    ],
+)
+def test_an_unknown_missing_or_bad_key_is_one_line_naming_the_file_and_the_key(tmp_path, monkeypatch, name, edit, words):
+    path = _copy_robot(tmp_path, monkeypatch, name, edit)
+    with pytest.raises(InputError) as info:
+        load_robot(name)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(path), message
+    for word in words:
+        assert word in message, message
+
+
+def test_the_cli_refuses_a_bad_robot_file_with_exit_2_and_one_line(tmp_path, monkeypatch, capsys):
+    from modelac_cli.cli.main import main
+
+    path = _copy_robot(tmp_path, monkeypatch, "crawler", lambda t: t.replace("settle_s = 0.5 ", "settle_seconds = 0.5 "))
+    monkeypatch.setattr(sys, "argv", ["modelac"])
+    handlers = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    try:
+        with pytest.raises(SystemExit) as exit_info:
+            main(["collect", "--robot", "crawler", "--steps", "1", "--out", str(tmp_path / "log.h5")])
+    finally:
+        signal.signal(signal.SIGTERM, handlers[0])
+        signal.signal(signal.SIGINT, handlers[1])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2, err
+    assert err.count("\n") == 1 and path in err and "'settle_seconds'" in err, err
