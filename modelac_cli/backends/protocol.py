@@ -13,6 +13,7 @@ CRC-16/CCITT-FALSE (polynomial 0x1021, init 0xFFFF, no reflection, no final xor;
 
 from __future__ import annotations
 
+import binascii
 import math
 import struct
 from dataclasses import dataclass
@@ -100,25 +101,11 @@ class ProtocolError(ValueError):
     """A frame that parsed but whose body does not fit its message type."""
 
 
-def _crc_table() -> list[int]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-        table.append(crc & 0xFFFF)
-    return table
-
-
-_CRC_TABLE = _crc_table()
-
-
 def crc16(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE of data: polynomial 0x1021, init 0xFFFF, MSB first, no final xor."""
-    table = _CRC_TABLE
-    for b in data:
-        crc = ((crc << 8) & 0xFFFF) ^ table[((crc >> 8) ^ b) & 0xFF]
-    return crc
+    """CRC-16/CCITT-FALSE of data: polynomial 0x1021, init 0xFFFF, MSB first, no final xor.
+
+    The standard library's CRC-CCITT (binascii.crc_hqx) with the initial value 0xFFFF."""
+    return binascii.crc_hqx(data, crc)
 
 
 @dataclass(frozen=True)

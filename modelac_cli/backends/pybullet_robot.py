@@ -6,6 +6,7 @@ client; everything it knows about the robot comes from the spec's typed settings
 [step], backends/settings.py).
 
 A decision step (`execute`) sets the joints' position-control targets once, then substeps until
+one of the end rules of backends/step_end.py fires, counted in substeps:
     0 REACHED  every joint is within `tolerance_rad` of its target (but not before `min_substeps`),
     1 TOUCH    the debounced touch vector changed (a new raw vector held `debounce_substeps` substeps),
     2 STALL    not at target and every joint slower than `stall_velocity` for `stall_substeps`,
@@ -31,9 +32,10 @@ import time
 
 import numpy as np
 
-from modelac_cli.backends.base import FALLEN, REACHED, STALL, TIMEOUT, TOUCH, RobotLifecycle, StepResult, debounce_touch
+from modelac_cli.backends.base import FALLEN, RobotLifecycle, StepResult
 from modelac_cli.backends.pybullet_world import PybulletWorld
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
+from modelac_cli.backends.step_end import StepEnd
 from modelac_cli.errors import InputError
 
 
@@ -125,13 +127,10 @@ class PybulletRobot(RobotLifecycle):
 
         substep, joint_states, read_touch = world.substep, world.joint_states, world.touch
         tol, vstall = rules.tolerance_rad, rules.stall_velocity
-        debounce, min_n = rules.debounce_substeps, rules.min_substeps
-        stall_n, timeout_n = rules.stall_substeps, self._timeout_substeps
-        touch = self._touch
-        candidate, held = touch, 0
-        still = 0
+        end = StepEnd(self._touch, min_elapsed=rules.min_substeps, debounce=rules.debounce_substeps,
+                      stall_after=rules.stall_substeps, timeout_after=self._timeout_substeps)
+        update = end.update
         n = 0
-        reason = TIMEOUT
         pace = self._gui
         hook = self.on_substep
         while True:
@@ -141,36 +140,23 @@ class PybulletRobot(RobotLifecycle):
                 hook()
             states = joint_states()
             raw = read_touch()
-            candidate, held = debounce_touch(raw, touch, candidate, held)
             at_target = True
             for s, q in zip(states, qt):
                 if abs(s[0] - q) > tol:
                     at_target = False
                     break
-            if pace:
-                time.sleep(self._dt)
-            if at_target:
-                still = 0
-                if n >= min_n:
-                    reason = REACHED
-                    break
-            else:
-                still += 1
+            moving = False
+            if not at_target:
                 for s in states:
                     if abs(s[1]) > vstall:
-                        still = 0
+                        moving = True
                         break
-            if held >= debounce:
-                touch, held = candidate, 0
-                reason = TOUCH
+            if pace:
+                time.sleep(self._dt)
+            reason = update(n, 1, at_target, moving, raw)
+            if reason is not None:
                 break
-            if still >= stall_n:
-                reason = STALL
-                break
-            if n >= timeout_n:
-                reason = TIMEOUT
-                break
-        self._touch = touch
+        self._touch = end.touch
         self._q = [s[0] for s in states]
         pos, orn = world.base_pose()
         dx, dy = pos[0] - start_pos[0], pos[1] - start_pos[1]

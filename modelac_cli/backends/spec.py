@@ -11,7 +11,6 @@ radians at u=0 and u=1; their order encodes the sign, so mirrored legs just swap
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import tomllib
 from dataclasses import dataclass
@@ -33,7 +32,7 @@ from modelac_cli.backends.settings import (
 )
 from modelac_cli.errors import InputError
 
-__all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "robots_root"]
+__all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "load_robot_folder", "robots_root"]
 
 END_REASONS = ("reached", "touch", "stall", "timeout", "fallen")
 """Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
@@ -174,15 +173,19 @@ TOP_LEVEL_KEYS = ("backend", "joints", "reward")
 
 
 def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
-    """Load robots/<name>/robot.toml and its poses.toml (or another poses file).
-
-    Every table is read into its settings class here, once; an unknown or missing key is one line
-    naming the file and the key (InputError)."""
-    root = robots_root()
-    folder = root / name
+    """Load robots/<name>/robot.toml and its poses.toml (or another poses file)."""
+    folder = robots_root() / name
     if not (folder / "robot.toml").is_file():
         known = ", ".join(available_robots())
         raise InputError(f"unknown robot {name!r} (known: {known})")
+    return load_robot_folder(folder, poses_file)
+
+
+def load_robot_folder(folder: Path, poses_file: Path | None = None) -> RobotSpec:
+    """Load the robot described by folder/robot.toml; its name is the folder's.
+
+    Every table is read into its settings class here, once; an unknown or missing key is one line
+    naming the file and the key (InputError)."""
     path = folder / "robot.toml"
     doc, digest = _load_toml(path)
     backend = doc.get("backend")
@@ -199,14 +202,7 @@ def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
     u0, u1 = np.array(joints.u0, dtype=np.float64), np.array(joints.u1, dtype=np.float64)
     if not names or np.any(u0 == u1):
         raise InputError(f"{path}: [joints] needs at least one joint, and u0 != u1 for every joint")
-    parsed = {}
-    for table, cls in tables.items():
-        if table not in doc and not any(f.default is dataclasses.MISSING for f in dataclasses.fields(cls)):
-            parsed[table] = cls()
-            continue
-        if table not in doc:
-            raise InputError(f"{path}: the table [{table}] is missing")
-        parsed[table] = parse_table(cls, doc[table], path, table, n_joints)
+    parsed = {table: parse_table(cls, doc.get(table, {}), path, table, n_joints) for table, cls in tables.items()}
     serial = None
     if backend == "serial":
         serial = SerialSettings(parsed["calibration"], parsed["safety"], parsed["link"], parsed["emulator"])
@@ -214,8 +210,8 @@ def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
             Calibration.from_settings(serial.calibration, serial.safety)
         except ValueError as exc:
             raise InputError(f"{path}: [calibration] and [safety] do not fit: {exc}") from None
-    spec = RobotSpec(
-        name=name,
+    return RobotSpec(
+        name=folder.name,
         backend=backend,
         joint_names=joints.names,
         u0=u0,
@@ -228,4 +224,3 @@ def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
         digest=digest,
         folder=folder,
     )
-    return spec

@@ -19,6 +19,23 @@ def test_crc_is_ccitt_false_with_its_published_check_value():
     assert P.crc16(b"") == 0xFFFF
 
 
+def _crc_bitwise(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE by its definition, one bit at a time (the oracle for binascii.crc_hqx)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def test_crc_matches_the_bitwise_definition_on_frames_and_random_bytes():
+    rng = np.random.default_rng(0)
+    vectors = [bytes(range(256)), b"\x00", b"\xff" * 9, P.encode_frame(3, P.STATE, bytes(30))[1:-2]]
+    vectors += [rng.integers(0, 256, int(n), dtype=np.uint8).tobytes() for n in rng.integers(0, 70, 300)]
+    assert all(P.crc16(v) == _crc_bitwise(v) for v in vectors)
+
+
 def test_frame_layout_is_sof_len_seq_type_body_crc_little_endian():
     wire = P.encode_frame(7, P.SET_TARGETS, bytes(range(16)))
     assert wire[0] == 0xA5 and wire[1] == 16 and wire[2] == 7 and wire[3] == P.SET_TARGETS
