@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test fuzz baselines test-baselines demo bench clean
+.PHONY: setup test test-slow fuzz baselines test-baselines demo bench clean
 .DELETE_ON_ERROR:
 
 setup: $(STAMP)
@@ -15,8 +15,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,mp4]'
 	touch $(STAMP)
 
+# The default set on two workers (pytest-xdist; every test is independent of the others and of
+# its worker); the long runs marked `slow` apart, in make test-slow. CI runs both (.ci/run).
+TEST_WORKERS ?= 2
+
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+
+test-slow: setup
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) -m slow
 
 # The long fuzz run of issue 14: 33,334 mutated files of each kind (log, snapshot, plan: 10^5 in
 # all) and 10^6 serial byte streams per property: about 3 hours on a busy 2-core machine, where a

@@ -1,6 +1,9 @@
 import os
+import signal
 import subprocess
 import sys
+import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -8,8 +11,60 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_modelac(*args, cwd=None, timeout=300, env=None):
-    """Run the real command line in a subprocess; returns CompletedProcess with text output."""
+@dataclass
+class CliResult:
+    """What a command left behind: exit code, and stdout and stderr apart."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def _timed_out(signum, frame):
+    raise TimeoutError("the command ran past its timeout")
+
+
+def run_modelac(*args, cwd=None, env=None, timeout=300):
+    """Run the command line in this process, as `modelac ARGS` would: `cli.main.main` (its own
+    error lines and exit codes) inside Typer's CliRunner isolation, which captures stdout and
+    stderr apart and sets `env` for the call; SIGALRM ends it after `timeout` seconds. Process
+    state the command line sets (argv, signal handlers, --quiet, the working directory) is put
+    back afterwards. An exception main lets through is a traceback on stderr and exit code 1, as
+    in a real process. Signals, kills and a fresh interpreter need run_modelac_process."""
+    from typer.testing import CliRunner
+
+    from modelac_cli.cli import main as cli_main, render
+
+    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)
+    argv, cwd_before, handlers, progress = sys.argv[:], os.getcwd(), {s: signal.getsignal(s) for s in signals}, render.progress_enabled()
+    with CliRunner().isolation(env=env) as (out, err, _):
+        signal.signal(signal.SIGALRM, _timed_out)
+        signal.alarm(int(timeout))
+        try:
+            if cwd is not None:
+                os.chdir(cwd)
+            cli_main.main([str(a) for a in args])
+            code = 0
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except Exception:  # noqa: BLE001  (what a real process prints before exit code 1)
+            sys.stderr.write(traceback.format_exc())
+            code = 1
+        finally:
+            signal.alarm(0)
+            sys.argv = argv
+            os.chdir(cwd_before)
+            for signum, handler in handlers.items():
+                signal.signal(signum, handler)
+            render.set_quiet(not progress)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        return CliResult(code, out.getvalue().decode("utf-8", "replace"), err.getvalue().decode("utf-8", "replace"))
+
+
+def run_modelac_process(*args, cwd=None, timeout=300, env=None):
+    """Run the real command line in a subprocess (for signals, kills and a fresh interpreter);
+    returns CompletedProcess with text output."""
     full_env = {**os.environ, "PYTHONPATH": str(REPO), **(env or {})}
     return subprocess.run(
         [sys.executable, "-m", "modelac_cli", *map(str, args)],

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -20,8 +19,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-from modelac_cli.cli.main import main
-from tests.conftest import assert_one_line_error
+from tests.conftest import assert_one_line_error, run_modelac
 from tests.h5data import write_random_log
 
 CASE_TIMEOUT_S = 60
@@ -256,27 +254,10 @@ def tree(folder: Path) -> dict[str, str]:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def _timeout(signum, frame):
-    raise TimeoutError(f"a bad command line ran for over {CASE_TIMEOUT_S} s")
-
-
-def run_main(argv: list[str], capsys) -> tuple[int, str, str]:
-    """main(argv) in this process: (exit code, stdout, stderr); the signal handlers it installs are undone."""
-    old = signal.signal(signal.SIGALRM, _timeout)
-    old_term = signal.getsignal(signal.SIGTERM)
-    signal.alarm(CASE_TIMEOUT_S)
-    try:
-        main(argv)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, old_term)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
+def run_main(argv: list[str]) -> tuple[int, str, str]:
+    """main(argv) in this process: (exit code, stdout, stderr)."""
+    result = run_modelac(*argv, timeout=CASE_TIMEOUT_S)
+    return result.returncode, result.stdout, result.stderr
 
 
 def test_at_least_a_hundred_cases_over_every_subcommand():
@@ -286,13 +267,13 @@ def test_at_least_a_hundred_cases_over_every_subcommand():
 
 
 @pytest.mark.parametrize("line,needle", BAD, ids=[line for line, _ in BAD])
-def test_bad_command_line(line, needle, files, capsys, monkeypatch):
+def test_bad_command_line(line, needle, files, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("MODELAC_DEBUG", raising=False)
     monkeypatch.chdir(files["dir"])
     argv = [part.format(**files) for part in line.split()]
     before = tree(Path(files["dir"]))
-    code, out, err = run_main(argv, capsys)
+    code, out, err = run_main(argv)
     lines = [x for x in err.splitlines() if x.strip()]
     assert code == 2, (code, err)
     assert len(lines) == 1, err

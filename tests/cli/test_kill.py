@@ -8,6 +8,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from modelac_cli.store.episode_log import read_log
 from tests.conftest import REPO, run_modelac
@@ -26,6 +27,7 @@ def flushed_counts(stderr_text):
     return [int(line.split()[2]) for line in stderr_text.splitlines() if line.startswith("modelac.store: flushed")]
 
 
+@pytest.mark.slow  # 12 kills at random moments of a 4000-step run: make test-slow
 def test_sigkill_at_random_moments_leaves_a_readable_log(tmp_path):
     reference = tmp_path / "reference.h5"
     assert run_modelac("collect", "--policy", "random", "--steps", 1500, "--seed", 5, "--out", reference).returncode == 0

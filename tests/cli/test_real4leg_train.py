@@ -12,6 +12,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from modelac_cli.store.episode_log import read_log
 from tests.backends.test_real4leg import Emulator
@@ -63,6 +64,7 @@ def test_a_short_train_run_through_the_emulator_writes_the_whole_run_folder(tmp_
     assert checkpoint_steps(out) == [50, 100, 150]
 
 
+@pytest.mark.slow  # two emulated runs, a kill and a resume: make test-slow
 def test_a_run_whose_robot_dies_resumes_on_a_fresh_robot_to_the_full_budget(tmp_path):
     out, steps = tmp_path / "run", 1000
     log_path = out / "log.h5"

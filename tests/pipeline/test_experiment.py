@@ -68,6 +68,7 @@ def test_local_pool_runs_every_trial_and_writes_the_report(local_run):
     assert max(e["running"] for e in events) <= config.jobs
 
 
+@pytest.mark.slow  # starts a dask cluster and reruns the grid: make test-slow
 def test_dask_cluster_gives_identical_results(local_run):
     distributed = pytest.importorskip("distributed")
     tmp, config, _, _ = local_run
@@ -94,6 +95,7 @@ def test_resume_skips_finished_trials(local_run):
         run_experiment(ExperimentConfig(preset=None, grid_file=config.grid_file, out=str(out), trials=2, minutes=0.06))
 
 
+@pytest.mark.slow  # a second whole experiment: make test-slow
 def test_a_failing_trial_is_recorded_and_the_others_finish(tmp_path):
     text = TINY.replace("states = [13]", "states = [13, 100000]").replace('methods = ["modelac", "rnd-dp"]', 'methods = ["rnd-dp"]')
     text = text.replace('stages = ["base", "Adj", "AdjSp1"]', "stages = []")
@@ -135,6 +137,7 @@ def test_grid_refusals(tmp_path):
         run_experiment(ExperimentConfig(preset="fig4", out=str(tmp_path / "other")))
 
 
+@pytest.mark.slow  # a third whole experiment: make test-slow
 def test_a_data_set_without_exactly_n_states_falls_back_to_the_next(tmp_path):
     """Trial seed 0's 300 random steps (seed 1000) hold no threshold giving exactly 26 states;
     the trial takes the seed's next data set (seed 11000) instead of failing."""

@@ -87,6 +87,7 @@ def test_bad_inputs_exit_2_with_one_line(two_episodes, minari_root, tmp_path):
     assert not (tmp_path / "x.h5").exists() and not (tmp_path / "y.h5").exists()
 
 
+@pytest.mark.slow  # kills at many moments: make test-slow
 def test_a_killed_export_leaves_no_dataset_or_a_complete_one(random_log, minari_root, tmp_path):
     """SIGKILL `export minari` (20 copies of a 2000-step log) at moments spread over an
     uninterrupted export's wall time: Minari then lists either no dataset or one that loads with

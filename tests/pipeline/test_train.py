@@ -91,7 +91,11 @@ RESUME_CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(RESUME_CASES))
+RESUME_SLOW = ("grow", "frozen")
+"""Cases run by make test-slow; "episodes" (resets and falls across the kill) runs in make test."""
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in RESUME_SLOW else c for c in RESUME_CASES])
 def test_resume_after_sigkill_equals_an_uninterrupted_run(model13, tmp_path, case):
     extra = RESUME_CASES[case](str(model13))
     whole = tmp_path / "whole"
