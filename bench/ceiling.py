@@ -37,7 +37,7 @@ from bench.learning import shared_model  # noqa: E402
 from modelac_cli.backends.base import open_robot  # noqa: E402
 from modelac_cli.backends.spec import robots_root  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
-from modelac_cli.pipeline.agent import HeldPose, PolicyController  # noqa: E402
+from modelac_cli.pipeline.controllers import HeldPose, PolicyController  # noqa: E402
 from modelac_cli.pipeline.evaluate import EvaluateConfig, run_trials, summarise  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 

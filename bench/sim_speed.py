@@ -20,7 +20,7 @@ import numpy as np
 from modelac_cli.backends.pybullet_robot import PybulletRobot
 from modelac_cli.backends.pybullet_world import pb
 from modelac_cli.backends.spec import load_robot
-from modelac_cli.pipeline.policies import RandomPolicy
+from modelac_cli.pipeline.controllers import RandomPolicy
 from modelac_cli.pipeline.rollout import open_log, rollout
 
 

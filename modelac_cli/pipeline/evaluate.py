@@ -11,13 +11,10 @@ import numpy as np
 from modelac_cli import checks
 from modelac_cli.backends.base import open_robot
 from modelac_cli.backends.spec import RobotSpec
-from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose, PolicyController
-from modelac_cli.pipeline.policies import RandomPolicy
+from modelac_cli.pipeline.controllers import HELD_POSE_RULES, RandomPolicy, make_snapshot_policy, policy_of
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
 from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
-from modelac_cli.store.snapshot import Snapshot
 
 
 @dataclass(frozen=True)
@@ -44,26 +41,6 @@ class EvaluateConfig:
     """Serial link of a real robot."""
     video: VideoSettings | None = None
     """Record the first trial's measured steps (after the warm-up) to a GIF or MP4."""
-
-
-def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray | None, float, bool]:
-    if "sb3" in snap.groups:  # an SB3 model (train --method ppo|dqn|a2c): no theta
-        return None, 1.0, bool(int(snap.groups["sb3"].get("greedy_default", 0))) if greedy is None else greedy
-    if "policy" not in snap.groups:
-        raise InputError(f"{snap.path}: snapshot has no policy (stage {snap.attrs.get('stage')}); run plan or train first")
-    pol = snap.groups["policy"]
-    use_greedy = bool(int(pol.get("greedy_default", 0))) if greedy is None else greedy
-    return pol["theta"], float(pol.get("temperature", 1.0)), use_greedy
-
-
-def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None, spec: RobotSpec, held_pose: str = "exclude"):
-    if "sb3" in snap.groups:
-        from modelac_cli.pipeline.sb3_policy import make_sb3_controller
-
-        return make_sb3_controller(snap, rng, greedy, HeldPose.of(spec, held_pose))
-    theta, tau, use_greedy = policy_of(snap, greedy)
-    held = HeldPose.of(spec, held_pose)
-    return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy, held=held), use_greedy
 
 
 def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:

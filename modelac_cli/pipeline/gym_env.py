@@ -45,7 +45,7 @@ from gymnasium import spaces
 from modelac_cli.backends.base import FALLEN, open_robot
 from modelac_cli.backends.spec import N_TOUCH, load_robot
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.agent import HELD_POSE_RULES, HeldPose
+from modelac_cli.pipeline.controllers import HELD_POSE_RULES, HeldPose
 from modelac_cli.pipeline.rollout import log_step, open_log
 from modelac_cli.store.episode_log import LogWriter
 

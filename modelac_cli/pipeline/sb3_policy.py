@@ -22,7 +22,6 @@ import numpy as np
 
 from modelac_cli.backends.base import StepResult
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.agent import HeldPose
 
 SB3_METHODS = ("ppo", "dqn", "a2c")
 
@@ -97,9 +96,10 @@ def load_model(snap):
 
 
 class SB3Controller:
-    """A stored SB3 model acting on raw observations (see the module docstring)."""
+    """A stored SB3 model acting on raw observations (see the module docstring); `held` (a
+    controllers.HeldPose, or None to offer every pose) masks the pose the robot holds."""
 
-    def __init__(self, model, method: str, rng: np.random.Generator, *, greedy: bool, held: HeldPose | None = None):
+    def __init__(self, model, method: str, rng: np.random.Generator, *, greedy: bool, held=None):
         self.model, self.method, self.rng, self.greedy, self.held = model, method, rng, greedy, held
         self.epsilon = float(getattr(model, "exploration_final_eps", 0.0))
 
@@ -133,7 +133,7 @@ class SB3Controller:
         pass
 
 
-def make_sb3_controller(snap, rng: np.random.Generator, greedy: bool | None, held: HeldPose | None):
+def make_sb3_controller(snap, rng: np.random.Generator, greedy: bool | None, held):
     """(controller, greedy used) for a snapshot holding an `sb3` group."""
     model, method = load_model(snap)
     use_greedy = bool(int(snap.groups["sb3"].get("greedy_default", 0))) if greedy is None else greedy

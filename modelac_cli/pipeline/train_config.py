@@ -8,7 +8,7 @@ from dataclasses import dataclass, fields, replace
 from modelac_cli import checks
 from modelac_cli.core import TD_SCALES, UNTRIED_RULES
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.agent import HELD_POSE_RULES
+from modelac_cli.pipeline.controllers import HELD_POSE_RULES
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
 from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 

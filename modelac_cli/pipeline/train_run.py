@@ -16,7 +16,7 @@ import numpy as np
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.agent import HeldPose, LearningController
+from modelac_cli.pipeline.controllers import HeldPose, LearningController
 from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation

@@ -30,7 +30,7 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.core import TransitionModel
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.agent import StateCache
+from modelac_cli.pipeline.controllers import StateCache
 from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.gym_env import ModelacEnv
 from modelac_cli.pipeline.representation import new_representation

@@ -37,7 +37,7 @@ def test_choice_tuples_match_the_pipeline():
     from modelac_cli.cli import options
     from modelac_cli.core import TD_SCALES, UNTRIED_RULES
     from modelac_cli.core.refine import SCORES
-    from modelac_cli.pipeline.agent import HELD_POSE_RULES
+    from modelac_cli.pipeline.controllers import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment import PRESETS
     from modelac_cli.pipeline.train import METHODS, PRESETS as TRAIN_PRESETS, TRAIN_METHODS
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.core import ChainWorld, SoftmaxActor, TransitionModel, make_learner
-from modelac_cli.core.learners import learner_from_state_dict
+from modelac_cli.core.factory import learner_from_state_dict
 
 from tests.core.test_learners import SparseWorld, assert_same_state, run
 

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from modelac_cli.core import critic
-from modelac_cli.core.learners import (ActorCritic, ModelAC, RandomDP, learner_from_state_dict,
-                                       make_learner)
+from modelac_cli.core.factory import learner_from_state_dict, make_learner
+from modelac_cli.core.learners import ActorCritic, ModelAC, RandomDP
 from modelac_cli.core.toyworlds import ChainWorld, random_sparse_model
 
 CHAIN = ChainWorld(5, slip=0.1, trap_reward=0.2)

@@ -1,13 +1,21 @@
-"""Controllers that put a representation in front of a learner or a stored policy, so the
-decision loop (`rollout`), offline replay and evaluation all drive them the same way."""
+"""Every controller the decision loop (`rollout`, train's loop, offline replay) drives: a learner
+or a stored policy behind a representation, and the fixed behaviour policies of `collect`
+(uniform random poses, an open-loop cycle). Each has act(obs, step) -> pose index and
+observe(obs, action, result)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
 from modelac_cli.backends.base import StepResult
+from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.core import SoftmaxActor
+from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.representation import Representation
+from modelac_cli.store.snapshot import Snapshot
 
 
 class StateCache:
@@ -119,3 +127,79 @@ class PolicyController:
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
         pass
+
+
+class RandomPolicy:
+    """Uniform over the A poses, drawn from `rng`."""
+
+    def __init__(self, n_actions: int, rng: np.random.Generator):
+        self.n_actions = n_actions
+        self.rng = rng
+
+    def act(self, obs: np.ndarray, step: int) -> int:
+        return int(self.rng.integers(self.n_actions))
+
+    def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
+        pass
+
+
+class CyclePolicy:
+    """Repeat a fixed sequence of pose indices: an open-loop gait."""
+
+    def __init__(self, sequence: list[int]):
+        self.sequence = sequence
+
+    def act(self, obs: np.ndarray, step: int) -> int:
+        return self.sequence[step % len(self.sequence)]
+
+    def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
+        pass
+
+
+def parse_cycle(text: str, n_actions: int) -> list[int]:
+    """'3,0,5' -> [3, 0, 5], each index checked against the pose set."""
+    try:
+        sequence = [int(part) for part in text.split(",") if part.strip() != ""]
+    except ValueError:
+        raise InputError(f"cycle policy {text!r}: give pose indices like cycle:4,0,5,1") from None
+    if not sequence:
+        raise InputError("cycle policy is empty: give pose indices like cycle:4,0,5,1")
+    bad = [i for i in sequence if not 0 <= i < n_actions]
+    if bad:
+        raise InputError(f"cycle policy: pose index {bad[0]} out of range 0..{n_actions - 1}")
+    return sequence
+
+
+def make_policy(spec: str, n_actions: int, rng: np.random.Generator, robot=None):
+    """Build a behaviour policy from its command-line form: `random`, `cycle:I,J,K,...` or a
+    snapshot file holding a policy (from plan or train)."""
+    if spec == "random":
+        return RandomPolicy(n_actions, rng)
+    if spec.startswith("cycle:"):
+        return CyclePolicy(parse_cycle(spec[len("cycle:"):], n_actions))
+    if spec.endswith(".h5") or Path(spec).is_file():
+        snap = snapshots.read(spec)
+        if snap.n_actions != n_actions:
+            raise InputError(f"{spec}: snapshot has {snap.n_actions} actions, the robot's pose set {n_actions}")
+        return make_snapshot_policy(snap, rng, None, robot or snapshots.robot_of(snap))[0]
+    raise InputError(f"unknown policy {spec!r}: use random, cycle:I,J,K,... or a snapshot file")
+
+
+def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray | None, float, bool]:
+    if "sb3" in snap.groups:  # an SB3 model (train --method ppo|dqn|a2c): no theta
+        return None, 1.0, bool(int(snap.groups["sb3"].get("greedy_default", 0))) if greedy is None else greedy
+    if "policy" not in snap.groups:
+        raise InputError(f"{snap.path}: snapshot has no policy (stage {snap.attrs.get('stage')}); run plan or train first")
+    pol = snap.groups["policy"]
+    use_greedy = bool(int(pol.get("greedy_default", 0))) if greedy is None else greedy
+    return pol["theta"], float(pol.get("temperature", 1.0)), use_greedy
+
+
+def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None, spec: RobotSpec, held_pose: str = "exclude"):
+    if "sb3" in snap.groups:
+        from modelac_cli.pipeline.sb3_policy import make_sb3_controller
+
+        return make_sb3_controller(snap, rng, greedy, HeldPose.of(spec, held_pose))
+    theta, tau, use_greedy = policy_of(snap, greedy)
+    held = HeldPose.of(spec, held_pose)
+    return PolicyController(theta, tau, snapshots.load_representation(snap), rng, greedy=use_greedy, held=held), use_greedy

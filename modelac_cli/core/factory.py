@@ -1,0 +1,32 @@
+"""Learners by name: every learner of `learners` and `population` built from a method name and
+its hyper-parameters, or rebuilt from a state_dict. Apart from both, so that neither imports the
+other back (population builds on learners.ModelAC)."""
+
+from .learners import LEARNERS, _text
+from .population import ModelACPopulation
+
+
+def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
+    """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters.  'modelac'
+    with policies > 1 (and segment_steps, init_noise) is a `population.ModelACPopulation`."""
+    try:
+        cls = LEARNERS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; choose from {sorted(LEARNERS)}") from None
+    policies = int(kwargs.pop("policies", 1))
+    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise") if k in kwargs}
+    if policies > 1:
+        if method != "modelac":
+            raise ValueError("several policies (policies > 1) are for method 'modelac'")
+        return ModelACPopulation(n_states, n_actions, policies=policies, **population, **kwargs)
+    return cls(n_states, n_actions, **kwargs)
+
+
+def learner_from_state_dict(d):
+    """Rebuild any learner from its `state_dict()`."""
+    method = _text(d["method"])
+    if method not in LEARNERS:
+        raise ValueError(f"unknown method {method!r} in state dict")
+    if int(d.get("policies", 1)) > 1:
+        return ModelACPopulation.from_state_dict(d)
+    return LEARNERS[method].from_state_dict(d)
