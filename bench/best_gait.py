@@ -1,6 +1,6 @@
-"""Best open-loop gait: exhaustive search over cycles of up to 4 poses on the crawler.
+"""Best open-loop gait: exhaustive search over cycles of up to 4 poses on a robot (the crawler by default).
 
-    .venv/bin/python bench/best_gait.py [--max-length 4] [--steps 300] [--screen-steps N --finalists K] [--jobs 2] [--write]
+    .venv/bin/python bench/best_gait.py [--robot crawler|a1|PATH] [--max-length 4] [--steps 300] [--screen-steps N --finalists K] [--jobs 2] [--write]
 
 A cycle is a sequence of pose indices repeated from the reset posture. Cycles that command the
 pose just held (a repeat, also across the wrap-around) are left out, and so are rotations of the
@@ -9,8 +9,8 @@ same cycle (kept once, smallest rotation first) and repetitions of a shorter cyc
 posture (2-4 minutes on 2 cores). A quicker screen (--screen-steps 100 --finalists 30) runs
 every cycle for fewer steps and only the fastest for --steps, but the first ~100 steps are a
 transient (cycle:6,7 makes 229 mm/s over 100 steps and 371 over 300), so it can miss the best. Prints the top 10 with forward speeds (mm/s of robot time). --write stores the
-fastest as robots/crawler/best_gait.json: the reference `modelac experiment` divides every
-method's speed by.
+fastest as best_gait.json in the robot's folder (robots/crawler/best_gait.json): the reference
+`modelac experiment` divides every method's speed by.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from modelac_cli.backends.spec import load_robot  # noqa: E402
 from modelac_cli.pipeline.controllers import CyclePolicy  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
-ROBOT = "crawler"
 SEED = 0
 
 
@@ -56,10 +55,10 @@ def cycles(n_poses: int, max_length: int) -> list[tuple[int, ...]]:
     return sorted(found, key=lambda c: (len(c), c))
 
 
-def speed(job: tuple[tuple[int, ...], int]) -> tuple[tuple[int, ...], float, float]:
+def speed(job: tuple[str, tuple[int, ...], int]) -> tuple[tuple[int, ...], float, float]:
     """(cycle, forward speed mm/s, robot time s) of `steps` decision steps from the reset posture."""
-    cycle, steps = job
-    spec = load_robot(ROBOT)
+    robot_ref, cycle, steps = job
+    spec = load_robot(robot_ref)
     robot = open_robot(spec, seed=SEED)
     try:
         stats = rollout(robot, CyclePolicy(list(cycle)), steps, seed=SEED)
@@ -70,33 +69,35 @@ def speed(job: tuple[tuple[int, ...], int]) -> tuple[tuple[int, ...], float, flo
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="crawler", help="a robot of robots/ or the path of a robot folder")
     ap.add_argument("--max-length", type=int, default=4)
     ap.add_argument("--steps", type=int, default=300, help="decision steps a cycle is measured over")
     ap.add_argument("--screen-steps", type=int, default=None, help="screen every cycle over fewer steps first")
     ap.add_argument("--finalists", type=int, default=30, help="cycles measured over --steps after a screen")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--write", action="store_true", help="store the best as robots/crawler/best_gait.json")
+    ap.add_argument("--write", action="store_true", help="store the best as best_gait.json in the robot's folder")
     args = ap.parse_args()
     started = time.perf_counter()
-    n_poses = load_robot(ROBOT).poses.n_actions
+    spec = load_robot(args.robot)
+    n_poses = spec.poses.n_actions
     candidates = cycles(n_poses, args.max_length)
     screen_steps = args.screen_steps or args.steps
     with ProcessPoolExecutor(args.jobs) as pool:
-        screened = list(pool.map(speed, [(c, screen_steps) for c in candidates], chunksize=8))
+        screened = list(pool.map(speed, [(args.robot, c, screen_steps) for c in candidates], chunksize=8))
         screened.sort(key=lambda r: -r[1])
         if screen_steps == args.steps:
             finals = screened
         else:
-            finals = list(pool.map(speed, [(c, args.steps) for c, _, _ in screened[: args.finalists]]))
+            finals = list(pool.map(speed, [(args.robot, c, args.steps) for c, _, _ in screened[: args.finalists]]))
     finals.sort(key=lambda r: -r[1])
     wall = time.perf_counter() - started
     how = (f"every one over {args.steps} steps" if screen_steps == args.steps else
            f"screened over {screen_steps} steps, the {len(finals)} fastest over {args.steps} steps")
-    print(f"{ROBOT}: {len(candidates)} cycles of 2..{args.max_length} poses, {how}, from the reset posture (seed {SEED}); {wall:.0f} s wall\n")
+    print(f"{spec.name}: {len(candidates)} cycles of 2..{args.max_length} poses, {how}, from the reset posture (seed {SEED}); {wall:.0f} s wall\n")
     screen_col = screen_steps != args.steps
     print(f"| rank | cycle | pose names | mm/s over {args.steps} steps |" + (f" mm/s over {screen_steps} steps |" if screen_col else ""))
     print("|---:|---|---|---:|" + ("---:|" if screen_col else ""))
-    names = load_robot(ROBOT).poses.names
+    names = spec.poses.names
     screen = {c: v for c, v, _ in screened}
     for rank, (c, v, _) in enumerate(finals[:10], 1):
         extra = f" {screen[c]:.1f} |" if screen_col else ""
@@ -104,12 +105,12 @@ def main() -> None:
     if args.write:
         best, v, robot_time = finals[0]
         command = ".venv/bin/python bench/best_gait.py " + " ".join(sys.argv[1:])
-        record = {"robot": ROBOT, "cycle": ",".join(map(str, best)), "speed_mm_s": round(v, 2), "steps": args.steps,
+        record = {"robot": spec.name, "cycle": ",".join(map(str, best)), "speed_mm_s": round(v, 2), "steps": args.steps,
                   "robot_time_s": round(robot_time, 3), "seed": SEED, "cycles_searched": len(candidates), "max_length": args.max_length,
                   "screen_steps": screen_steps,
                   "command": command.strip(),
                   "note": "forward speed of the open-loop cycle from the reset posture; modelac experiment divides speeds by it"}
-        path = load_robot(ROBOT).folder / "best_gait.json"
+        path = spec.folder / "best_gait.json"
         path.write_text(json.dumps(record, indent=1) + "\n")
         print(f"\nwrote {path}", file=sys.stderr)
 

@@ -1,11 +1,12 @@
 """Benchmark: `fit-model` over a million stored steps (DESIGN 6: "in seconds").
 
-    .venv/bin/python bench/fit_model.py [--steps 1000000] [--keep DIR]
+    .venv/bin/python bench/fit_model.py [--robot crawler|a1|PATH] [--steps 1000000] [--keep DIR]
 
-Writes a synthetic crawler experience log with `LogWriter` (the crawler's attributes, every step
-field of store/schema.py) into a temporary folder: each step commands a random pose and the
-joints move part of the way toward it with noise, clipped to the calibrated ranges; a foot
-touches when its knee is low (u < 0.5), with 2% of bits flipped (contact chatter); obs_t is
+Writes a synthetic experience log of the robot (the crawler by default) with `LogWriter` (its
+attributes, every step field of store/schema.py) into a temporary folder: each step commands a
+random pose and the joints move part of the way toward it with noise, clipped to the calibrated
+ranges; a foot touches when its lifting joint (the crawler's knee, the A1's calf) is low
+(u < 0.5), with 2% of bits flipped (contact chatter); obs_t is
 next_obs_t-1 within an episode of 1000 steps. Then times `fit_model` at the default threshold
 (2.0) and with `--states 46` (threshold search), and prints steps per second (target: 200,000),
 with the time split into read, quantise (including the search), count and write.
@@ -40,7 +41,7 @@ TOUCH_FLIP = 0.02  # share of touch bits flipped
 
 
 def synthetic_steps(spec, n: int, rng: np.random.Generator) -> dict:
-    """n steps of plausible crawler data: every field of schema.step_fields."""
+    """n steps of plausible data of the robot: every field of schema.step_fields."""
     J, targets = spec.n_joints, spec.poses.targets_u
     action = rng.integers(spec.poses.n_actions, size=n).astype(np.int32)
     episode = (np.arange(n) // EPISODE_STEPS).astype(np.int32)
@@ -54,7 +55,7 @@ def synthetic_steps(spec, n: int, rng: np.random.Generator) -> dict:
     u[:, 0] = 0.5
     for t in range(EPISODE_STEPS):
         u[:, t + 1] = np.clip(u[:, t] + MOVE_FRACTION * (goal[:, t] - u[:, t]) + noise[:, t], 0.0, 1.0)
-    knees = u[..., 1::2][..., :N_TOUCH]
+    knees = u[..., spec.lift_joints]
     touch = ((knees < 0.5) ^ (rng.random(knees.shape) < TOUCH_FLIP)).astype(np.float64)
     x = np.concatenate([spec.u_to_angle(u), touch], axis=2)  # (episodes, steps + 1, D)
     obs = x[:, :-1].reshape(-1, spec.obs_dim)[:n].copy()
@@ -142,10 +143,12 @@ def bench(label: str, log: Path, out: Path, n: int, **options) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="crawler", help="a robot of robots/ or the path of a robot folder")
     parser.add_argument("--steps", type=int, default=1_000_000)
     parser.add_argument("--keep", type=Path, default=None, help="write the log here and keep it")
     args = parser.parse_args()
-    spec = load_robot("crawler")
+    spec = load_robot(args.robot)
+    print(f"robot {spec.name}: {spec.n_joints} joints, observation of {spec.obs_dim} numbers")
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.keep or Path(tmp)
         log = folder / "synthetic.h5"

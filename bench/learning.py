@@ -1,11 +1,11 @@
 """Learning benchmark (issue: the learning core): modelac against ac, rnd-dp and random.
 
-On the crawler: random data -> a 13-state representation (fit-model --states 13), shared by all
+On the crawler (or --robot a1, or a robot folder): random data -> a 13-state representation (fit-model --states 13), shared by all
 methods (--freeze-states); each method trains for a budget of simulated robot time, 5 seeds; the
 final policy is evaluated on fresh robots. Prints a markdown table of forward speed (mean, min,
 max over seeds) and writes per-run JSON next to it.
 
-    .venv/bin/python bench/learning.py [--minutes 15] [--seeds 5] [--jobs 2] [--out bench/out/learning]
+    .venv/bin/python bench/learning.py [--robot crawler|a1|PATH] [--minutes 15] [--seeds 5] [--jobs 2] [--out bench/out/learning]
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from modelac_cli.backends.spec import robots_root
+from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
@@ -28,7 +28,7 @@ from modelac_cli.pipeline.train import TrainConfig, train, train_config
 METHODS = ("modelac", "ac", "rnd-dp")
 
 
-def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000) -> Path:
+def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler") -> Path:
     """The shared representation: random data at data_seed, fit-model --states N. Where no
     threshold gives exactly N states on that data (24 on seed 1000: the count jumps from 23 to 25),
     the next data set is used (data_seed + 10000 j, j = 1..4), as `modelac experiment` does."""
@@ -39,7 +39,7 @@ def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 
     for j in range(5):
         log = folder / ("random.h5" if j == 0 else f"random-{data_seed + 10000 * j}.h5")
         if not log.exists():
-            collect(CollectConfig(policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log)))
+            collect(CollectConfig(robot=robot, policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log)))
         try:
             fit_model(FitConfig(logs=(str(log),), out=str(model), states=states))
             return model
@@ -58,7 +58,7 @@ def trial(job: dict) -> dict:
 
         shutil.rmtree(out)
     cfg = train_config(
-        job.get("preset", "default"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
+        job.get("preset", "default"), robot=job.get("robot", "crawler"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
         model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=10**6, **job.get("overrides", {}),
     )
     summary = train(cfg)
@@ -73,25 +73,25 @@ def trial(job: dict) -> dict:
 
 
 def random_trial(job: dict) -> dict:
-    ev = evaluate(EvaluateConfig(snapshot="random", steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"]))
+    ev = evaluate(EvaluateConfig(snapshot="random", robot=job.get("robot", "crawler"), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"]))
     return {"method": "random", "seed": job["seed"], "greedy_mm_s": ev["forward_speed_mm_s"], "stochastic_mm_s": ev["forward_speed_mm_s"]}
 
 
-def references(states: int) -> tuple[float, float | None]:
-    """(best open-loop gait mm/s, representation ceiling mm/s or None) for the crawler:
-    robots/crawler/best_gait.json (bench/best_gait.py) and ceiling.json (bench/ceiling.py --write)."""
-    folder = robots_root() / "crawler"
+def references(states: int, robot: str = "crawler") -> tuple[float, float | None]:
+    """(best open-loop gait mm/s, representation ceiling mm/s or None) of the robot: best_gait.json
+    (bench/best_gait.py) and ceiling.json (bench/ceiling.py --write) in its folder."""
+    folder = load_robot(robot).folder
     best = json.loads((folder / "best_gait.json").read_text())["speed_mm_s"]
     ceiling_file = folder / "ceiling.json"
     ceiling = json.loads(ceiling_file.read_text()).get(str(states)) if ceiling_file.exists() else None
     return float(best), None if ceiling is None else float(ceiling["ceiling_mm_s"])
 
 
-def table(results: list[dict], states: int = 13) -> str:
+def table(results: list[dict], states: int = 13, robot: str = "crawler") -> str:
     """Markdown: per method and policy the mean, median, min, max speed over seeds, the seeds at
     >= 0.25 and >= 0.5 of the best gait, the mean as a fraction of the best gait and of the
     representation's ceiling, and every seed's speed."""
-    best, ceiling = references(states)
+    best, ceiling = references(states, robot)
     lines = [f"best open-loop gait {best:.1f} mm/s; ceiling of the {states}-state representation "
              + (f"{ceiling:.1f} mm/s" if ceiling else "not measured (bench/ceiling.py --write)"), "",
              "| method | policy | mean mm/s | median | min | max | >= 0.25 gait | >= 0.5 gait | mean / gait | mean / ceiling | per seed |",
@@ -115,6 +115,7 @@ def table(results: list[dict], states: int = 13) -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--robot", default="crawler", help="a robot of robots/ or the path of a robot folder")
     p.add_argument("--minutes", type=float, default=15.0, help="robot-time budget per training run")
     p.add_argument("--seeds", type=int, default=5, help="number of seeds")
     p.add_argument("--first-seed", type=int, default=0, help="seeds run from this one up")
@@ -137,25 +138,25 @@ def main() -> None:
         overrides[k] = type(getattr(TrainConfig(), k))(v) if getattr(TrainConfig(), k) is not None else float(v)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if args.own_data:
-        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s) for s in seeds}
+        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot) for s in seeds}
     else:
-        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states))
+        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot))
     jobs = [
         {"method": m, "seed": s, "minutes": args.minutes, "model": str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
-         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data}
+         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot}
         for s in seeds for m in args.methods.split(",")
     ]
     started = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(trial, jobs))
-        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps} for s in seeds]))
+        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps, "robot": args.robot} for s in seeds]))
     for r in results:
         print(json.dumps(r))
     print()
     data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
-    print(f"crawler, {args.states} {data} (fit from {args.random_steps} random steps), preset {args.preset}, {args.minutes:g} min of robot time per run, "
+    print(f"{load_robot(args.robot).name}, {args.states} {data} (fit from {args.random_steps} random steps), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
-    print(table(results, args.states))
+    print(table(results, args.states, args.robot))
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
-"""Physics substeps per second of the crawler's decision loop against raw pybullet stepping.
+"""Physics substeps per second of a robot's decision loop against raw pybullet stepping (the crawler by default).
 
 The loop: random poses, event detection (joint and touch reads every substep), and every step
 logged to an HDF5 experience log, exactly as `modelac collect` runs it. The baseline: the same robot
 in the same process, the same pose commands, the same number of substeps per decision step, but
 only `stepSimulation` in between. Prints both rates and their ratio (target: at least 0.8).
 
-    .venv/bin/python bench/sim_speed.py [--steps 1500] [--repeats 3]
+    .venv/bin/python bench/sim_speed.py [--robot crawler|a1|PATH] [--steps 1500] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -72,10 +72,11 @@ def raw_rate(spec, actions: list[int], substeps: list[int], seed: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="crawler", help="a pybullet robot of robots/ or the path of a robot folder")
     parser.add_argument("--steps", type=int, default=1500, help="decision steps per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats; medians are reported")
     args = parser.parse_args()
-    spec = load_robot("crawler")
+    spec = load_robot(args.robot)
     loops, raws = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
@@ -83,6 +84,7 @@ def main() -> None:
             loops.append(rate)
             raws.append(raw_rate(spec, actions, substeps, seed=r))
     loop, raw = statistics.median(loops), statistics.median(raws)
+    print(f"robot {spec.name}: {spec.n_joints} joints, {args.steps} decision steps x {args.repeats} repeats")
     print(f"decision loop (events + touch + HDF5 log): {loop:10.0f} substeps/s")
     print(f"raw pybullet stepSimulation             : {raw:10.0f} substeps/s")
     print(f"ratio loop/raw                          : {loop / raw:10.3f}  (target >= 0.8)")

@@ -12,8 +12,9 @@ one of the end rules of backends/step_end.py fires, counted in substeps:
     2 STALL    not at target and every joint slower than `stall_velocity` for `stall_substeps`,
     3 TIMEOUT  `timeout_s` of robot time passed.
 The checks run in that order after every substep. A step that leaves the body tilted more than
-`fallen_tilt_deg` from upright or its base below `fallen_below_m` (through the floor, which the
-solver lets a fast gait do now and then) ends as 4 FALLEN, with reward and progress 0. Per substep
+`fallen_tilt_deg` from upright, its base below `fallen_below_m` (through the floor, which the
+solver lets a fast gait do now and then), or (when `fallen_base_contact_n` is set) the base pressed
+on the ground harder than that, ends as 4 FALLEN, with reward and progress 0. Per substep
 the loop makes exactly three pybullet calls: stepSimulation, one getJointStates and one
 getContactPoints(robot, plane).
 
@@ -69,6 +70,7 @@ class PybulletRobot(RobotLifecycle):
         self._timeout_substeps = max(1, int(round(step.timeout_s / self._dt)))
         self._fallen_up_z = math.cos(math.radians(step.fallen_tilt_deg))
         self._start_q = spec.u_to_angle(np.asarray(spec.physics.start_u, dtype=np.float64))
+        self._base_contact_counts = math.isfinite(step.fallen_base_contact_n)
 
         self.on_substep = None
         """Optional callable of no arguments, called after every physics substep of `execute`
@@ -170,7 +172,8 @@ class PybulletRobot(RobotLifecycle):
         turn = abs(math.remainder(yaw1 - yaw0, math.tau))
         reward_mm -= self.spec.reward.turn_penalty_mm_per_rad * turn
         x, y = orn[0], orn[1]
-        if pos[2] < rules.fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z:
+        if (pos[2] < rules.fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z
+                or (self._base_contact_counts and world.base_contact_force() > rules.fallen_base_contact_n)):
             reason, reward_mm, progress_mm = FALLEN, 0.0, 0.0
         duration = n * self._dt
         self._time_s += duration

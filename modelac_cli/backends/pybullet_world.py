@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli.backends.robot_folder import urdf_path
 from modelac_cli.backends.settings import N_TOUCH, PybulletPhysics
 from modelac_cli.errors import InputError
 
@@ -51,8 +52,6 @@ import pybullet_data  # noqa: E402
 from modelac_cli.backends.camera import follow_frame  # noqa: E402
 
 DISPLAY_TIMEOUT_S = 2.0
-PYBULLET_DATA_PREFIX = "pybullet_data:"
-"""A [physics] urdf starting with this names a model of the installed pybullet_data package."""
 
 
 def check_display() -> None:
@@ -72,13 +71,6 @@ def check_display() -> None:
             socket.create_connection((host, 6000 + int(number)), timeout=DISPLAY_TIMEOUT_S).close()
     except OSError:
         raise InputError(f"--gui needs a screen: no X server answers on DISPLAY {display!r}") from None
-
-
-def urdf_path(urdf: str, folder: Path) -> Path:
-    """Where a [physics] urdf setting points: a file of the robot folder, or pybullet_data:PATH."""
-    if urdf.startswith(PYBULLET_DATA_PREFIX):
-        return Path(pybullet_data.getDataPath()) / urdf[len(PYBULLET_DATA_PREFIX) :]
-    return folder / urdf
 
 
 class PybulletWorld:
@@ -178,6 +170,11 @@ class PybulletWorld:
                 force[k] += cp[9]
         th = self.physics.touch_force_threshold_n
         return sum(1 << k for k in range(N_TOUCH) if force[k] > th)
+
+    def base_contact_force(self) -> float:
+        """Summed normal force (N) of the ground on the base link (-1)."""
+        contacts = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, linkIndexA=-1, physicsClientId=self.client)
+        return sum(cp[9] for cp in contacts)
 
     def base_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """The base's position (m) and orientation quaternion (x, y, z, w)."""

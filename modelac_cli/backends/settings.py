@@ -165,6 +165,9 @@ class PybulletStepRules(StepRules):
     """Body tilted more than this from upright ends the step as "fallen"."""
     fallen_below_m: float = setting("m")
     """Body base below this height (through the floor) ends the step as "fallen"."""
+    fallen_base_contact_n: float = setting("N", float("inf"), low=0.0)
+    """Summed normal force of the ground on the base link above which the step ends as "fallen"
+    (the body lies on the ground); the default never counts it (the crawler's belly rests there)."""
 
 
 # ------------------------------------------------------------ serial robots

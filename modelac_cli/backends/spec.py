@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.protocol import Calibration
+from modelac_cli.backends.robot_folder import POSES_FILE, ROBOT_FILE, check_urdf, digest_of, find_folder, reference_of, stored_folder, urdf_path
 from modelac_cli.backends.settings import (
     BACKEND_TABLES,
     N_TOUCH,
@@ -32,7 +33,8 @@ from modelac_cli.backends.settings import (
 )
 from modelac_cli.errors import InputError
 
-__all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "load_robot_folder", "robots_root"]
+__all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "load_robot_folder",
+           "load_robot_of", "robots_root"]
 
 END_REASONS = ("reached", "touch", "stall", "timeout", "fallen")
 """Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
@@ -97,7 +99,13 @@ class RobotSpec:
     physics: PybulletPhysics | None = None
     serial: SerialSettings | None = None
     digest: str = ""
+    """Digest of robot.toml and, for a pybullet robot, its URDF (robot_folder.digest_of)."""
     folder: Path | None = None
+    stored_folder: str = ""
+    """What stored files record to find the folder again: "" for a robot of the package's
+    robots/, else the folder's absolute path (robot_folder.stored_folder)."""
+    poses_file: str = ""
+    """The poses file given in place of the folder's poses.toml (absolute path), or ""."""
 
     @property
     def n_joints(self) -> int:
@@ -106,6 +114,13 @@ class RobotSpec:
     @property
     def obs_dim(self) -> int:
         return self.n_joints + N_TOUCH
+
+    @property
+    def lift_joints(self) -> list[int]:
+        """(4,) index of the joint that lifts foot k: joints are leg-major (FL, FR, BL, BR), J / 4
+        per leg, and each leg's last joint lifts its foot (crawler: the knee; A1: the calf)."""
+        per_leg = self.n_joints // N_TOUCH
+        return [per_leg * (k + 1) - 1 for k in range(N_TOUCH)]
 
     def u_to_angle(self, u: np.ndarray) -> np.ndarray:
         """u: (..., J) in [0, 1] -> joint angles (..., J) in radians."""
@@ -127,6 +142,7 @@ class RobotSpec:
         """A flat description stored with every file this robot produced."""
         return {
             "robot": self.name,
+            "robot_folder": self.stored_folder,
             "robot_digest": self.digest,
             "joint_names": ",".join(self.joint_names),
             "reward_unit": self.reward.unit,
@@ -136,6 +152,7 @@ class RobotSpec:
             "pose_names": ",".join(self.poses.names),
             "pose_margin": self.poses.margin,
             "poses_digest": self.poses.digest,
+            "poses_file": self.poses_file,
         }
 
 
@@ -173,21 +190,22 @@ TOP_LEVEL_KEYS = ("backend", "joints", "reward")
 
 
 def load_robot(name: str, poses_file: Path | None = None) -> RobotSpec:
-    """Load robots/<name>/robot.toml and its poses.toml (or another poses file)."""
-    folder = robots_root() / name
-    if not (folder / "robot.toml").is_file():
-        known = ", ".join(available_robots())
-        raise InputError(f"unknown robot {name!r} (known: {known})")
-    return load_robot_folder(folder, poses_file)
+    """Load a robot by `name`: a robot of the package's robots/ or the path of a robot folder
+    anywhere on disk (robot_folder.find_folder), with its poses.toml or another poses file."""
+    root = robots_root()
+    return load_robot_folder(find_folder(name, root), poses_file, root=root)
 
 
-def load_robot_folder(folder: Path, poses_file: Path | None = None) -> RobotSpec:
-    """Load the robot described by folder/robot.toml; its name is the folder's.
+def load_robot_folder(folder: Path, poses_file: Path | None = None, *, root: Path | None = None) -> RobotSpec:
+    """Load the robot described by folder/robot.toml; its name is the folder's. `root`: the
+    package's robots/ (what stored files need not record, robot_folder.stored_folder).
 
-    Every table is read into its settings class here, once; an unknown or missing key is one line
-    naming the file and the key (InputError)."""
-    path = folder / "robot.toml"
-    doc, digest = _load_toml(path)
+    Every table is read into its settings class here, once; an unknown or missing key, or (pybullet)
+    a URDF, joint or foot link that does not exist, is one line naming the file and the key
+    (InputError)."""
+    folder = Path(folder).resolve()
+    path = folder / ROBOT_FILE
+    doc, _ = _load_toml(path)
     backend = doc.get("backend")
     if backend not in BACKEND_TABLES:
         raise InputError(f"{path}: backend must be one of {', '.join(BACKEND_TABLES)}, got {backend!r}")
@@ -202,7 +220,15 @@ def load_robot_folder(folder: Path, poses_file: Path | None = None) -> RobotSpec
     u0, u1 = np.array(joints.u0, dtype=np.float64), np.array(joints.u1, dtype=np.float64)
     if not names or np.any(u0 == u1):
         raise InputError(f"{path}: [joints] needs at least one joint, and u0 != u1 for every joint")
+    if n_joints % N_TOUCH:
+        raise InputError(f"{path}: [joints] names: {n_joints} joints do not make {N_TOUCH} legs of equal joints (leg-major, FL, FR, BL, BR)")
     parsed = {table: parse_table(cls, doc.get(table, {}), path, table, n_joints) for table, cls in tables.items()}
+    files = [path]
+    if backend == "pybullet":
+        physics = parsed["physics"]
+        urdf = urdf_path(physics.urdf, folder)
+        check_urdf(path, physics.urdf, urdf, joints.names, physics.foot_links)
+        files.append(urdf)
     serial = None
     if backend == "serial":
         serial = SerialSettings(parsed["calibration"], parsed["safety"], parsed["link"], parsed["emulator"])
@@ -216,11 +242,20 @@ def load_robot_folder(folder: Path, poses_file: Path | None = None) -> RobotSpec
         joint_names=joints.names,
         u0=u0,
         u1=u1,
-        poses=load_poses(poses_file or folder / "poses.toml", n_joints),
+        poses=load_poses(poses_file or folder / POSES_FILE, n_joints),
         step=parsed["step"],
         reward=parse_table(RewardSettings, doc.get("reward", {}), path, "reward", n_joints),
         physics=parsed.get("physics"),
         serial=serial,
-        digest=digest,
+        digest=digest_of(files),
         folder=folder,
+        stored_folder=stored_folder(folder, root or robots_root()),
+        poses_file=str(Path(poses_file).resolve()) if poses_file else "",
     )
+
+
+def load_robot_of(attrs) -> RobotSpec:
+    """The robot a stored file (log or snapshot attributes) was made with: its folder, found by
+    name or by the recorded path, with the poses file it recorded (robot_folder.reference_of)."""
+    poses = str(attrs.get("poses_file", "") or "")
+    return load_robot(reference_of(attrs), Path(poses) if poses else None)

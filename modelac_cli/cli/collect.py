@@ -8,13 +8,14 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, PosesOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 
 
 @app.command()
 def collect(
     out: Annotated[Path, typer.Option("--out", help="Experience log to write (HDF5). Its folder must exist.")],
     robot: RobotOpt = "crawler",
+    poses: PosesOpt = None,
     policy: Annotated[
         str, typer.Option("--policy", help="random (uniform poses) or cycle:I,J,K,... (repeat pose indices, an open-loop gait).")
     ] = "random",
@@ -41,7 +42,7 @@ def collect(
     from modelac_cli.pipeline.collect import CollectConfig, collect as run_collect
 
     config = CollectConfig(
-        robot=robot, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port,
+        robot=robot, poses=str(poses) if poses else None, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port,
         video=video_settings(video, video_size, video_fps, video_every),
     )
     with step_progress(f"collect {policy}", steps) as progress:

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -77,7 +77,8 @@ def plan(
 @app.command()
 def train(
     out: Annotated[Path, typer.Option("--out", help="Run folder: log.h5, snapshot.h5, checkpoints/, curve.csv/png, config.json.")],
-    robot: Annotated[Optional[RobotName], typer.Option("--robot", help="Robot name, a folder under robots/ [default: crawler].")] = None,
+    robot: Annotated[Optional[RobotName], typer.Option("--robot", help=ROBOT_HELP + " [default: crawler]", autocompletion=complete_robot)] = None,
+    poses: PosesOpt = None,
     config_file: Annotated[
         Optional[Path],
         typer.Option("--config", help="Start from the settings of a run's config.json or a TOML file of train settings; options given here override them."),
@@ -136,6 +137,7 @@ def train(
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor,
+        "poses": str(poses) if poses else None,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}
@@ -164,7 +166,7 @@ def train(
 @app.command()
 def evaluate(
     snapshot: Annotated[str, typer.Argument(help="Snapshot with a policy (from plan or train), or the word random.")],
-    robot: Annotated[Optional[RobotName], typer.Option("--robot", help="Robot to run on [default: the snapshot's].")] = None,
+    robot: Annotated[Optional[RobotName], typer.Option("--robot", help=ROBOT_HELP + " [default: the snapshot's]", autocompletion=complete_robot)] = None,
     steps: Annotated[int, typer.Option("--steps", help="Decision steps per trial.")] = 500,
     trials: Annotated[int, typer.Option("--trials", help="Trials, each on a fresh robot with seed + k.")] = 5,
     seed: SeedOpt = 0,

@@ -42,11 +42,22 @@ SplitScore = one_of(SPLIT_SCORES)
 Preset = one_of(PRESETS)
 TrainPreset = one_of(TRAIN_PRESETS)
 TdScale = one_of(TD_SCALES)
-RobotName = one_of(_robot_names())
+
+
+def complete_robot(incomplete: str) -> list[str]:
+    """Shell completion of --robot: the package's robot names (a path completes as a path)."""
+    return [name for name in _robot_names() if name.startswith(incomplete)]
+
+
+RobotName = str
+"""A robot: a name under robots/ or the path of a robot folder (checked by load_robot)."""
+ROBOT_HELP = (f"Robot: a name under robots/ ({', '.join(_robot_names())}) or the path of a robot folder "
+              "holding robot.toml and poses.toml (docs/robots.md).")
 
 SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of every random draw; same seed and inputs give the same numbers.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout (progress stays on stderr).")]
-RobotOpt = Annotated[RobotName, typer.Option("--robot", help="Robot name, a folder under robots/ (crawler: the pybullet simulation; real4leg: the serial robot).")]
+RobotOpt = Annotated[RobotName, typer.Option("--robot", help=ROBOT_HELP, autocompletion=complete_robot)]
+PosesOpt = Annotated[Optional[Path], typer.Option("--poses", help="Poses file (TOML) in place of the robot folder's poses.toml.")]
 PortOpt = Annotated[
     Optional[str],
     typer.Option("--port", help="Serial link of a real robot: a device path (/dev/ttyUSB0) or a pyserial URL (socket://host:port)."),

@@ -24,7 +24,9 @@ class CollectConfig:
     """Resolved settings of one `collect` run; stored in the log it writes."""
 
     robot: str = "crawler"
-    """Robot name: a folder under robots/."""
+    """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
+    poses: str | None = None
+    """Poses file in place of the robot folder's poses.toml; None: the folder's."""
     policy: str = "random"
     """Behaviour: `random` (uniform poses) or `cycle:I,J,K,...` (repeat pose indices)."""
     steps: int = 1000
@@ -62,7 +64,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     Every input is checked before the robot moves or a file is created. Returns a summary.
     """
     check_config(config)
-    spec = load_robot(config.robot)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
     check_robot(config.video, spec)
     out = Path(config.out)
     if config.append:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli import checks
-from modelac_cli.backends.spec import RobotSpec, load_robot
+from modelac_cli.backends.spec import RobotSpec, load_robot_of
 from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_points, find_threshold
 from modelac_cli.core.refine import adjust_points
 from modelac_cli.errors import InputError
@@ -58,7 +58,7 @@ def read_logs(paths, spec: RobotSpec | None = None, fields=None) -> tuple[RobotS
         for key in ("robot", "poses"):
             if log.attrs.get(key) != first.attrs.get(key):
                 raise InputError(f"{log.path}: {key} {log.attrs.get(key)!r} differs from {first.path}'s {first.attrs.get(key)!r}")
-    spec = spec or load_robot(str(first.attrs["robot"]))
+    spec = spec or load_robot_of(first.attrs)
     if ",".join(spec.poses.patterns()) != first.attrs.get("poses"):
         raise InputError(f"{first.path}: the log's poses differ from robot {spec.name!r}'s pose set")
     for log in logs:

@@ -41,7 +41,7 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
     """The learner and representation a run starts from: (learner, representation)."""
     if config.model:
         snap = snapshots.read(config.model)
-        snapshots.robot_of(snap, spec.name)
+        snapshots.robot_of(snap, spec)
         rep = snapshots.load_representation(snap)
     else:
         rep, snap = new_representation(spec, config.init, config.threshold), None
@@ -58,7 +58,7 @@ def _initial_theta(path: str, rep: Representation, S: int, A: int, spec: RobotSp
     """(S, A) theta: the snapshot's policy on its states, zeros on the states the training
     representation has beyond them."""
     policy_snap = snapshots.read(path)
-    snapshots.robot_of(policy_snap, spec.name)
+    snapshots.robot_of(policy_snap, spec)
     if "policy" not in policy_snap.groups:
         raise InputError(f"{path}: snapshot has no policy (run plan or train first)")
     theta = policy_snap.groups["policy"]["theta"]

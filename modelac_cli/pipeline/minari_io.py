@@ -39,7 +39,7 @@ from gymnasium.spaces import Discrete
 
 from modelac_cli import __version__
 from modelac_cli.backends.base import FALLEN
-from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
+from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot, load_robot_of
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.gym_env import observation_space
 from modelac_cli.pipeline.gym_registration import env_id, register_envs
@@ -101,7 +101,7 @@ def _read_logs(paths: tuple[str, ...]) -> tuple[list[ExperienceLog], RobotSpec]:
         for key in ("robot", "poses", "obs_dim", "reward_unit"):
             if log.attrs.get(key) != first.attrs.get(key):
                 raise InputError(f"{log.path}: {key} is {log.attrs.get(key)!r}, {first.path} has {first.attrs.get(key)!r}: export logs of one robot and pose set")
-    spec = load_robot(str(first.attrs["robot"]))
+    spec = load_robot_of(first.attrs)
     if ",".join(spec.poses.patterns()) != first.attrs["poses"] or int(first.attrs["obs_dim"]) != spec.obs_dim:
         raise InputError(f"{first.path}: its poses or dimensions differ from robot {spec.name!r}'s folder")
     if sum(log.n_steps for log in logs) == 0:
@@ -153,7 +153,7 @@ def episode_buffers(logs: list[ExperienceLog]):
 
 def _robot_metadata(logs: list[ExperienceLog], spec: RobotSpec) -> dict:
     attrs = logs[0].attrs
-    keep = ("robot", "robot_digest", "joint_names", "reward_unit", "poses", "pose_names", "pose_margin", "poses_digest", "obs_dim", "n_actions", "end_reasons")
+    keep = ("robot", "robot_folder", "robot_digest", "joint_names", "reward_unit", "poses", "pose_names", "pose_margin", "poses_digest", "poses_file", "obs_dim", "n_actions", "end_reasons")
     return {
         "modelac_robot": spec.name,
         "modelac_poses": str(attrs["poses"]).split(","),

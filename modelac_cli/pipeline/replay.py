@@ -8,7 +8,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from modelac_cli.backends.spec import load_robot
+from modelac_cli.backends.spec import load_robot_of
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.rollout import ProgressFn
@@ -73,7 +73,7 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     log = read_log(config.log)
     if log.n_steps == 0:
         raise InputError(f"{config.log}: the log holds no steps to replay")
-    spec = load_robot(str(log.attrs["robot"]))
+    spec = load_robot_of(log.attrs)
     if ",".join(spec.poses.patterns()) != log.attrs.get("poses") or int(log.attrs["obs_dim"]) != spec.obs_dim:
         raise InputError(f"{config.log}: the log's poses or dimensions differ from robot {spec.name!r}")
     run = TrainRun.start(tcfg, spec, command_line=command_line, folder=folder, first_inputs=(snapshots.input_record(config.log),))

@@ -45,10 +45,13 @@ class Representation:
 
 def pose_points(spec: RobotSpec) -> np.ndarray:
     """The action poses as observations (A, D): joints at their targets and, for the touch bits,
-    a foot touching exactly when its knee is planted (knee bit 0). Raw units (rad, bits)."""
+    a foot touching exactly when its leg's lifting joint is planted (bit 0). Raw units (rad, bits).
+
+    Joints are leg-major, J / 4 per leg, and each leg's last joint lifts its foot (the crawler's
+    knee, the A1's calf: docs/robots.md)."""
     q = spec.u_to_angle(spec.poses.targets_u)
-    knee_bits = spec.poses.bits[:, 1::2][:, :N_TOUCH]
-    return np.concatenate([q, 1.0 - knee_bits.astype(np.float64)], axis=1)
+    lift_bits = spec.poses.bits[:, spec.lift_joints]
+    return np.concatenate([q, 1.0 - lift_bits.astype(np.float64)], axis=1)
 
 
 def points_file(path: Path, spec: RobotSpec) -> np.ndarray:

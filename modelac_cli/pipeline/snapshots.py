@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from modelac_cli.backends.spec import RobotSpec, load_robot
+from modelac_cli.backends.spec import RobotSpec, load_robot, load_robot_of
 from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.representation import Representation
@@ -86,12 +86,21 @@ def load_learner(snap: Snapshot):
         return learner_from_state_dict(snap.groups["learner"])
 
 
-def robot_of(snap: Snapshot, robot: str | None = None) -> RobotSpec:
-    """The robot a snapshot belongs to, checked against `robot` when given and against the pose set."""
+def robot_of(snap: Snapshot, robot: str | RobotSpec | None = None) -> RobotSpec:
+    """The robot a snapshot belongs to (by name or by its recorded folder), or `robot` (a name, a
+    folder or a loaded spec) when given; checked to be the same robot, unchanged (the digest of its robot.toml and
+    URDF), and with the same pose set."""
     name = str(snap.attrs.get("robot", ""))
-    if robot is not None and robot != name:
-        raise InputError(f"{snap.path}: snapshot is of robot {name!r}, not {robot!r}")
-    spec = load_robot(name)
+    if isinstance(robot, RobotSpec):
+        spec = robot
+    else:
+        spec = load_robot_of(snap.attrs) if robot is None else load_robot(robot)
+    if spec.name != name:
+        raise InputError(f"{snap.path}: snapshot is of robot {name!r}, not {spec.name!r}")
+    digest = str(snap.attrs.get("robot_digest", ""))
+    if digest and digest != spec.digest:
+        raise InputError(f"{snap.path}: robot {name!r} changed since the snapshot was made "
+                         f"(digest {digest}, its folder {spec.folder} now {spec.digest}): refit on logs of the robot as it is")
     check_poses(snap, spec)
     return spec
 

@@ -51,7 +51,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         from modelac_cli.pipeline.train_sb3 import train_sb3
 
         return train_sb3(config, command_line=command_line, on_progress=on_progress, resume=resume)
-    spec = load_robot(config.robot)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
     if resume:
         run, log = _resumed(folder, config, spec, command_line, extend_to)
         config = run.config

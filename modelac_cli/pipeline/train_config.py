@@ -26,7 +26,9 @@ class TrainConfig:
     best, docs/learning.md) or paper (the paper's: gamma 0.9, alpha 0.02, lambda 1, temperature
     1, no actor options). Recorded in config.json and every snapshot."""
     robot: str = "crawler"
-    """Robot name (a folder under robots/)."""
+    """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
+    poses: str | None = None
+    """Poses file in place of the robot folder's poses.toml; None: the folder's."""
     method: str = "modelac"
     """Learner: modelac (DP critic), ac (TD(0) critic), rnd-dp (random behaviour, then value iteration)."""
     steps: int = 3000

@@ -139,7 +139,7 @@ def _callback(run: SB3Run, recorder: Recorder, budget_s: float | None, on_progre
 def _representation(config, spec):
     if config.model:
         snap = snapshots.read(config.model)
-        snapshots.robot_of(snap, spec.name)
+        snapshots.robot_of(snap, spec)
         return snapshots.load_representation(snap), [snapshots.input_record(config.model)]
     return new_representation(spec, config.init, config.threshold), []
 

@@ -52,9 +52,9 @@ def test_choice_tuples_match_the_pipeline():
     (["fit-model", "l.h5", "--out", "m.h5", "--untried", "zero"], "--untried", "optimistic|self-loop|prior"),
     (["split", "m.h5", "l.h5", "--out", "s.h5", "--score", "aic"], "--score", "heldout|bic"),
     (["evaluate", "random", "--held-pose", "keep"], "--held-pose", "exclude|allow"),
-    (["collect", "--out", "l.h5", "--robot", "hexapod"], "--robot", "crawler|real4leg"),
 ])
 def test_fixed_choices_are_listed_and_others_refused_in_one_line(tmp_path, args, option, shown):
+    """(--robot takes a name or a folder: tests/cli/test_robot_folders.py refuses an unknown one.)"""
     assert_one_line_error(run_modelac(*args, cwd=tmp_path), f"{option} must be one of {shown.replace('|', ', ')}, got")
     help_text = run_modelac(args[0], "--help", env={"COLUMNS": "200"}).stdout
     assert shown in help_text
