@@ -25,7 +25,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from modelac_cli.backends.base import open_robot  # noqa: E402
+from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import load_robot  # noqa: E402
 from modelac_cli.pipeline.controllers import CyclePolicy  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402

@@ -34,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.learning import shared_model  # noqa: E402
-from modelac_cli.backends.base import open_robot  # noqa: E402
+from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import robots_root  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
 from modelac_cli.pipeline.controllers import HeldPose, PolicyController  # noqa: E402

@@ -1,4 +1,8 @@
-"""Dependencies point one way: cli -> pipeline -> (core, store, backends); core is pure (DESIGN 5)."""
+"""Dependencies point one way: cli -> pipeline -> (core, store, backends, emulator); core is pure (DESIGN 5).
+
+Inside backends: the interface (base.py) and the robot descriptions (spec.py, settings.py) import
+no robot; robots are opened through the registry only; the emulator (a development tool) is no
+backend: backends never import it, and it reaches pybullet through the same world object."""
 
 import ast
 from pathlib import Path
@@ -11,7 +15,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "modelac_cli"
 FORBIDDEN = {
     "core": ["modelac_cli.", "h5py", "pybullet", "typer", "rich", "serial", "matplotlib"],
     "store": ["modelac_cli.backends", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "pybullet", "typer", "rich"],
-    "backends": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "h5py", "typer", "rich"],
+    "backends": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "modelac_cli.emulator", "h5py", "typer", "rich"],
+    "emulator": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "h5py", "typer", "rich", "pybullet"],
     "pipeline": ["modelac_cli.cli", "typer", "rich"],
 }
 
@@ -37,4 +42,37 @@ def test_layer_imports_point_one_way(layer):
             own_layer = name.startswith(f"modelac_cli.{layer}")
             if not own_layer and any(name == f.rstrip(".") or name.startswith(f if f.endswith(".") else f + ".") or name == f for f in FORBIDDEN[layer]):
                 bad.append(f"{path.relative_to(PACKAGE)} imports {name}")
+    assert not bad, bad
+
+
+BACKENDS = "modelac_cli.backends."
+ROBOT_MODULES = ("pybullet_robot", "pybullet_world", "real4leg", "serial_link", "serial_safety", "protocol")
+"""The concrete robots and what only they use."""
+INTERFACE = {"base": set(), "settings": set(), "spec": {"protocol"}, "step_end": set(), "registry": set()}
+"""Backends modules that must import no concrete robot; spec.py may use the protocol's pure calibration check."""
+
+
+def _backends_imported_by(path: Path) -> set[str]:
+    return {name[len(BACKENDS):].split(".")[0] for name in imports_of(path) if name.startswith(BACKENDS)}
+
+
+@pytest.mark.parametrize("module", sorted(INTERFACE))
+def test_the_robot_interface_and_the_registry_import_no_robot(module):
+    robots = _backends_imported_by(PACKAGE / "backends" / f"{module}.py") & set(ROBOT_MODULES)
+    assert robots <= INTERFACE[module], f"backends/{module}.py imports {sorted(robots - INTERFACE[module])}"
+
+
+def test_outside_backends_robots_are_opened_through_the_registry_only():
+    """pipeline, cli and the rest never import a concrete robot module; the emulator uses the world
+    object and the protocol, never a robot behind the Robot interface."""
+    allowed = {"emulator": {"pybullet_world", "protocol"}}
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        layer = path.relative_to(PACKAGE).parts[0]
+        if layer == "backends":
+            continue
+        robots = _backends_imported_by(path) & set(ROBOT_MODULES)
+        extra = robots - allowed.get(layer, set())
+        if extra:
+            bad.append(f"{path.relative_to(PACKAGE)} imports {sorted(extra)}")
     assert not bad, bad

@@ -12,7 +12,7 @@ from dataclasses import fields, replace
 import pytest
 
 from modelac_cli import checks
-from modelac_cli.backends.emulator import EmulatorConfig
+from modelac_cli.pipeline.emulate import EmulatorConfig
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import collect, evaluate, experiment, fit_model, plan, split, train, video
 

@@ -1,7 +1,8 @@
 """The one small interface between the learning loop and a robot (DESIGN 2).
 
 A backend offers `reset`, `observe`, `execute` (one target pose until an event) and `close`. The
-learning code sees only observations, rewards and step outcomes; it never imports a backend.
+learning code sees only observations, rewards and step outcomes; it never imports a backend: it
+asks `backends/registry.py` for the robot a spec describes. This module imports no robot.
 """
 
 from __future__ import annotations
@@ -12,7 +13,6 @@ from typing import Protocol
 import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec
-from modelac_cli.errors import InputError
 
 REACHED, TOUCH, STALL, TIMEOUT, FALLEN = 0, 1, 2, 3, 4
 
@@ -80,34 +80,3 @@ class RobotLifecycle:
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(f"this {type(self).__name__} is closed")
-
-
-def debounce_touch(raw: int, touch: int, candidate: int, held: int) -> tuple[int, int]:
-    """One reading of the touch debounce both backends share: returns the new (candidate, held).
-
-    `touch` is the debounced vector the step started from, `candidate` a different raw vector
-    seen `held` readings in a row. A reading equal to `touch` clears the count; a new vector
-    restarts it at 1. The caller ends the step with TOUCH once `held` reaches its debounce
-    length (substeps on the crawler, polls on real4leg)."""
-    if raw == touch:
-        return candidate, 0
-    if raw == candidate:
-        return candidate, held + 1
-    return raw, 1
-
-
-def open_robot(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> Robot:
-    """Build the backend named by the spec. Backends are imported here only, on demand."""
-    if spec.backend == "pybullet":
-        if port:
-            raise InputError(f"--port is for serial robots; robot {spec.name!r} is simulated")
-        from modelac_cli.backends.pybullet_robot import PybulletRobot
-
-        return PybulletRobot(spec, seed=seed, gui=gui)
-    if spec.backend == "serial":
-        if not port:
-            raise InputError(f"robot {spec.name!r} is driven over a serial link: give --port DEVICE or a pyserial URL")
-        from modelac_cli.backends.real4leg import Real4LegRobot
-
-        return Real4LegRobot(spec, port=port, seed=seed)
-    raise InputError(f"robot {spec.name!r} has backend {spec.backend!r}, which this build cannot drive")

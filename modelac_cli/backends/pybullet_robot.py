@@ -40,6 +40,13 @@ from modelac_cli.backends.step_end import StepEnd
 from modelac_cli.errors import InputError
 
 
+def build(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> PybulletRobot:
+    """The registry's way in (backends/registry.py): a simulated robot; a serial port makes no sense."""
+    if port:
+        raise InputError(f"--port is for serial robots; robot {spec.name!r} is simulated")
+    return PybulletRobot(spec, seed=seed, gui=gui)
+
+
 def _yaw(quaternion) -> float:
     """Heading (rad) of a body orientation quaternion (x, y, z, w): its rotation about z."""
     x, y, z, w = quaternion

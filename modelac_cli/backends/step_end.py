@@ -15,7 +15,21 @@ clock on the serial robot): `elapsed` and `dt` of each reading, and the three li
 
 from __future__ import annotations
 
-from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH, debounce_touch
+from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH
+
+
+def debounce_touch(raw: int, touch: int, candidate: int, held: int) -> tuple[int, int]:
+    """One reading of the touch debounce: returns the new (candidate, held).
+
+    `touch` is the debounced vector the step started from, `candidate` a different raw vector
+    seen `held` readings in a row. A reading equal to `touch` clears the count; a new vector
+    restarts it at 1. The caller ends the step with TOUCH once `held` reaches its debounce
+    length (substeps on the crawler, polls on real4leg)."""
+    if raw == touch:
+        return candidate, 0
+    if raw == candidate:
+        return candidate, held + 1
+    return raw, 1
 
 
 class StepEnd:

@@ -31,7 +31,7 @@ def emulate(
 
     Example: modelac emulate --port pty --speed 4  (then: modelac collect --robot real4leg --port /dev/pts/N ...)
     """
-    from modelac_cli.backends.emulator import EmulatorConfig, serve
+    from modelac_cli.pipeline.emulate import EmulatorConfig, emulate as run_emulator
 
     config = EmulatorConfig(
         port=port, speed=speed, corrupt_rate=corrupt_rate, drop_rate=drop_rate, die_after_s=die_after,
@@ -44,4 +44,4 @@ def emulate(
         sys.stderr.write(f"modelac: emulating {robot} on {url} at {speed:g}x real time; Ctrl-C to stop\n")
         sys.stderr.flush()
 
-    serve(config, on_ready=ready)
+    run_emulator(config, on_ready=ready)

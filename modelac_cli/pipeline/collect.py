@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli import checks
-from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import make_policy

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli import checks
-from modelac_cli.backends.base import open_robot
+from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES, RandomPolicy, make_snapshot_policy, policy_of

@@ -42,7 +42,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from modelac_cli.backends.base import FALLEN, open_robot
+from modelac_cli.backends.base import FALLEN
+from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import N_TOUCH, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES, HeldPose

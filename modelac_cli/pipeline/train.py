@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from modelac_cli.backends.base import FALLEN, Robot, open_robot
+from modelac_cli.backends.base import FALLEN, Robot
+from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.replay import replay_steps

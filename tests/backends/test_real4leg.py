@@ -190,8 +190,8 @@ def test_heartbeats_keep_the_firmware_watchdog_quiet_while_the_host_thinks(emula
     robot.execute(TARGETS[1])
     assert len(emulator.events("watchdog")) == n_watchdog
     # a host that vanishes without a word: the firmware relaxes on its own
-    robot._closed = True  # stop the heartbeat thread without sending STOP
-    robot._ser.close()
+    robot._closed = True  # no STOP from close() ...
+    robot.link.close()  # ... and no more heartbeats
     time.sleep(SETTINGS.safety.firmware_watchdog_s + 0.5)
     assert len(emulator.events("watchdog")) == n_watchdog + 1
     assert [e["event"] for e in events_after_last(emulator, "targets")] == ["watchdog"]
