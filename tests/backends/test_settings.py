@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
-import signal
-import sys
 import tomllib
 
 import pytest
 
+import modelac_cli.cli.main  # noqa: F401  (the CLI reads its --robot choices at import: before a test patches robots_root)
 from modelac_cli.backends import settings as S
 from modelac_cli.backends import spec as spec_module
 from modelac_cli.backends.spec import available_robots, load_robot, robots_root
@@ -93,18 +92,9 @@ def test_an_unknown_missing_or_bad_key_is_one_line_naming_the_file_and_the_key(t
         assert word in message, message
 
 
-def test_the_cli_refuses_a_bad_robot_file_with_exit_2_and_one_line(tmp_path, monkeypatch, capsys):
-    from modelac_cli.cli.main import main
+def test_the_cli_refuses_a_bad_robot_file_with_exit_2_and_one_line(tmp_path, monkeypatch):
+    from tests.conftest import assert_one_line_error, run_modelac
 
     path = _copy_robot(tmp_path, monkeypatch, "crawler", lambda t: t.replace("settle_s = 0.5 ", "settle_seconds = 0.5 "))
-    monkeypatch.setattr(sys, "argv", ["modelac"])
-    handlers = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
-    try:
-        with pytest.raises(SystemExit) as exit_info:
-            main(["collect", "--robot", "crawler", "--steps", "1", "--out", str(tmp_path / "log.h5")])
-    finally:
-        signal.signal(signal.SIGTERM, handlers[0])
-        signal.signal(signal.SIGINT, handlers[1])
-    err = capsys.readouterr().err
-    assert exit_info.value.code == 2, err
-    assert err.count("\n") == 1 and path in err and "'settle_seconds'" in err, err
+    result = run_modelac("collect", "--robot", "crawler", "--steps", "1", "--out", tmp_path / "log.h5")
+    assert_one_line_error(result, path, "[physics]", "'settle_seconds'")
