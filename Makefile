@@ -16,14 +16,15 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The default set on two workers (pytest-xdist; every test is independent of the others and of
-# its worker); the long runs marked `slow` apart, in make test-slow. CI runs both (.ci/run).
+# its worker; the tests paced by the wall clock share one worker, tests/conftest.py); the long
+# runs marked `slow` apart, in make test-slow. CI runs both (.ci/run).
 TEST_WORKERS ?= 2
 
 test: setup
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 test-slow: setup
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) -m slow
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup -m slow
 
 # The long fuzz run of issue 14: 33,334 mutated files of each kind (log, snapshot, plan: 10^5 in
 # all) and 10^6 serial byte streams per property: about 3 hours on a busy 2-core machine, where a

@@ -94,3 +94,16 @@ def random_log(tmp_path_factory):
     result = run_modelac("collect", "--robot", "crawler", "--policy", "random", "--steps", 2000, "--seed", 0, "--out", path)
     assert result.returncode == 0, result.stderr
     return path
+
+
+PACED_BY_THE_CLOCK = ("tests/backends/test_real4leg.py::", "tests/cli/test_real4leg_cli.py::", "tests/cli/test_real4leg_train.py::",
+                      "tests/pipeline/test_gym_env.py::test_the_real4leg_env")
+"""Tests (node id prefixes) that drive an emulator at a fixed speed against deadlines in seconds: under
+pytest-xdist (make test) they share one worker, one at a time, so that no two of them compete for
+the CPU with each other."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.nodeid.startswith(PACED_BY_THE_CLOCK):
+            item.add_marker(pytest.mark.xdist_group("paced-by-the-clock"))

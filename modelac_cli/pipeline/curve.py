@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from modelac_cli.store.atomic import AtomicFile
+
 CURVE_COLUMNS = ("step", "robot_time_s", "n_states", "speed_window_mm_s", "speed_total_mm_s")
 
 
@@ -58,13 +60,11 @@ class CurveRecorder:
         return float(self.rows[-1]["speed_window_mm_s"]) if self.rows else 0.0
 
     def write_csv(self, path: Path) -> None:
-        tmp = path.with_name(f".{path.name}.tmp")
-        with open(tmp, "w", newline="") as fh:
+        with AtomicFile(path) as tmp, open(tmp, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=CURVE_COLUMNS)
             writer.writeheader()
             for row in self.rows:
                 writer.writerow(row)
-        tmp.replace(path)
 
 
 def read_curve(path: Path) -> list[dict]:

@@ -33,6 +33,7 @@ from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
 from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, train_config
+from modelac_cli.store.atomic import write_text_atomic
 
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
 
@@ -237,9 +238,7 @@ ProgressFn = Callable[[dict], None]
 
 def _write_json(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n")
 
 
 def finished_results(folder: Path, payloads: list[dict]) -> dict[str, dict]:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.spec import load_robot
+from modelac_cli.store.atomic import write_text_atomic
 
 BEST_GAIT_FILE = "best_gait.json"
 
@@ -210,8 +211,8 @@ def write_report(folder: Path, grid, results: list[dict], failed: dict, command_
     if tables["stages"]:
         plot_stages(tables["stages"], grid, ref, folder / "stages.png")
         figures.append("stages.png")
-    (folder / "report.md").write_text(markdown(grid, tables, ref_info, failed, figures, command_line))
+    write_text_atomic(folder / "report.md", markdown(grid, tables, ref_info, failed, figures, command_line))
     data = {"reference": ref_info, **tables, "curves": {str(k): v for k, v in tables["curves"].items()}, "failed": failed}
-    (folder / "results.json").write_text(json.dumps(data, indent=1) + "\n")
+    write_text_atomic(folder / "results.json", json.dumps(data, indent=1) + "\n")
     return {"report": str(folder / "report.md"), "figures": figures, "reference_mm_s": ref,
             "training": tables["training"], "stages": tables["stages"], "baselines": tables["baselines"]}

@@ -18,27 +18,38 @@ Same payload, same numbers.
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
 from modelac_cli.errors import InputError
+from modelac_cli.store.atomic import AtomicFile
 
 RANDOM_STEPS_PER_MIN = 1250
 """Decision steps a crawler takes per minute of robot time under random poses (3000 steps take
 about 143 s); sizes the checkpoint interval so a budget holds ~10 checkpoints per curve point."""
-
-TIMING_KEYS = ("wall_s",)
-"""Result fields that depend on the machine, not on the payload."""
-
 
 DATA_ATTEMPTS = 5
 """Random data sets tried per trial seed until one yields exactly the wanted number of states."""
 
 DATA_SEED_STRIDE = 10_000
 """Attempt j of trial seed k collects with seed data_seed + k + j * DATA_SEED_STRIDE."""
+
+TRAIN_EVAL_SEED = 10_000
+"""Evaluations of train and random trials of seed k use seeds TRAIN_EVAL_SEED + EVAL_SEED_STRIDE * k
+onwards (one per evaluation trial): apart from the seeds the data and the learner draw from."""
+STAGES_EVAL_SEED = 20_000
+"""The same for the plans of a stages trial."""
+EVAL_SEED_STRIDE = 100
+"""Seeds between the evaluations of two trial seeds: room for that many evaluation trials."""
+SPLIT_SEED_STRIDE = 100
+"""A stages trial of seed k splits round r with seed SPLIT_SEED_STRIDE * k + r."""
+
+
+def eval_seed(base: int, trial_seed: int) -> int:
+    """The first evaluation seed of trial seed `trial_seed` (base: TRAIN_EVAL_SEED or STAGES_EVAL_SEED)."""
+    return base + EVAL_SEED_STRIDE * trial_seed
 
 
 def random_data(payload: dict, seed: int, folder: Path, cache: Path | None) -> Path:
@@ -52,9 +63,8 @@ def random_data(payload: dict, seed: int, folder: Path, cache: Path | None) -> P
     if target.exists():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{name}.{os.getpid()}.{time.monotonic_ns()}.tmp")
-    collect(CollectConfig(robot=payload["robot"], policy="random", steps=payload["random_steps"], seed=seed, out=str(tmp)))
-    os.replace(tmp, target)
+    with AtomicFile(target) as tmp:
+        collect(CollectConfig(robot=payload["robot"], policy="random", steps=payload["random_steps"], seed=seed, out=str(tmp)))
     return target
 
 
@@ -120,15 +130,15 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
                           freeze_states=True, checkpoint_every=every, curve_every=every, **settings)
     summary = train(config)
     rows = read_curve(run / "curve.csv")
-    eval_seed = 10_000 + 100 * payload["seed"]
+    first_eval = eval_seed(TRAIN_EVAL_SEED, payload["seed"])
     curve = []
     for fraction, step in curve_checkpoints(rows, payload["minutes"] * 60.0, payload["curve_points"]):
         row = next(r for r in rows if int(r["step"]) == step)
-        ev = evaluate_snapshot(str(run / "checkpoints" / f"step-{step:07d}.h5"), payload, eval_seed, None)
+        ev = evaluate_snapshot(str(run / "checkpoints" / f"step-{step:07d}.h5"), payload, first_eval, None)
         curve.append({"fraction": fraction, "step": step, "robot_time_s": row["robot_time_s"], **ev})
-    final = evaluate_snapshot(str(run / "snapshot.h5"), payload, eval_seed, None)
+    final = evaluate_snapshot(str(run / "snapshot.h5"), payload, first_eval, None)
     curve.append({"fraction": 1.0, "step": summary["steps"], "robot_time_s": summary["robot_time_s"], **final})
-    greedy = final if final["greedy"] else evaluate_snapshot(str(run / "snapshot.h5"), payload, eval_seed, True)
+    greedy = final if final["greedy"] else evaluate_snapshot(str(run / "snapshot.h5"), payload, first_eval, True)
     kept = {f"step-{p['step']:07d}.h5" for p in curve}
     for path in (run / "checkpoints").glob("step-*.h5"):
         if path.name not in kept:
@@ -172,21 +182,21 @@ def plan_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     for k in range(1, rounds + 1):
         out = folder / f"adjsp{k}.h5"
         s = split(SplitConfig(model=str(previous), logs=(str(log),), out=str(out), splits=1, score=payload["split_score"],
-                              min_visits=payload["min_visits"], seed=100 * payload["seed"] + k))
+                              min_visits=payload["min_visits"], seed=SPLIT_SEED_STRIDE * payload["seed"] + k))
         models[f"AdjSp{k}"], previous = out, out
         splits_done[f"AdjSp{k}"] = s["splits_done"]
-    eval_seed = 20_000 + 100 * payload["seed"]
+    first_eval = eval_seed(STAGES_EVAL_SEED, payload["seed"])
     out_stages = {}
     for name in stages:
         planned = folder / f"plan-{name}.h5"
         p = plan(PlanConfig(model=str(models[name]), out=str(planned)))
-        ev = evaluate_snapshot(str(planned), payload, eval_seed, True)
+        ev = evaluate_snapshot(str(planned), payload, first_eval, True)
         out_stages[name] = {"n_states": p["n_states"], "split_accepted": splits_done.get(name), "model_speed_mm_s": p["model_speed_mm_s"], **ev}
     return {"data_seed": data_seed, "stages": out_stages}
 
 
 def random_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
-    return {"final": evaluate_snapshot("random", payload, 10_000 + 100 * payload["seed"], False)}
+    return {"final": evaluate_snapshot("random", payload, eval_seed(TRAIN_EVAL_SEED, payload["seed"]), False)}
 
 
 KINDS = {"train": train_trial, "plan": plan_trial, "random": random_trial}

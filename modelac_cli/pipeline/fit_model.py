@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +40,6 @@ class FitConfig:
     """Rule for untried state-action pairs: optimistic, self-loop or prior."""
     adjust: int = 0
     """Rounds of moving every point to the centre of gravity of its observations."""
-    extra: dict = field(default_factory=dict)
 
 
 STEP_KEYS = ("obs", "next_obs", "action", "reward", "duration_s", "episode")
@@ -179,7 +178,7 @@ def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict
     }
 
 
-def fit_model(config: FitConfig, *, command_line: str = "", on_progress=None) -> dict:
+def fit_model(config: FitConfig, *, command_line: str = "") -> dict:
     check_config(config)
     points_file = () if config.init in ("poses", "none") else (config.init,)
     out = check_output_path(config.out, overwrite=True, inputs=(*config.logs, *points_file))

@@ -44,6 +44,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline.gym_env import observation_space
 from modelac_cli.pipeline.gym_registration import env_id, register_envs
 from modelac_cli.pipeline.rollout import open_log
+from modelac_cli.store.atomic import AtomicFile
 from modelac_cli.store.episode_log import ExperienceLog, read_log
 from modelac_cli.store.h5io import check_output_path, file_sha256
 
@@ -307,13 +308,7 @@ def import_minari(config: ImportConfig, *, command_line: str = "") -> dict:
         raise InputError(f"dataset {config.dataset_id!r} holds no steps")
     if not np.all(np.isfinite(columns["obs"])) or columns["action"].min() < 0 or columns["action"].max() >= spec.poses.n_actions:
         raise InputError(f"dataset {config.dataset_id!r}: non-finite observations or actions out of range")
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     run = {"seed": -1, "policy": f"minari:{config.dataset_id}", "command_line": command_line, "config": asdict(config)}
-    try:
-        with open_log(tmp, spec, run) as writer:
-            writer.add_batch(**columns)
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with AtomicFile(out) as tmp, open_log(tmp, spec, run) as writer:
+        writer.add_batch(**columns)
     return {"out": str(out), "dataset_id": config.dataset_id, "robot": spec.name, "episodes": len(episodes), "n_steps": int(len(columns["action"]))}

@@ -64,7 +64,7 @@ def check_config(config: PlanConfig) -> None:
         checks.choice("--untried", config.untried, UNTRIED_RULES)
 
 
-def plan(config: PlanConfig, *, command_line: str = "", on_progress=None) -> dict:
+def plan(config: PlanConfig, *, command_line: str = "") -> dict:
     check_config(config)
     out = check_output_path(config.out, overwrite=True, inputs=(config.model,))
     snap = snapshots.read(config.model)

@@ -11,7 +11,6 @@ import numpy as np
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.core import Quantizer, scale_observations
 from modelac_cli.errors import InputError
-from modelac_cli.store.episode_log import ExperienceLog
 
 
 @dataclass
@@ -30,17 +29,6 @@ class Representation:
         """State index of one raw observation (D,); with grow, a far observation creates one."""
         s, created = self.quantizer.assign(self.scaled(obs)[0], grow=grow)
         return int(s), created
-
-    def states_of_log(self, log: ExperienceLog, *, grow: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """(s, s2) (N,) int64 for every step of a log, quantised in recorded order."""
-        return self.states_of(log.steps["obs"], log.steps["next_obs"], grow=grow)
-
-    def states_of(self, obs: np.ndarray, next_obs: np.ndarray, *, grow: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        n = len(obs)
-        both = np.empty((2 * n, obs.shape[1]))
-        both[0::2], both[1::2] = obs, next_obs
-        idx = self.quantizer.assign_many(self.scaled(both), grow=grow)
-        return idx[0::2].copy(), idx[1::2].copy()
 
 
 def pose_points(spec: RobotSpec) -> np.ndarray:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, train_config
+from modelac_cli.store.atomic import write_text_atomic
 
 RUN_SPECIFIC = ("out", "gui", "port")
 """Fields a rerun never takes from the file: where it writes and how it reaches the robot."""
@@ -107,4 +108,4 @@ def record_extension(folder: Path, config: TrainConfig, command_line: str) -> No
     data = json.loads(path.read_text())
     data["config"] = asdict(config)
     data.setdefault("extended_by", []).append(command_line)
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    write_text_atomic(path, json.dumps(data, indent=2) + "\n")

@@ -1,9 +1,8 @@
 """Between in-memory learning objects and snapshot files: what a snapshot holds and how it
-comes back (format: store/schema.py SNAPSHOT_GROUPS)."""
+comes back (the layout: store/schema.py SNAPSHOT_GROUPS)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
@@ -137,7 +136,3 @@ def save(
 
 def read(path: str | Path) -> Snapshot:
     return read_snapshot(path)
-
-
-def config_of(snap: Snapshot) -> dict:
-    return json.loads(snap.attrs.get("config", "{}"))

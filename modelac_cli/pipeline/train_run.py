@@ -21,6 +21,7 @@ from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation
 from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict
+from modelac_cli.store.atomic import write_text_atomic
 from modelac_cli.store.h5io import check_writable_folder
 
 
@@ -134,7 +135,7 @@ def prepare_folder(out: Path) -> None:
 
 
 def write_config(folder: Path, config: TrainConfig, command_line: str) -> None:
-    (folder / "config.json").write_text(json.dumps({"config": asdict(config), "command_line": command_line}, indent=2) + "\n")
+    write_text_atomic(folder / "config.json", json.dumps({"config": asdict(config), "command_line": command_line}, indent=2) + "\n")
 
 
 def read_run_config(folder: Path) -> TrainConfig:

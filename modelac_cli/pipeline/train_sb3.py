@@ -39,6 +39,7 @@ from modelac_cli.pipeline.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE
                                              import_sb3, sb3_group, sb3_settings)
 from modelac_cli.pipeline.train_config import train_config
 from modelac_cli.pipeline.train_run import prepare_folder
+from modelac_cli.store.atomic import write_text_atomic
 
 
 class Recorder(gym.Wrapper):
@@ -173,8 +174,8 @@ def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None 
     settings = sb3_settings(config.method, config.gamma)
     run = SB3Run(config, spec, folder, command_line, inputs, states, counts, settings)
     folder.mkdir(exist_ok=True)
-    (folder / "config.json").write_text(json.dumps({"config": asdict(config), "command_line": command_line, "sb3": settings,
-                                                    "normalize_reward": NORMALIZE_REWARD}, indent=2) + "\n")
+    write_text_atomic(folder / "config.json", json.dumps({"config": asdict(config), "command_line": command_line, "sb3": settings,
+                                                                        "normalize_reward": NORMALIZE_REWARD}, indent=2) + "\n")
     budget_s = None if config.minutes is None else config.minutes * 60.0
     log_run = {"seed": config.seed, "policy": f"train:{config.method}", "command_line": command_line, "config": asdict(config)}
     with open_log(folder / "log.h5", spec, log_run) as writer:

@@ -15,7 +15,6 @@ same folder, renamed at the end; a failed or killed run leaves no half-written v
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
+from modelac_cli.store.atomic import AtomicFile
 from modelac_cli.store.h5io import check_output_path
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
@@ -181,8 +181,8 @@ class VideoRecorder:
         self.n_frames = 0
         self._substeps = 0
         self._path = Path(settings.path)
-        self._tmp = self._path.with_name(f".{self._path.name}.{os.getpid()}.tmp{self._path.suffix}")
-        self._writer = _open_writer(self._tmp, self._path.suffix.lower(), settings.fps)
+        self._file = AtomicFile(self._path, suffix=self._path.suffix)
+        self._writer = _open_writer(self._file.tmp, self._path.suffix.lower(), settings.fps)
         self._glyphs = Glyphs()
         robot.on_substep = self._on_substep
 
@@ -212,9 +212,9 @@ class VideoRecorder:
             writer.close()
         finally:
             if keep and self.n_frames:
-                os.replace(self._tmp, self._path)
+                self._file.commit()
             else:
-                self._tmp.unlink(missing_ok=True)
+                self._file.discard()
 
     def __enter__(self) -> "VideoRecorder":
         return self

@@ -9,7 +9,6 @@ up to the last completed flush (`meta/n_committed`).
 from __future__ import annotations
 
 import logging
-import os
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -22,7 +21,8 @@ from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.guard import checked_attrs, checked_read, probe, reading
-from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path, to_json
+from modelac_cli.store.atomic import AtomicFile
+from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, require_finite, to_json
 
 log = logging.getLogger("modelac.store")
 
@@ -137,23 +137,16 @@ class LogWriter:
     def _rewrite(self, old: ExperienceLog, attrs: dict, n_joints: int, obs_dim: int) -> None:
         """Copy the committed rows of `old` into a fresh file and rename it over the original: the
         result is closed cleanly (SWMR flags clear) and holds exactly what the old log held."""
-        remove_stale_temps(self.path)
-        tmp = temp_path(self.path)
-        try:
-            with h5py.File(tmp, "w", libver="latest") as f:
-                for key, value in attrs.items():
-                    f.attrs[key] = value
-                _create_layout(f, n_joints, obs_dim)
-                n = old.n_steps
-                for name in self.fields:
-                    ds = f[schema.STEPS_GROUP][name]
-                    ds.resize(n, axis=0)
-                    ds[:] = old.steps[name]
-                f[schema.COMMITTED][0] = n
-            os.replace(tmp, self.path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        with AtomicFile(self.path) as tmp, h5py.File(tmp, "w", libver="latest") as f:
+            for key, value in attrs.items():
+                f.attrs[key] = value
+            _create_layout(f, n_joints, obs_dim)
+            n = old.n_steps
+            for name in self.fields:
+                ds = f[schema.STEPS_GROUP][name]
+                ds.resize(n, axis=0)
+                ds[:] = old.steps[name]
+            f[schema.COMMITTED][0] = n
 
     def add(self, **row) -> None:
         """One decision step; keys are the step fields of schema.step_fields."""

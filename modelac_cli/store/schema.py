@@ -12,6 +12,8 @@ first `n_committed` rows, so a writer killed half-way through a flush loses at m
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 LOG_KIND = "experience-log"
@@ -66,9 +68,6 @@ LOG_ATTRS = {
 SNAPSHOT_KIND = "snapshot"
 SNAPSHOT_SCHEMA_VERSION = 1
 
-# Snapshot (kind "snapshot"): written by fit-model, split, plan and train, atomically (temporary
-# file, then rename). Root attributes: SNAPSHOT_ATTRS. Groups, each a dict of datasets and
-# attributes (SNAPSHOT_GROUPS); `representation` and `model` are always present.
 SNAPSHOT_ATTRS = {
     "kind": "always SNAPSHOT_KIND",
     "schema_version": "SNAPSHOT_SCHEMA_VERSION",
@@ -81,29 +80,101 @@ SNAPSHOT_ATTRS = {
     "inputs": "JSON list of {path, sha256, kind} of every input file",
     "created_utc": "ISO time of creation",
 }
+"""Snapshot root attributes: name -> meaning."""
+
+
+@dataclass(frozen=True)
+class Member:
+    """One member of a snapshot group: a dataset (kind "array") or an attribute. Kinds: array (a
+    dataset of `ndim` dimensions whose dtype kind is one of `dtypes`), number (a finite number),
+    positive (a positive finite number), count (a whole number the file's size bounds), step (a
+    whole number), json (JSON text), text, flag (0 or 1), any (an attribute of any value)."""
+
+    kind: str
+    meaning: str
+    required: bool = False
+    ndim: int = 0
+    dtypes: str = ""
+
+
+def array(ndim: int, dtypes: str, meaning: str, *, required: bool = False) -> Member:
+    return Member("array", meaning, required, ndim, dtypes)
+
+
+def attr(kind: str, meaning: str, *, required: bool = False) -> Member:
+    return Member(kind, meaning, required)
+
+
+@dataclass(frozen=True)
+class GroupLayout:
+    """A snapshot group: what it holds, its members, whether every snapshot has it, and whether it
+    takes members not listed (the learner's state_dict, whose keys are the learner's)."""
+
+    meaning: str
+    members: dict[str, Member]
+    required: bool = False
+    open: bool = False
+
 
 SNAPSHOT_GROUPS = {
-    "representation": {
-        "points": "(S, D) float64 representative points, in scaled observation space",
-        "center": "(D,) float64 observation offset of the scaling z = (x - center) * scale",
-        "scale": "(D,) float64 observation scale",
-        "poses_u": "(A, J) float64 action targets in joint coordinates",
-        "@threshold": "distance above which a new point is created",
-        "@init": "how the points started: poses, none, or a file name",
-    },
-    "model": {
-        "s": "(M,) int64 COO triplets of the transition model: state",
-        "a": "(M,) int64 action",
-        "s2": "(M,) int64 next state",
-        "n": "(M,) int64 visits of s -> s2 under a",
-        "reward_sum": "(M,) float64 summed reward of those visits, reward_unit",
-        "duration_sum": "(M,) float64 summed duration, s",
-        "@n_states": "S",
-        "@n_actions": "A",
-        "@untried": "rule for untried (s, a)",
-    },
-    "policy": {"theta": "(S, A) float64 actor parameters", "@temperature": "softmax temperature"},
-    "values": {"V": "(S,) float64 state values", "Q": "(S, A) float64 action values (plan)"},
-    "learner": {"*": "the learner's state_dict for train --resume: arrays and scalar attributes"},
-    "history": {"*": "split rounds: state, score, log-likelihoods per round"},
+    "representation": GroupLayout("the states: representative points and the observation scaling", {
+        "points": array(2, "f", "(S, D) representative points, in scaled observation space", required=True),
+        "center": array(1, "f", "(D,) observation offset of the scaling z = (x - center) * scale", required=True),
+        "scale": array(1, "f", "(D,) observation scale", required=True),
+        "poses_u": array(2, "f", "(A, J) action targets in joint coordinates u in [0, 1]", required=True),
+        "threshold": attr("positive", "distance above which a new point is created", required=True),
+        "init": attr("text", "how the points started: poses, none, or a file name"),
+    }, required=True),
+    "model": GroupLayout("the transition model as COO triplets (s, a, s2) with their counts and sums", {
+        "s": array(1, "iu", "(M,) int64 state", required=True),
+        "a": array(1, "iu", "(M,) int64 action", required=True),
+        "s2": array(1, "iu", "(M,) int64 next state", required=True),
+        "n": array(1, "iu", "(M,) int64 visits of s -> s2 under a, each at least 1", required=True),
+        "reward_sum": array(1, "f", "(M,) float64 summed reward of those visits, reward_unit", required=True),
+        "duration_sum": array(1, "f", "(M,) float64 summed duration of those visits, s", required=True),
+        "n_states": attr("count", "S", required=True),
+        "n_actions": attr("count", "A", required=True),
+        "untried": attr("text", "rule for untried (s, a): optimistic, self-loop or prior"),
+        "prior_count": attr("number", "pseudo-count of the prior rule"),
+        "optimistic_reward": attr("any", "reward the optimistic rule assumes, reward_unit; NaN: the model's largest"),
+    }, required=True),
+    "policy": GroupLayout("an actor: plan, train", {
+        "theta": array(2, "f", "(S, A) float64 actor parameters: pi(a|s) = softmax(theta[s] / temperature)", required=True),
+        "temperature": attr("positive", "softmax temperature"),
+        "source": attr("text", "what made it: plan, modelac, ac or rnd-dp"),
+        "greedy_default": attr("flag", "1: evaluate acts greedily unless told otherwise"),
+    }),
+    "values": GroupLayout("values: plan, train", {
+        "V": array(1, "f", "(S,) float64 state values"),
+        "Q": array(2, "f", "(S, A) float64 action values (plan, rnd-dp)"),
+        "greedy": array(1, "iu", "(S,) int64 greedy action of Q (plan)"),
+        "gamma": attr("number", "discount the values were computed with (plan)"),
+    }),
+    "learner": GroupLayout("the learner's state_dict for train --resume (a population's too): arrays are datasets, the rest attributes", {}, open=True),
+    "progress": GroupLayout("where a train run stood: train --resume continues from it", {
+        "step": attr("step", "decision steps taken", required=True),
+        "episode": attr("step", "episode id of the last step taken"),
+        "rng_state": attr("json", "JSON of the action sampler's bit-generator state; null for SB3", required=True),
+        "robot_time_s": attr("number", "robot time of the run so far, s"),
+        "curve": attr("json", "JSON list of the learning-curve rows so far", required=True),
+        "curve_state": attr("json", "JSON of the curve recorder's exact running totals"),
+    }),
+    "history": GroupLayout("split rounds", {
+        "rounds": attr("json", "JSON list, per round: states, score, log-likelihoods"),
+        "score": attr("text", "the split score"),
+        "splits_asked": attr("step", "splits asked for"),
+        "splits_done": attr("step", "splits made"),
+        "n_states_before": attr("step", "states before splitting"),
+    }),
+    "sb3": GroupLayout("a Stable-Baselines3 model (train --method ppo|dqn|a2c)", {
+        "zip": array(1, "u", "(B,) uint8 the model's SB3 zip file", required=True),
+        "algo": attr("text", "ppo, dqn or a2c", required=True),
+        "sb3_version": attr("text", "stable-baselines3 version that saved it"),
+        "greedy_default": attr("flag", "1: evaluate acts greedily unless told otherwise"),
+        "settings": attr("json", "JSON of the SB3 constructor settings"),
+    }),
 }
+"""Snapshot (kind "snapshot"), written by fit-model, split, plan and train, atomically (a temporary
+file, then a rename): root attributes SNAPSHOT_ATTRS, and these groups, each of datasets and
+attributes. The writer refuses a group or member not listed here (store/snapshot.write_snapshot);
+the reader checks every member listed (snapshot._check)."""

@@ -7,7 +7,6 @@ every float is finite, and that the dimensions agree with each other.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -19,7 +18,8 @@ from modelac_cli import __version__
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.guard import checked_attrs, checked_read, probe, reading
-from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, remove_stale_temps, require_finite, temp_path
+from modelac_cli.store.atomic import AtomicFile
+from modelac_cli.store.h5io import attr_count, check_kind, json_attr, open_h5, require_finite
 
 Group = dict
 """name -> numpy array (a dataset) or python scalar/str (an attribute)."""
@@ -39,9 +39,6 @@ class Snapshot:
     def n_actions(self) -> int:
         return int(self.groups["model"]["n_actions"])
 
-    def has(self, group: str) -> bool:
-        return group in self.groups
-
 
 def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> Path:
     """Write atomically; attrs gains kind, schema_version, version and creation time. A result
@@ -51,10 +48,9 @@ def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> P
         for key, value in content.items():
             if isinstance(value, np.ndarray) and value.dtype.kind == "f" and not np.isfinite(value).all():
                 raise InputError(f"{path}: not written, {name}/{key} came out NaN or infinite (a setting too large?)")
-    remove_stale_temps(path)
-    tmp = temp_path(path)
+    _check_listed(groups)
     try:
-        with h5py.File(tmp, "w") as f:
+        with AtomicFile(path) as tmp, h5py.File(tmp, "w") as f:
             full = {
                 **attrs,
                 "kind": schema.SNAPSHOT_KIND,
@@ -71,13 +67,24 @@ def write_snapshot(path: str | Path, attrs: dict, groups: dict[str, Group]) -> P
                         grp.create_dataset(key, data=value, compression="gzip" if value.size > 4096 else None)
                     else:
                         grp.attrs[key] = value
-        os.replace(tmp, path)
     except OSError as exc:
         raise InputError(f"{path}: cannot write the snapshot ({' '.join(str(exc).split())})") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
+
+
+def _check_listed(groups: dict[str, Group]) -> None:
+    """Every group and member a writer hands over is one schema.SNAPSHOT_GROUPS lists, and each
+    listed dataset is an array: anything else is a bug in the writer (ValueError)."""
+    for name, content in groups.items():
+        layout = schema.SNAPSHOT_GROUPS.get(name)
+        if layout is None:
+            raise ValueError(f"snapshot group {name!r} is not in store/schema.py SNAPSHOT_GROUPS")
+        for key, value in content.items():
+            member = layout.members.get(key)
+            if member is None and not layout.open:
+                raise ValueError(f"snapshot member {name}/{key} is not in store/schema.py SNAPSHOT_GROUPS")
+            if member is not None and (member.kind == "array") != isinstance(value, np.ndarray):
+                raise ValueError(f"snapshot member {name}/{key}: store/schema.py has it as {member.kind}")
 
 
 def _decode(value):
@@ -112,20 +119,10 @@ def read_snapshot(path: str | Path) -> Snapshot:
     return snap
 
 
-def _need(snap: Snapshot, group: str, keys: tuple[str, ...]) -> Group:
-    if group not in snap.groups:
-        raise InputError(f"{snap.path}: snapshot lacks its {group} group")
-    content = snap.groups[group]
-    for key in keys:
-        if key not in content:
-            raise InputError(f"{snap.path}: snapshot lacks {group}/{key}")
-    return content
-
-
 def _array(snap: Snapshot, group: str, key: str, ndim: int, kinds: str) -> np.ndarray:
     value = snap.groups[group][key]
     if not isinstance(value, np.ndarray) or value.ndim != ndim or value.dtype.kind not in kinds:
-        raise InputError(f"{snap.path}: {group}/{key} is not a {ndim}-D array of {'integers' if kinds == 'iu' else 'numbers'}")
+        raise InputError(f"{snap.path}: {group}/{key} is not a {ndim}-D array of {'integers' if kinds in ('iu', 'u') else 'numbers'}")
     return value
 
 
@@ -136,26 +133,53 @@ def _scalar(snap: Snapshot, group: str, key: str, *, positive: bool = False) -> 
     return float(value)
 
 
-def _json(snap: Snapshot, group: str, key: str) -> None:
-    if key in snap.groups[group]:
+def _member(snap: Snapshot, group: str, key: str, member: schema.Member, size: int) -> None:
+    """One member against its entry in schema.SNAPSHOT_GROUPS."""
+    value, name = snap.groups[group][key], f"{group}/{key}"
+    if member.kind == "array":
+        _array(snap, group, key, member.ndim, member.dtypes)
+    elif member.kind in ("number", "positive"):
+        _scalar(snap, group, key, positive=member.kind == "positive")
+    elif member.kind in ("count", "step", "flag"):
+        attr_count(value, name, snap.path, {"count": size, "step": 2**62, "flag": 1}[member.kind])
+    elif member.kind == "json":
         json_attr(snap.groups[group], key, snap.path, None)
+    elif member.kind == "text" and not isinstance(value, str):
+        raise InputError(f"{snap.path}: attribute {name!r} is {value!r}, not text")
+    elif member.kind == "any" and isinstance(value, np.ndarray):
+        raise InputError(f"{snap.path}: {name} is a dataset, not an attribute")
+
+
+def _check_members(snap: Snapshot, size: int) -> None:
+    """Every group and member schema.SNAPSHOT_GROUPS lists: the required ones there (all of them
+    first), then each of the right kind."""
+    for name, layout in schema.SNAPSHOT_GROUPS.items():
+        if name not in snap.groups:
+            if layout.required:
+                raise InputError(f"{snap.path}: snapshot lacks its {name} group")
+            continue
+        for key, member in layout.members.items():
+            if member.required and key not in snap.groups[name]:
+                raise InputError(f"{snap.path}: snapshot lacks {name}/{key}")
+    for name, layout in schema.SNAPSHOT_GROUPS.items():
+        for key, member in layout.members.items():
+            if key in snap.groups.get(name, {}):
+                _member(snap, name, key, member, size)
 
 
 def _check(snap: Snapshot) -> None:
+    """The layout (schema.SNAPSHOT_GROUPS), then what the table cannot say: dimensions that agree
+    with each other, finite values, indices in range."""
     path, size = snap.path, snap.path.stat().st_size if snap.path else 0
-    _need(snap, "representation", ("points", "center", "scale", "poses_u", "threshold"))
-    model = _need(snap, "model", ("s", "a", "s2", "n", "reward_sum", "duration_sum", "n_states", "n_actions"))
-    points = _array(snap, "representation", "points", 2, "f")
-    center, scale = (_array(snap, "representation", k, 1, "f") for k in ("center", "scale"))
-    poses = _array(snap, "representation", "poses_u", 2, "f")
-    _scalar(snap, "representation", "threshold", positive=True)
+    _check_members(snap, size)
+    rep, model = snap.groups["representation"], snap.groups["model"]
+    points, center, scale, poses = rep["points"], rep["center"], rep["scale"], rep["poses_u"]
     if center.shape != (points.shape[1],) or scale.shape != (points.shape[1],):
         raise InputError(f"{path}: representation dimensions disagree (points {points.shape}, center {center.shape})")
-    n_states = attr_count(model["n_states"], "model/n_states", path, size)
-    n_actions = attr_count(model["n_actions"], "model/n_actions", path, size)
+    n_states, n_actions = int(model["n_states"]), int(model["n_actions"])
     if n_states != points.shape[0] or poses.shape[0] != n_actions:
         raise InputError(f"{path}: model has {n_states} states x {n_actions} actions, representation {points.shape[0]} x {poses.shape[0]}")
-    coo = {k: _array(snap, "model", k, 1, "iu" if k in ("s", "a", "s2", "n") else "f") for k in ("s", "a", "s2", "n", "reward_sum", "duration_sum")}
+    coo = {k: model[k] for k in ("s", "a", "s2", "n", "reward_sum", "duration_sum")}
     if len({v.shape for v in coo.values()}) != 1:
         raise InputError(f"{path}: the model's arrays differ in length")
     for group in snap.groups.values():
@@ -167,23 +191,11 @@ def _check(snap: Snapshot) -> None:
             raise InputError(f"{path}: model/{key} out of range [0, {bound})")
     if coo["n"].size and coo["n"].min() < 1:
         raise InputError(f"{path}: model/n holds counts below 1")
-    if "policy" in snap.groups:
-        _need(snap, "policy", ("theta",))
-        theta = _array(snap, "policy", "theta", 2, "f")
-        if theta.shape != (n_states, n_actions):
-            raise InputError(f"{path}: policy theta is {theta.shape}, expected ({n_states}, {n_actions})")
-        if "temperature" in snap.groups["policy"]:
-            _scalar(snap, "policy", "temperature", positive=True)
-    if "values" in snap.groups:
-        for key, shape in (("V", (n_states,)), ("Q", (n_states, n_actions))):
-            if key in snap.groups["values"] and getattr(snap.groups["values"][key], "shape", None) != shape:
-                raise InputError(f"{path}: values/{key} is not of shape {shape}")
-    if "progress" in snap.groups:
-        _need(snap, "progress", ("step", "rng_state", "curve"))
-        attr_count(snap.groups["progress"]["step"], "progress/step", path, 2**62)
-        for key in ("rng_state", "curve", "curve_state"):
-            _json(snap, "progress", key)
-    if "history" in snap.groups:
-        _json(snap, "history", "rounds")
+    if "policy" in snap.groups and snap.groups["policy"]["theta"].shape != (n_states, n_actions):
+        raise InputError(f"{path}: policy theta is {snap.groups['policy']['theta'].shape}, expected ({n_states}, {n_actions})")
+    values = snap.groups.get("values", {})
+    for key, shape in (("V", (n_states,)), ("Q", (n_states, n_actions)), ("greedy", (n_states,))):
+        if key in values and values[key].shape != shape:
+            raise InputError(f"{path}: values/{key} is not of shape {shape}")
     for key in ("config", "inputs"):
         json_attr(snap.attrs, key, path, None)

@@ -17,7 +17,8 @@ import pytest
 from modelac_cli.errors import InputError
 from modelac_cli.store import guard
 from modelac_cli.store.episode_log import read_log
-from modelac_cli.store.h5io import check_output_path, remove_stale_temps, same_file
+from modelac_cli.store.atomic import remove_stale_temps
+from modelac_cli.store.h5io import check_output_path, same_file
 from modelac_cli.store.snapshot import read_snapshot, write_snapshot
 from tests.h5data import write_random_log
 
