@@ -1,6 +1,5 @@
 import os
 import signal
-import subprocess
 import sys
 import traceback
 from dataclasses import dataclass
@@ -30,7 +29,7 @@ def run_modelac(*args, cwd=None, env=None, timeout=300):
     stderr apart and sets `env` for the call; SIGALRM ends it after `timeout` seconds. Process
     state the command line sets (argv, signal handlers, --quiet, the working directory) is put
     back afterwards. An exception main lets through is a traceback on stderr and exit code 1, as
-    in a real process. Signals, kills and a fresh interpreter need run_modelac_process."""
+    in a real process. Signals, kills and a fresh interpreter need a subprocess of their own."""
     from typer.testing import CliRunner
 
     from modelac_cli.cli import main as cli_main, render
@@ -60,20 +59,6 @@ def run_modelac(*args, cwd=None, env=None, timeout=300):
         sys.stdout.flush()
         sys.stderr.flush()
         return CliResult(code, out.getvalue().decode("utf-8", "replace"), err.getvalue().decode("utf-8", "replace"))
-
-
-def run_modelac_process(*args, cwd=None, timeout=300, env=None):
-    """Run the real command line in a subprocess (for signals, kills and a fresh interpreter);
-    returns CompletedProcess with text output."""
-    full_env = {**os.environ, "PYTHONPATH": str(REPO), **(env or {})}
-    return subprocess.run(
-        [sys.executable, "-m", "modelac_cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-        env=full_env,
-    )
 
 
 def assert_one_line_error(result, *needles):

@@ -13,12 +13,18 @@ PACKAGE = Path(__file__).resolve().parents[1] / "modelac_cli"
 
 # layer -> modules it must never import (prefix match)
 FORBIDDEN = {
+    "cli": ["modelac_cli.core", "modelac_cli.store", "modelac_cli.backends", "modelac_cli.emulator", "pybullet", "h5py", "matplotlib", "serial"],
     "core": ["modelac_cli.", "h5py", "pybullet", "typer", "rich", "serial", "matplotlib"],
     "store": ["modelac_cli.backends", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "pybullet", "typer", "rich"],
     "backends": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "modelac_cli.emulator", "h5py", "typer", "rich"],
     "emulator": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "h5py", "typer", "rich", "pybullet"],
     "pipeline": ["modelac_cli.cli", "typer", "rich"],
 }
+
+
+EXCEPT = {"cli": {"modelac_cli.backends.spec"}}
+"""Imports a layer keeps despite FORBIDDEN: cli lists the robot names for --robot from the robot
+descriptions, so that `--help` loads no pipeline."""
 
 
 def imports_of(path: Path) -> set[str]:
@@ -40,7 +46,7 @@ def test_layer_imports_point_one_way(layer):
     for path in files:
         for name in imports_of(path):
             own_layer = name.startswith(f"modelac_cli.{layer}")
-            if not own_layer and any(name == f.rstrip(".") or name.startswith(f if f.endswith(".") else f + ".") or name == f for f in FORBIDDEN[layer]):
+            if not own_layer and name not in EXCEPT.get(layer, ()) and any(name == f.rstrip(".") or name.startswith(f if f.endswith(".") else f + ".") or name == f for f in FORBIDDEN[layer]):
                 bad.append(f"{path.relative_to(PACKAGE)} imports {name}")
     assert not bad, bad
 
