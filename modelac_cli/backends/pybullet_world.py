@@ -169,7 +169,11 @@ class PybulletWorld:
             if k is not None:
                 force[k] += cp[9]
         th = self.physics.touch_force_threshold_n
-        return sum(1 << k for k in range(N_TOUCH) if force[k] > th)
+        raw = 0
+        for k, f in enumerate(force):  # a loop, not sum(): this runs once per substep
+            if f > th:
+                raw |= 1 << k
+        return raw
 
     def base_contact_force(self) -> float:
         """Summed normal force (N) of the ground on the base link (-1)."""
