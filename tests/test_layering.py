@@ -82,3 +82,14 @@ def test_outside_backends_robots_are_opened_through_the_registry_only():
         if extra:
             bad.append(f"{path.relative_to(PACKAGE)} imports {sorted(extra)}")
     assert not bad, bad
+
+
+def test_pybullet_is_imported_by_the_world_object_only():
+    """One pybullet world (backends/pybullet_world.py) builds, steps and reads the physics for every
+    user (the pybullet robot, the emulator's firmware): no other module imports pybullet, so joint
+    lookup and touch reading cannot grow a second copy (camera.py is handed the module)."""
+    importers = sorted(
+        str(path.relative_to(PACKAGE)) for path in PACKAGE.rglob("*.py")
+        if any(name == "pybullet" or name.startswith("pybullet.") for name in imports_of(path))
+    )
+    assert importers == ["backends/pybullet_world.py"], importers
