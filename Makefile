@@ -26,12 +26,12 @@ test: setup
 test-slow: setup
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup -m slow
 
-# The long fuzz run of issue 14: 33,334 mutated files of each kind (log, snapshot, plan: 10^5 in
-# all) and 10^6 serial byte streams per property: about 3 hours on a busy 2-core machine, where a
-# tenth of it (MODELAC_FUZZ_FILES=3334 MODELAC_FUZZ_STREAMS=100000) took 18.5 minutes.
+# The long fuzz run of issue 14 (tests/fuzzing.py): 33,334 damaged files of each kind (log,
+# snapshot, plan: 10^5 in all), each read by a worker process that is restarted when it crashes or
+# hangs (5 s per read), and 10^6 byte streams for each of the two frame-parser properties; seeded,
+# every failing input saved in runs/fuzz/failures (replay: python -m tests.fuzzing --replay DIR).
 fuzz: setup
-	MODELAC_FUZZ_FILES=33334 MODELAC_FUZZ_STREAMS=1000000 $(BIN)/python -m pytest -q \
-		tests/store/test_fuzz_readers.py tests/backends/test_protocol_fuzz.py
+	$(BIN)/python -m tests.fuzzing --files 33334 --streams 1000000 --seed 0 --out runs/fuzz
 
 # The SB3 baselines (train --method ppo|dqn|a2c): stable-baselines3 and the CPU build of torch.
 BASELINES := $(VENV)/.baselines
