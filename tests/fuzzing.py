@@ -394,6 +394,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.replay:
         return 1 if replay(args.replay) else 0
 
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))  # the worker is killed on the way out
     args.out.mkdir(parents=True, exist_ok=True)
     tally, t_start = Tally(args.out / "failures"), time.perf_counter()
 

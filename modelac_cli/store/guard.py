@@ -7,13 +7,18 @@ Three layers, cheapest first:
 - `checked_read(ds, path)`: a dataset's size, as its header claims, bounded by the file's own size
   before reading (an unfiltered dataset cannot hold more bytes than the file; a compressed one at
   most MAX_DEFLATE_RATIO times more), so an edited shape cannot make a read run for ever.
-- `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged file
-  of the older format, whose metadata carry no checksums (our snapshots; logs use the newer,
-  checksummed format and skip it). No exception can be caught there, so a forked child walks the
-  file first: the file's and groups' attributes, every dataset's header and whole chunk index
-  (walked by the library, in C), and the whole content of small datasets. A child that dies by a
-  signal or outlives PROBE_TIMEOUT_S means a damaged file; the parent then reads only a file whose
-  structure the library got through once.
+- `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged
+  file, and no exception can be caught there, so a forked child walks the file first. A child
+  that dies by a signal or outlives PROBE_TIMEOUT_S means a damaged file; the parent then reads
+  only a file whose structure the library got through once. Our snapshots use HDF5's older
+  format, whose metadata carry no checksums: the child touches everything a reader will (the
+  file's and groups' attributes, every dataset's header and whole chunk index, walked by the
+  library in C, and the whole content of small datasets). Our logs use the newer format, where
+  every piece of metadata carries a checksum that the library checks before using it, except the
+  global heap that holds string attributes (one flipped bit in a string's length there made 20 of
+  33,334 mutated logs spin for ever, issue 14): the child reads only the attributes of the file
+  and its groups, which keeps the probe of a large log at a few milliseconds. Either walk goes on
+  past whatever raises, so that an early exception cannot hide a later crash or hang.
 """
 
 from __future__ import annotations
@@ -82,44 +87,59 @@ def checked_read(ds: h5py.Dataset, path: str | Path, rows: int | None = None) ->
     return ds[()] if rows is None else ds[:rows]
 
 
+def _attr_nbytes(aid) -> int:
+    """Bytes an attribute claims (its shape times its item size, as its header says)."""
+    return int(np.prod(aid.shape or (), dtype=np.float64) * aid.dtype.itemsize)
+
+
 def checked_attrs(obj, path: str | Path, file_size: int) -> dict:
     """All of obj's attributes, each refused when its header claims more bytes than the file holds."""
     attrs, out = obj.attrs, {}
     for key in attrs:
-        aid = attrs.get_id(key)
-        if int(np.prod(aid.shape or (), dtype=np.float64) * aid.dtype.itemsize) > file_size:
+        if _attr_nbytes(attrs.get_id(key)) > file_size:
             raise InputError(f"{path}: damaged file (attribute {key!r} claims more bytes than the file holds)")
         out[key] = attrs[key]
     return out
 
 
 def _walk(path: Path) -> None:
-    """Touch everything a reader will: the file's and groups' attributes (our readers never read a
-    dataset's), dataset headers, chunk indexes, small datasets."""
-    size = path.stat().st_size
+    """Touch what a reader will: the file's and groups' attributes (our readers never read a
+    dataset's) and, in a file of the older format, dataset headers, chunk indexes and small
+    datasets. What raises is skipped."""
+    size, datasets = path.stat().st_size, not metadata_checksummed(path)
+    skip = contextlib.suppress(*DAMAGE, InputError)
     with open_h5(path) as f:
         objects = [f]
-        f.visititems(lambda name, obj: objects.append(obj))
+        with skip:
+            f.visititems(lambda name, obj: objects.append(obj))
         for obj in objects:
-            if not isinstance(obj, h5py.Dataset):
-                checked_attrs(obj, path, size)
-                continue
-            nbytes = obj.size * obj.dtype.itemsize
-            if nbytes > _limit(obj, size):
-                raise InputError("too large")
-            if obj.chunks is not None:  # walks the whole chunk index, in C
-                most = np.prod([-(-n // c) for n, c in zip(obj.shape, obj.chunks)], dtype=np.float64)
-                if obj.id.get_num_chunks() > most:
-                    raise InputError("more chunks than the shape holds")
-            if nbytes <= PROBE_FULL_READ_BYTES:
-                obj[()]
+            with skip:
+                if isinstance(obj, h5py.Dataset):
+                    if datasets:
+                        _walk_dataset(obj, size)
+                    continue
+                attrs = obj.attrs
+                for key in list(attrs):
+                    with skip:
+                        if _attr_nbytes(attrs.get_id(key)) <= size:
+                            attrs[key]
+
+
+def _walk_dataset(ds: h5py.Dataset, file_size: int) -> None:
+    nbytes = ds.size * ds.dtype.itemsize
+    if nbytes > _limit(ds, file_size):
+        return
+    if ds.chunks is not None:  # walks the whole chunk index, in C
+        most = np.prod([-(-n // c) for n, c in zip(ds.shape, ds.chunks)], dtype=np.float64)
+        if ds.id.get_num_chunks() > most:
+            return
+    if nbytes <= PROBE_FULL_READ_BYTES:
+        ds[()]
 
 
 def metadata_checksummed(path: Path) -> bool:
     """True for a file in HDF5's newer format (superblock version 2 or 3, as `libver="latest"`
-    writes: our logs): there every piece of metadata carries a checksum that the library checks
-    before using it, so damage gives an exception, not a crash. 4,834 mutated logs read without
-    the probe gave no crash and no hang (issue 14), so these files skip it."""
+    writes: our logs), whose metadata, apart from the global heap, carry checksums."""
     try:
         with open(path, "rb") as fh:
             head = fh.read(9)
@@ -132,8 +152,6 @@ def probe(path: str | Path, what: str) -> None:
     """Walk the file in a forked child; raise one line if the walk crashed or hung. A walk that
     ended with an ordinary exception passes: the parent's own read then reports it precisely."""
     path = Path(path)
-    if metadata_checksummed(path):
-        return
     with h5py_lock:  # no other thread of ours is inside HDF5 while we fork (a dask worker runs several)
         pid = os.fork()
     if pid == 0:  # the child: never return into the caller's code

@@ -3,74 +3,38 @@ hypothesis (bytes overwritten, bits flipped, the file cut short), read through `
 readers. Every outcome is a result or one `InputError`; nothing else is raised, nothing hangs
 (each read must end within READ_TIMEOUT_S) and nothing crashes (a crash would end the test run).
 
-`make test` runs MODELAC_FUZZ_FILES examples per file kind (default 100); `make fuzz` the long run.
+`make test` runs MODELAC_FUZZ_FILES examples per file kind (default 100). The long run (`make fuzz`,
+10^5 files) draws the same mutations from a seeded numpy generator and reads each file in a worker
+process, where a crash or a hang is counted rather than ending the run: `tests/fuzzing.py`.
 """
 
 from __future__ import annotations
 
 import os
-import signal
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from modelac_cli.errors import InputError
 from modelac_cli.pipeline.inspect import inspect_file
-from tests.h5data import write_random_log
+from tests.fuzzing import HEADER_BYTES, MAX_EDITS, READ_TIMEOUT_S, TimeLimit, mutate, read_damaged, write_originals
 
 EXAMPLES = int(os.environ.get("MODELAC_FUZZ_FILES", "100"))
-READ_TIMEOUT_S = 5
-HEADER_BYTES = 4096
-"""HDF5 keeps the superblock and the root group's metadata near the start: mutations favour it."""
 
 
 @pytest.fixture(scope="module")
 def originals(tmp_path_factory) -> dict[str, bytes]:
-    from modelac_cli.pipeline.fit_model import FitConfig, fit_model
-    from modelac_cli.pipeline.plan import PlanConfig, plan
-
-    d = tmp_path_factory.mktemp("fuzz")
-    write_random_log(d / "log.h5", 120)
-    fit_model(FitConfig(logs=(str(d / "log.h5"),), out=str(d / "model.h5"), states=13))
-    plan(PlanConfig(model=str(d / "model.h5"), out=str(d / "plan.h5")))
-    return {name: (d / f"{name}.h5").read_bytes() for name in ("log", "model", "plan")}
+    return write_originals(tmp_path_factory.mktemp("fuzz"))
 
 
 @st.composite
 def mutations(draw, size: int):
     """A list of edits: (offset, new byte) pairs, bit flips, and perhaps a cut."""
     offset = st.one_of(st.integers(0, min(size, HEADER_BYTES) - 1), st.integers(0, size - 1))
-    edits = draw(st.lists(st.tuples(offset, st.integers(0, 255)), min_size=0, max_size=12))
-    flips = draw(st.lists(st.tuples(offset, st.integers(0, 7)), min_size=0, max_size=12))
+    edits = draw(st.lists(st.tuples(offset, st.integers(0, 255)), min_size=0, max_size=MAX_EDITS))
+    flips = draw(st.lists(st.tuples(offset, st.integers(0, 7)), min_size=0, max_size=MAX_EDITS))
     cut = draw(st.one_of(st.none(), st.integers(0, size)))
     return edits, flips, cut
-
-
-def mutate(data: bytes, mutation) -> bytes:
-    edits, flips, cut = mutation
-    out = bytearray(data)
-    for i, value in edits:
-        out[i] = value
-    for i, bit in flips:
-        out[i] ^= 1 << bit
-    return bytes(out if cut is None else out[:cut])
-
-
-def _timeout(signum, frame):
-    raise TimeoutError(f"a damaged file took over {READ_TIMEOUT_S} s to read")
-
-
-def read_damaged(path) -> None:
-    old = signal.signal(signal.SIGALRM, _timeout)
-    signal.alarm(READ_TIMEOUT_S)
-    try:
-        inspect_file(path)
-    except InputError as exc:
-        assert "\n" not in str(exc)
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 1000, database=None,
@@ -86,7 +50,8 @@ def test_damaged_file_gives_a_result_or_one_line(kind, originals, tmp_path):
     @given(mutations(len(data)))
     def check(mutation):
         path.write_bytes(mutate(data, mutation))
-        read_damaged(path)
+        with TimeLimit(READ_TIMEOUT_S):
+            read_damaged(path)
 
     check()
 

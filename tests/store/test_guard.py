@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.errors import InputError
+from modelac_cli.pipeline.inspect import inspect_file
 from modelac_cli.store import guard
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.atomic import remove_stale_temps
@@ -38,8 +40,53 @@ def snapshot(tmp_path):
     return write_snapshot(tmp_path / "snapshot.h5", {"config": "{}", "inputs": "[]"}, groups)
 
 
-def test_logs_are_checksummed_and_skip_the_probe_snapshots_are_probed(log, snapshot):
+def inflate_a_global_heap_string(path) -> None:
+    """Add 2048 to the length of the first string in the file's global heap (HDF5's GCOL: 16
+    bytes of header, then objects of index u16, references u16, reserved u32, size u64). The
+    heap has no checksum even in the newer format; a flipped bit there made mutated logs spin
+    inside the library for ever (issue 14, `make fuzz`)."""
+    data = bytearray(path.read_bytes())
+    size_at = data.index(b"GCOL") + 16 + 8
+    (length,) = struct.unpack_from("<Q", data, size_at)
+    struct.pack_into("<Q", data, size_at, length + 2048)
+    path.write_bytes(bytes(data))
+
+
+def test_logs_are_checksummed_and_probed_for_their_attributes_snapshots_are_walked_whole(log, snapshot):
     assert guard.metadata_checksummed(log) and not guard.metadata_checksummed(snapshot)
+
+
+def test_logs_are_probed_too(log, monkeypatch):
+    monkeypatch.setattr(guard, "_walk", lambda path: os.kill(os.getpid(), signal.SIGSEGV))
+    with pytest.raises(InputError, match="crashed reading it: signal 11"):
+        read_log(log)
+
+
+def test_a_log_with_a_damaged_string_heap_is_one_line_not_a_hang(log, monkeypatch):
+    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 1.0)
+    inflate_a_global_heap_string(log)
+    started = time.monotonic()
+    with pytest.raises(InputError, match="hung reading it"):
+        read_log(log)
+    with pytest.raises(InputError, match="hung reading it"):
+        inspect_file(log)
+    assert time.monotonic() - started < 10
+
+
+def test_an_exception_early_in_the_walk_does_not_hide_a_hang_later(log, monkeypatch):
+    real_attrs, seen = guard.h5py.AttributeManager.__getitem__, []
+
+    def first_attribute_raises(self, name):
+        seen.append(name)
+        if len(seen) == 1:
+            raise OSError("damaged")
+        return real_attrs(self, name)
+
+    monkeypatch.setattr(guard.h5py.AttributeManager, "__getitem__", first_attribute_raises)
+    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 1.0)
+    inflate_a_global_heap_string(log)
+    with pytest.raises(InputError, match="hung reading it"):
+        guard.probe(log, "experience log")
 
 
 def test_a_crash_while_walking_the_file_is_one_line(snapshot, monkeypatch):
