@@ -10,7 +10,7 @@ import numpy as np
 from modelac_cli.errors import InputError
 from modelac_cli.store import schema
 from modelac_cli.store.episode_log import read_log
-from modelac_cli.store.guard import file_kind, reading
+from modelac_cli.store.guard import file_kind, probed_once, reading
 from modelac_cli.store.h5io import file_sha256, json_attr
 from modelac_cli.store.snapshot import read_snapshot
 
@@ -123,8 +123,9 @@ def inspect_snapshot(path: Path) -> dict:
 def inspect_file(path: str | Path) -> dict:
     """Dispatch on the file's kind; one clear error for anything else."""
     path = Path(path)
-    kind = file_kind(path)
-    if kind not in INSPECTORS:
-        raise InputError(f"{path}: modelac file of unknown kind {kind!r}")
-    with reading(path, kind):
-        return json.loads(json.dumps(INSPECTORS[kind](path)))
+    with probed_once(path, "HDF5 file"):
+        kind = file_kind(path)
+        if kind not in INSPECTORS:
+            raise InputError(f"{path}: modelac file of unknown kind {kind!r}")
+        with reading(path, kind):
+            return json.loads(json.dumps(INSPECTORS[kind](path)))

@@ -18,14 +18,20 @@ Three layers, cheapest first:
   global heap that holds string attributes (one flipped bit in a string's length there made 20 of
   33,334 mutated logs spin for ever, issue 14): the child reads only the attributes of the file
   and its groups, which keeps the probe of a large log at a few milliseconds. Either walk goes on
-  past whatever raises, so that an early exception cannot hide a later crash or hang.
+  past whatever raises, so that an early exception cannot hide a later crash or hang. The child
+  may use PROBE_MEMORY_BYTES more than it started with (and the file's size): a damaged length
+  can make the library allocate gigabytes, slowly, before it fails (2 GB and 3 s for one string
+  attribute, issue 14), and a child that runs out of that memory means a damaged file too.
+  `probed_once(path)` probes once for a block of several reads of the same file (`inspect`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import faulthandler
 import os
+import resource
 import select
 import signal
 import time
@@ -43,6 +49,11 @@ MAX_DEFLATE_RATIO = 1100
 PROBE_TIMEOUT_S = 2.5
 """The probe of an intact snapshot takes milliseconds; one that runs longer is stuck (and the
 whole read stays under 5 s on a loaded machine)."""
+PROBE_MEMORY_BYTES = 1 << 28
+"""Memory the probe's child may take beyond its own and the file's size (256 MB): far more than
+a walk of an intact file needs."""
+PROBE_OUT_OF_MEMORY = 3
+"""The child's exit code when the library ran out of that memory."""
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 PROBE_FULL_READ_BYTES = 1 << 20
 """Datasets up to this size are read whole by the probe (all of a snapshot, all of a small log)."""
@@ -102,25 +113,38 @@ def checked_attrs(obj, path: str | Path, file_size: int) -> dict:
     return out
 
 
+class _OutOfMemory(Exception):
+    """The library could not allocate what a damaged length asked for."""
+
+
+@contextlib.contextmanager
+def _skip():
+    """Go on past what raises on damage, but not past running out of memory."""
+    try:
+        yield
+    except (*DAMAGE, InputError) as exc:
+        if isinstance(exc, MemoryError) or "memory allocation failed" in str(exc):
+            raise _OutOfMemory from None
+
+
 def _walk(path: Path) -> None:
     """Touch what a reader will: the file's and groups' attributes (our readers never read a
     dataset's) and, in a file of the older format, dataset headers, chunk indexes and small
-    datasets. What raises is skipped."""
+    datasets. What raises is skipped, except running out of memory."""
     size, datasets = path.stat().st_size, not metadata_checksummed(path)
-    skip = contextlib.suppress(*DAMAGE, InputError)
     with open_h5(path) as f:
         objects = [f]
-        with skip:
+        with _skip():
             f.visititems(lambda name, obj: objects.append(obj))
         for obj in objects:
-            with skip:
+            with _skip():
                 if isinstance(obj, h5py.Dataset):
                     if datasets:
                         _walk_dataset(obj, size)
                     continue
                 attrs = obj.attrs
                 for key in list(attrs):
-                    with skip:
+                    with _skip():
                         if _attr_nbytes(attrs.get_id(key)) <= size:
                             attrs[key]
 
@@ -148,10 +172,40 @@ def metadata_checksummed(path: Path) -> bool:
     return len(head) == 9 and head[:8] == HDF5_SIGNATURE and head[8] >= 2
 
 
+_PROBED: contextvars.ContextVar[Path | None] = contextvars.ContextVar("probed", default=None)
+
+
+@contextlib.contextmanager
+def probed_once(path: str | Path, what: str):
+    """Probe path, then let the reads of it inside the block skip their own probes."""
+    probe(path, what)
+    token = _PROBED.set(Path(path).resolve())
+    try:
+        yield
+    finally:
+        _PROBED.reset(token)
+
+
+def _limit_memory(extra_bytes: int) -> None:
+    """Cap this process's address space at its present size plus extra_bytes (Linux; elsewhere
+    no cap)."""
+    try:
+        with open("/proc/self/status") as fh:
+            vm_kb = next(int(line.split()[1]) for line in fh if line.startswith("VmSize:"))
+    except (OSError, StopIteration, ValueError):
+        return
+    hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+    soft = vm_kb * 1024 + extra_bytes
+    resource.setrlimit(resource.RLIMIT_AS, (soft if hard == resource.RLIM_INFINITY else min(soft, hard), hard))
+
+
 def probe(path: str | Path, what: str) -> None:
-    """Walk the file in a forked child; raise one line if the walk crashed or hung. A walk that
-    ended with an ordinary exception passes: the parent's own read then reports it precisely."""
+    """Walk the file in a forked child; raise one line if the walk crashed, hung or ran out of
+    memory. A walk that ended with an ordinary exception passes: the parent's own read then
+    reports it precisely."""
     path = Path(path)
+    if _PROBED.get() == path.resolve():
+        return
     with h5py_lock:  # no other thread of ours is inside HDF5 while we fork (a dask worker runs several)
         pid = os.fork()
     if pid == 0:  # the child: never return into the caller's code
@@ -161,7 +215,10 @@ def probe(path: str | Path, what: str) -> None:
             faulthandler.disable()  # a crash here is the expected answer, not a report for the user
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 2)
+            _limit_memory(PROBE_MEMORY_BYTES + path.stat().st_size)
             _walk(path)
+        except _OutOfMemory:
+            code = PROBE_OUT_OF_MEMORY
         except BaseException:  # noqa: BLE001 - the parent's read says what went wrong
             code = 1
         finally:
@@ -171,6 +228,8 @@ def probe(path: str | Path, what: str) -> None:
         raise InputError(f"{path}: damaged {what} (the HDF5 library hung reading it)")
     if os.WIFSIGNALED(status):
         raise InputError(f"{path}: damaged {what} (the HDF5 library crashed reading it: signal {os.WTERMSIG(status)})")
+    if os.WEXITSTATUS(status) == PROBE_OUT_OF_MEMORY:
+        raise InputError(f"{path}: damaged {what} (reading it, the HDF5 library asked for more memory than such a file needs)")
 
 
 def _wait(pid: int, timeout_s: float) -> int | None:

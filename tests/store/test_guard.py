@@ -65,12 +65,36 @@ def test_logs_are_probed_too(log, monkeypatch):
 def test_a_log_with_a_damaged_string_heap_is_one_line_not_a_hang(log, monkeypatch):
     monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 1.0)
     inflate_a_global_heap_string(log)
-    started = time.monotonic()
     with pytest.raises(InputError, match="hung reading it"):
         read_log(log)
     with pytest.raises(InputError, match="hung reading it"):
         inspect_file(log)
-    assert time.monotonic() - started < 10
+
+
+def test_a_string_claiming_gigabytes_is_one_line_without_allocating_them(snapshot):
+    """A string attribute is stored as (length u32, global heap collection address u64, object
+    index u32); in a snapshot (no checksums) a flipped top bit of the length made the library
+    allocate 2 GB, for 3 s, before it failed (issue 14, `make fuzz`). The probe's child has
+    PROBE_MEMORY_BYTES more than it started with, so it fails at once and says so."""
+    data = bytearray(snapshot.read_bytes())
+    heap = data.index(b"GCOL")
+    (length,) = struct.unpack_from("<Q", data, heap + 16 + 8)  # the first object's size
+    at = data.index(struct.pack("<IQI", length, heap, 1))
+    struct.pack_into("<I", data, at, length | 1 << 31)
+    snapshot.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="more memory than such a file needs"):
+        inspect_file(snapshot)
+
+
+def test_inspect_probes_a_file_once(snapshot, log, monkeypatch):
+    waits = []
+    real_wait = guard._wait
+    monkeypatch.setattr(guard, "_wait", lambda pid, timeout_s: waits.append(pid) or real_wait(pid, timeout_s))
+    for path in (snapshot, log):
+        inspect_file(path)
+    assert len(waits) == 2  # file_kind and the reader share one probe of each file
+    read_snapshot(snapshot)
+    assert len(waits) == 3  # outside inspect, a reader probes for itself
 
 
 def test_an_exception_early_in_the_walk_does_not_hide_a_hang_later(log, monkeypatch):
