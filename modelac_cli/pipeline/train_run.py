@@ -100,24 +100,31 @@ class TrainRun:
 
     def finish(self, session: dict, wall_time_s: float) -> dict:
         """Write curve.csv, snapshot.h5 and curve.png; the run's summary."""
-        self.curve.write_csv(self.folder / "curve.csv")
-        self.save(self.folder / "snapshot.h5")
-        plotted = plot_curve(self.curve.rows, self.folder / "curve.png", f"{self.config.method} on {self.spec.name}, seed {self.config.seed}")
-        curve = self.curve
-        return {
-            "out": str(self.folder),
-            "method": self.config.method,
-            "seed": self.config.seed,
-            "steps": self.step,
-            "robot_time_s": curve.robot_time,
-            "n_states": self.n_states,
-            "forward_speed_mm_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
-            "final_window_speed_mm_s": curve.window_speed,
-            "snapshot": str(self.folder / "snapshot.h5"),
-            "curve_png": str(self.folder / "curve.png") if plotted else None,
-            "this_session": session,
-            "wall_time_s": round(wall_time_s, 3),
-        }
+        return finish_run(self.folder, self.config, self.spec, self.curve, steps=self.step, n_states=self.n_states, save=self.save,
+                          session=session, wall_time_s=wall_time_s)
+
+
+def finish_run(folder: Path, config: TrainConfig, spec: RobotSpec, curve: CurveRecorder, *, steps: int, n_states: int, save,
+               session: dict, wall_time_s: float) -> dict:
+    """The end of a train run (modelac's learners or SB3's): curve.csv, snapshot.h5 (written by
+    `save(path)`) and curve.png; returns the run's summary."""
+    curve.write_csv(folder / "curve.csv")
+    save(folder / "snapshot.h5")
+    plotted = plot_curve(curve.rows, folder / "curve.png", f"{config.method} on {spec.name}, seed {config.seed}")
+    return {
+        "out": str(folder),
+        "method": config.method,
+        "seed": config.seed,
+        "steps": steps,
+        "robot_time_s": curve.robot_time,
+        "n_states": n_states,
+        "forward_speed_mm_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
+        "final_window_speed_mm_s": curve.window_speed,
+        "snapshot": str(folder / "snapshot.h5"),
+        "curve_png": str(folder / "curve.png") if plotted else None,
+        "this_session": session,
+        "wall_time_s": round(wall_time_s, 3),
+    }
 
 
 def _controller(learner, rep: Representation, rng: np.random.Generator, config: TrainConfig, spec: RobotSpec, *, episode: int) -> LearningController:

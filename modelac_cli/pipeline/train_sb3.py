@@ -31,14 +31,14 @@ from modelac_cli.core import TransitionModel
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import StateCache
-from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
+from modelac_cli.pipeline.curve import CurveRecorder
 from modelac_cli.pipeline.gym_env import ModelacEnv
 from modelac_cli.pipeline.representation import new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log
 from modelac_cli.pipeline.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
 from modelac_cli.pipeline.train_config import train_config
-from modelac_cli.pipeline.train_run import prepare_folder
+from modelac_cli.pipeline.train_run import finish_run, prepare_folder
 from modelac_cli.store.atomic import write_text_atomic
 
 
@@ -199,23 +199,7 @@ def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None 
 
 
 def _finish(run: SB3Run, started: float) -> dict:
-    run.curve.write_csv(run.folder / "curve.csv")
-    run.save(run.folder / "snapshot.h5")
     run.model.save(run.folder / "sb3_model.zip", exclude=["exploration_schedule"])
-    plotted = plot_curve(run.curve.rows, run.folder / "curve.png", f"{run.config.method} on {run.spec.name}, seed {run.config.seed}")
-    curve = run.curve
-    return {
-        "out": str(run.folder),
-        "method": run.config.method,
-        "seed": run.config.seed,
-        "steps": curve.step,
-        "robot_time_s": curve.robot_time,
-        "n_states": run.states.rep.quantizer.n_states,
-        "forward_speed_mm_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
-        "final_window_speed_mm_s": curve.window_speed,
-        "snapshot": str(run.folder / "snapshot.h5"),
-        "sb3_model": str(run.folder / "sb3_model.zip"),
-        "curve_png": str(run.folder / "curve.png") if plotted else None,
-        "this_session": {"n_steps": curve.step},
-        "wall_time_s": round(time.perf_counter() - started, 3),
-    }
+    summary = finish_run(run.folder, run.config, run.spec, run.curve, steps=run.curve.step, n_states=run.states.rep.quantizer.n_states,
+                         save=run.save, session={"n_steps": run.curve.step}, wall_time_s=time.perf_counter() - started)
+    return {**summary, "sb3_model": str(run.folder / "sb3_model.zip")}
