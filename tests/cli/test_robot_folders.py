@@ -119,3 +119,16 @@ def test_an_unknown_robot_name_is_one_line_naming_the_known_ones(tmp_path):
     assert list(tmp_path.iterdir()) == []
     help_text = run_modelac("collect", "--help", env={"COLUMNS": "200"}).stdout
     assert "a1, crawler, real4leg" in help_text
+
+
+def test_a_poses_file_given_to_collect_is_recorded_and_used_again_by_fit_model(tmp_path):
+    poses = tmp_path / "two.toml"
+    poses.write_text('margin = 0.1\n[[pose]]\nname = "back"\nbits = "10101010"\n[[pose]]\nname = "forward"\nbits = "01010101"\n')
+    log, model = tmp_path / "log.h5", tmp_path / "model.h5"
+    assert run_modelac("collect", "--robot", "crawler", "--poses", poses, "--steps", 40, "--out", log).returncode == 0
+    with h5py.File(log) as f:
+        assert f.attrs["poses"] == "10101010,01010101" and f.attrs["poses_file"] == str(poses.resolve()) and f.attrs["robot_folder"] == ""
+    fitted = run_modelac("fit-model", log, "--out", model, "--json")
+    assert fitted.returncode == 0, fitted.stderr
+    with h5py.File(model) as f:
+        assert f["representation/poses_u"].shape == (2, 8)
