@@ -106,3 +106,23 @@ def test_a_fallen_a1_is_detected_upside_down_and_on_its_trunk(robot):
         assert limp.world.base_contact_force() > SPEC.step.fallen_base_contact_n
     upright = robot.reset(0)
     assert robot.execute(TARGETS[1]).end_reason != FALLEN and upright[-4:].all()
+
+
+def test_the_a1_repeats_itself_bit_for_bit_and_a_resumed_train_run_equals_a_straight_one(tmp_path):
+    """What `train --resume` rests on (PybulletRobot.deterministic): the same reset and commands give
+    the same observations; and a run stopped at 60 steps and resumed to 120 is the 120-step run."""
+    from tests.cli.test_conventions import same_run
+    from tests.conftest import run_modelac
+
+    actions = [int(a) for a in np.random.default_rng(3).integers(0, SPEC.poses.n_actions, 40)]
+    runs = []
+    for _ in range(2):
+        with PybulletRobot(SPEC, seed=0) as r:
+            runs.append(np.array([r.execute(TARGETS[a]).obs for a in actions]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 120, "--seed", 2, "--out", straight).returncode == 0
+    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 60, "--seed", 2, "--out", resumed).returncode == 0
+    more = run_modelac("--quiet", "train", "--resume", "--out", resumed, "--steps", 120)
+    assert more.returncode == 0, more.stderr
+    same_run(resumed, straight)
