@@ -14,7 +14,7 @@ def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
     except KeyError:
         raise ValueError(f"unknown method {method!r}; choose from {sorted(LEARNERS)}") from None
     policies = int(kwargs.pop("policies", 1))
-    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise") if k in kwargs}
+    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise", "share") if k in kwargs}
     if policies > 1:
         if method != "modelac":
             raise ValueError("several policies (policies > 1) are for method 'modelac'")

@@ -135,6 +135,9 @@ class _PolicyGradientLearner(_ModelLearner):
           eligibility and the critic's policy are those of that mixture: in every state every
           offered action keeps at least f / (number offered), however peaked theta gets.
           Snapshots keep theta; a stored policy is the softmax without the floor.
+      count_bonus c: the actor steps on delta + c / sqrt(n(s_t, a_t)), n the model's count of the
+          pair including this step: a rarely tried pose is credited for being rare, so the actor
+          keeps trying it until its count makes the bonus small (the critic sees real rewards).
     """
 
     @property
@@ -142,11 +145,12 @@ class _PolicyGradientLearner(_ModelLearner):
         return self.actor.floor
 
     _SCALARS: tuple[str, ...] = ()
-    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor")
+    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor", "count_bonus")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
-                 td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0):
+                 td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
+                 count_bonus=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -158,6 +162,9 @@ class _PolicyGradientLearner(_ModelLearner):
             raise ValueError(f"td_scale_rate must be in (0, 1], got {td_scale_rate}")
         if not entropy >= 0.0:
             raise ValueError(f"entropy must be >= 0, got {entropy}")
+        if not count_bonus >= 0.0:
+            raise ValueError(f"count_bonus must be >= 0, got {count_bonus}")
+        self.count_bonus = float(count_bonus)
         self.alpha, self.lam = float(alpha), float(lam)
         self.trace_prune = float(trace_prune)
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
@@ -207,6 +214,8 @@ class _PolicyGradientLearner(_ModelLearner):
         rho e and the new eligibility weighted by rho (off-policy actor-critic)."""
         if rho != 1.0:
             self.actor.decay(rho, self.trace_prune)
+        if self.count_bonus:
+            delta = delta + sigma * self.count_bonus / np.sqrt(max(self.model.count(s, a), 1.0))
         self.actor.accumulate(s, a, allowed, rho)
         self.actor.step(delta / sigma, self.alpha)
         if self.entropy:
@@ -230,7 +239,8 @@ class _PolicyGradientLearner(_ModelLearner):
         # files written before the actor options: the paper's actor
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
-                "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0))}
+                "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0)),
+                "count_bonus": float(d.get("count_bonus", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
                    trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)

@@ -83,6 +83,10 @@ class TransitionModel:
         """(S, A) int64 N(s, a): number of observed transitions from s under a."""
         return self._row_n[: self._S * self._A].reshape(self._S, self._A).copy()
 
+    def count(self, s: int, a: int) -> int:
+        """N(s, a) of one pair (no copy of the whole table)."""
+        return int(self._row_n[int(s) * self._A + int(a)])
+
     # --------------------------------------------------------------- updates
     def _check_states(self, *arrays):
         for x in arrays:

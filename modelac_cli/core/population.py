@@ -14,6 +14,11 @@ shared `TransitionModel`:
   * the best-scored policy is the one kept: `act` samples the behaviour policy, while
     `greedy_action`, `policy`, `actor` and `V` are the best one's (what a snapshot stores).
 
+With share 'own' the policies share only the model: policy k learns from its own segments alone
+(no importance-weighted updates from the others' steps; its traces are cleared and its critic
+recomputed when its turn starts), so the K policies stay independent searches that differ by
+their start and their experience, and the shared model still gives each critic every step.
+
 Policies start from theta plus a fixed perturbation (policy k >= 1: N(0, init_noise^2) drawn from
 a generator seeded by k), so that they differ: identical policies would receive identical
 updates.  K = 1 is plain `ModelAC`.
@@ -23,9 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .learners import ModelAC, _check_step, _model_from_state, _model_state
+from .learners import ModelAC, _check_step, _model_from_state, _model_state, _text
 
-_OWN = ("policies", "segment_steps", "init_noise", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps")
+SHARES = ("is", "own")
+_OWN = ("policies", "segment_steps", "init_noise", "share", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps")
 
 
 class ModelACPopulation:
@@ -34,14 +40,17 @@ class ModelACPopulation:
     method = "modelac"
 
     def __init__(self, n_states, n_actions, *, policies=4, segment_steps=300, init_noise=1.0,
-                 theta=None, model=None, **modelac_options):
+                 share="is", theta=None, model=None, **modelac_options):
         if int(policies) < 2:
             raise ValueError(f"a population needs at least 2 policies, got {policies}")
         if int(segment_steps) < 1:
             raise ValueError(f"segment_steps must be >= 1, got {segment_steps}")
         if not init_noise >= 0.0:
             raise ValueError(f"init_noise must be >= 0, got {init_noise}")
+        if share not in SHARES:
+            raise ValueError(f"share must be one of {SHARES}, got {share!r}")
         self.policies, self.segment_steps, self.init_noise = int(policies), int(segment_steps), float(init_noise)
+        self.share = share
         first = ModelAC(n_states, n_actions, theta=theta, model=model, **modelac_options)
         self.model = first.model
         self.members = [first]
@@ -92,6 +101,8 @@ class ModelACPopulation:
         p_behaviour = self.members[self.behaviour].actor.row(s, allowed)[a]
         info = {}
         for k, member in enumerate(self.members):
+            if k != self.behaviour and self.share == "own":
+                continue
             rho = 1.0 if k == self.behaviour else min(1.0, member.actor.row(s, allowed)[a] / p_behaviour)
             out = member.learn(s, a, r, s2, duration, allowed, rho)
             if k == self.behaviour:
@@ -111,6 +122,10 @@ class ModelACPopulation:
         self.scored[b] = True
         self.behaviour = (self.behaviour + 1) % self.policies
         self.seg_steps, self.seg_reward, self.seg_time = 0, 0.0, 0.0
+        if self.share == "own":
+            self.members[b].end_episode()
+            nxt = self.members[self.behaviour]
+            nxt.V, _ = nxt.evaluate()
 
     def end_episode(self) -> None:
         for member in self.members:
@@ -140,6 +155,7 @@ class ModelACPopulation:
         shared = {key: d[key] for key in _model_state(model)}
         self = cls.__new__(cls)
         self.policies, self.segment_steps, self.init_noise = K, int(d["segment_steps"]), float(d["init_noise"])
+        self.share = _text(d["share"]) if "share" in d else "is"
         self.model = model
         self.members = []
         for k in range(K):

@@ -22,13 +22,13 @@ def learner_kwargs(config: TrainConfig) -> dict:
         return {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "untried": config.untried}
     kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
           "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
-          "prob_floor": config.prob_floor}
+          "prob_floor": config.prob_floor, "count_bonus": config.count_bonus}
     if config.method == "ac":
         kw["beta"] = config.beta
     else:
         kw["model_actor"] = config.model_actor
         if config.policies > 1:
-            kw.update(policies=config.policies, segment_steps=config.segment_steps)
+            kw.update(policies=config.policies, segment_steps=config.segment_steps, share=config.share)
     return kw
 
 

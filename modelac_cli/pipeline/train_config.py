@@ -84,6 +84,12 @@ class TrainConfig:
     weighted actor updates), taking turns on the robot; the best-scored one is kept (1: one)."""
     segment_steps: int = 300
     """Decision steps each policy of a population acts before the next one takes over."""
+    share: str = "is"
+    """What the policies of a population learn from: every step, importance-weighted (is), or
+    only their own segments (own: independent searches sharing the model)."""
+    count_bonus: float = 0.0
+    """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
+    N the pair's count so far (0: none, the paper's)."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -105,7 +111,7 @@ class TrainConfig:
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
-                  "prob_floor": 0.0}
+                  "prob_floor": 0.0, "count_bonus": 0.0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -145,7 +151,8 @@ def check_config(config: TrainConfig) -> None:
         checks.number(f"--{name}", getattr(config, name), above=0)
     checks.choice("--td-scale", config.td_scale, TD_SCALES)
     checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
-    for name in ("entropy", "model_actor"):
+    checks.choice("--share", config.share, ("is", "own"))
+    for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     if config.model_actor and config.method != "modelac":

@@ -245,3 +245,64 @@ def test_the_floor_is_learned_with_and_survives_a_round_trip():
     b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3),
                                SparseWorld(6, 3, seed=7), 400, seed=2)
     assert b.prob_floor == 0.3 and (b.actor.behaviour_policy() >= 0.1 - 1e-12).all()
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_the_count_bonus_adds_c_over_root_n_to_the_actors_td_error(method):
+    """Two learners, one with count_bonus c: on the same steps the only difference is the actor's
+    step, by alpha * c / sqrt(N(s, a)) times the eligibility, N counting this step too."""
+    c, alpha = 3.0, 0.1
+    plain = make_learner(method, 2, 2, alpha=alpha, lam=0.0)
+    bonus = make_learner(method, 2, 2, alpha=alpha, lam=0.0, count_bonus=c)
+    steps = [(0, 1, 1.0, 1), (1, 0, 0.5, 0), (0, 1, 1.0, 1), (0, 1, 2.0, 0)]
+    for s, a, r, s2 in steps:
+        before_plain, before_bonus = plain.actor.theta.copy(), bonus.actor.theta.copy()
+        e = np.zeros(2)
+        e[a] = 1.0
+        e -= bonus.actor.row(s)  # grad log pi(a|s) at tau 1, the same for both (same theta so far)
+        np.testing.assert_allclose(before_plain, before_bonus)
+        plain.update(s, a, r, s2, 0.1)
+        bonus.update(s, a, r, s2, 0.1)
+        n = bonus.model.count(s, a)
+        extra = (bonus.actor.theta - before_bonus) - (plain.actor.theta - before_plain)
+        np.testing.assert_allclose(extra[s], alpha * c / np.sqrt(n) * e, atol=1e-12)
+        # undo the bonus so both continue from the same policy
+        bonus.actor.add_to_rows(s, -extra[s])
+    np.testing.assert_allclose(plain.V, bonus.V, rtol=1e-12)  # the critic sees the real rewards only
+
+
+def test_the_count_bonus_keeps_a_worse_but_rare_pose_tried():
+    """A two-armed bandit (arm 0 pays 1, arm 1 pays 0): without the bonus the actor all but drops
+    arm 1; with it arm 1 keeps being tried, and the better arm still wins."""
+    taken = {}
+    for c in (0.0, 20.0):
+        learner = make_learner("ac", 1, 2, alpha=0.05, lam=0.0, count_bonus=c)
+        rng = np.random.default_rng(0)
+        for _ in range(3000):
+            a = learner.act(0, rng)
+            learner.update(0, a, 1.0 if a == 0 else 0.0, 0, 0.1)
+        taken[c] = learner.model.count(0, 1)
+        assert learner.greedy_action(0) == 0
+    assert taken[20.0] > 2 * taken[0.0]
+
+
+def test_a_population_that_shares_only_the_model_learns_each_policy_from_its_own_segments():
+    """share 'own': while policy 0 acts, policy 1's actor does not move (and the reverse); the
+    model counts every step; a state-dict round trip continues exactly."""
+    kw = {"alpha": 0.1, "policies": 2, "segment_steps": 25, "share": "own"}
+    pop = make_learner("modelac", 5, 2, **kw)
+    rng = np.random.default_rng(0)
+    s = 0
+    for t in range(100):
+        acting = pop.behaviour
+        idle = pop.members[1 - acting].actor.theta.copy()
+        a = pop.act(s, rng)
+        s2, r, d = CHAIN.step(s, a, rng)
+        pop.update(s, a, r, s2, d)
+        np.testing.assert_array_equal(pop.members[1 - acting].actor.theta, idle)
+        s = s2
+    assert pop.model.visits().sum() == 100 and pop.scored.all()
+    b = assert_resumes_exactly(lambda: make_learner("modelac", 5, 2, **kw), CHAIN, 300, seed=3)
+    assert b.share == "own"
+    with pytest.raises(ValueError, match="share"):
+        make_learner("modelac", 5, 2, policies=2, share="all")
