@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, RobotOpt, SeedOpt, Share, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import err_console, key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -106,6 +106,8 @@ def train(
     prob_floor: Annotated[Optional[float], typer.Option("--prob-floor", help="Exploration floor f in [0, 1): act with (1 - f) softmax + f uniform over the offered poses, so no pose is ever dropped in any state (0 = none).")] = None,
     policies: Annotated[Optional[int], typer.Option("--policies", help="modelac: improve this many policies at once from the shared model, taking turns on the robot (--segment-steps each), and keep the best [default: 1].")] = None,
     segment_steps: Annotated[Optional[int], typer.Option("--segment-steps", help="Decision steps per turn of each policy with --policies [default: 300].")] = None,
+    share: Annotated[Optional[Share], typer.Option("--share", help="With --policies: is = every policy learns from every step, importance-weighted; own = each only from its own turns (independent searches sharing the model) [default: is].")] = None,
+    count_bonus: Annotated[Optional[float], typer.Option("--count-bonus", help="Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)), so rarely tried poses keep being tried (0 = none).")] = None,
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
@@ -136,8 +138,8 @@ def train(
         "threshold": threshold, "untried": untried, "held_pose": held_pose, "alpha": alpha, "gamma": gamma, "lam": lam,
         "temperature": temperature, "beta": beta, "checkpoint_every": checkpoint_every, "episode_steps": episode_steps,
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
-        "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor,
-        "poses": str(poses) if poses else None,
+        "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
+        "poses": str(poses) if poses else None, "count_bonus": count_bonus,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}

@@ -17,6 +17,7 @@ SPLIT_SCORES = ("heldout", "bic")
 PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
 TRAIN_PRESETS = ("default", "paper")
 TD_SCALES = ("none", "rms")
+SHARES = ("is", "own")
 
 
 def one_of(choices) -> object:
@@ -42,6 +43,8 @@ SplitScore = one_of(SPLIT_SCORES)
 Preset = one_of(PRESETS)
 TrainPreset = one_of(TRAIN_PRESETS)
 TdScale = one_of(TD_SCALES)
+
+Share = one_of(SHARES)
 
 
 def complete_robot(incomplete: str) -> list[str]:

@@ -17,11 +17,12 @@ from .critic import (Backup, evaluate_policy, greedy_policy, iterate_policy, q_v
 from .factory import learner_from_state_dict, make_learner
 from .learners import TD_SCALES, ActorCritic, ModelAC, RandomDP
 from .model import UNTRIED_RULES, TransitionModel
+from .population import SHARES
 from .quantizer import Quantizer, count_points, find_threshold, scale_observations
 from .toyworlds import ChainWorld, random_sparse_model
 
 __all__ = [
-    "TD_SCALES", "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
+    "SHARES", "TD_SCALES", "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
     "TransitionModel", "UNTRIED_RULES", "count_points", "evaluate_policy", "find_threshold",
     "greedy_policy", "iterate_policy", "learner_from_state_dict", "make_learner", "q_values",
     "random_sparse_model", "scale_observations", "softmax_rows", "solve_policy", "theta_from_q",

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 from modelac_cli import checks
-from modelac_cli.core import TD_SCALES, UNTRIED_RULES
+from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
@@ -151,7 +151,7 @@ def check_config(config: TrainConfig) -> None:
         checks.number(f"--{name}", getattr(config, name), above=0)
     checks.choice("--td-scale", config.td_scale, TD_SCALES)
     checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
-    checks.choice("--share", config.share, ("is", "own"))
+    checks.choice("--share", config.share, SHARES)
     for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)

@@ -35,7 +35,7 @@ def test_shell_completion_script_and_choice_completion():
 def test_choice_tuples_match_the_pipeline():
     from modelac_cli.backends.spec import available_robots
     from modelac_cli.cli import options
-    from modelac_cli.core import TD_SCALES, UNTRIED_RULES
+    from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
     from modelac_cli.core.refine import SCORES
     from modelac_cli.pipeline.controllers import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment import PRESETS
@@ -44,6 +44,7 @@ def test_choice_tuples_match_the_pipeline():
     assert options.METHODS == METHODS and options.TRAIN_METHODS == TRAIN_METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
     assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
     assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS) and options.TD_SCALES == TD_SCALES
+    assert options.SHARES == SHARES
     assert options._robot_names() == tuple(available_robots())
 
 
