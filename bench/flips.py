@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.ceiling import SEARCH_SEED, _controller, table_theta  # noqa: E402
-from modelac_cli.backends.base import open_robot  # noqa: E402
+from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
