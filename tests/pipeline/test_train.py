@@ -218,7 +218,7 @@ def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
     theta_plan = read_snapshot(plan_path).groups["policy"]["theta"]
     run = tmp_path / "run"
     alpha, gamma = 0.02, 0.9
-    train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma))
+    train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma, gamma_per_s=0.0))
     theta = read_snapshot(run / "snapshot.h5").groups["policy"]["theta"]
     # the one step: s0 -a0-> s1 with reward r0, on the frozen 13-state representation
     snap = read_snapshot(model13)
