@@ -97,7 +97,7 @@ def train(
     held_pose: Annotated[Optional[HeldPose], typer.Option("--held-pose", help="exclude: never offer the pose the robot already holds as an action (standing still by re-commanding it); allow: offer every pose [default: exclude].")] = None,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Actor learning rate [default: 0.002; the paper's 0.02 with --preset paper].")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step, used when --gamma-per-s is 0 [default: 0.9].")] = None,
-    gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step [default: 0.3; 0 = per step with --gamma, the paper's, as with --preset paper].")] = None,
+    gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step; 0.3 is the best measured on a frozen 13-state model (docs/learning.md) [default: 0 = per step with --gamma, the paper's].")] = None,
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
     temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,

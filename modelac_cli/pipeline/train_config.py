@@ -58,10 +58,11 @@ class TrainConfig:
     by commanding it); allow: every pose is always offered."""
     gamma: float = 0.9
     """Discount per decision step (when gamma_per_s is 0)."""
-    gamma_per_s: float = 0.3
+    gamma_per_s: float = 0.0
     """Discount per second of robot time: a step of d seconds is discounted by gamma_per_s ** d
     (TD error, critic and traces), so the learner values travel per second, not per step; 0.3
-    (a 0.83 s horizon, about one gait cycle) is the measured best, docs/learning.md section 10.
+    (a 0.83 s horizon, about one gait cycle) is the best measured on the learning benchmark's
+    shared representation, not on fresh data (docs/learning.md section 10).
     0: discount per decision step with gamma (the paper's)."""
     alpha: float = 0.002
     """Actor learning rate (the paper's 0.02 makes the policy nearly deterministic within a
