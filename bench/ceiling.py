@@ -16,7 +16,8 @@ measured with the learning benchmark's own evaluation (3 trials x 500 steps afte
 warm-up poses, greedy), the number every learning table divides by.
 
 Without --model, the representation is the learning benchmark's: 3000 random steps at seed 1000,
-fit-model --states N (cached in bench/out/learning, shared with bench/learning.py). Prints the
+fit-model --states N (cached in bench/out/learning, shared with bench/learning.py). Another robot's:
+--model bench/out/learning-a1/model-13.h5 (bench/learning.py --robot a1 --out bench/out/learning-a1). Prints the
 search's progress per round, the decision steps it cost, and the ceiling; --json writes it.
 """
 
@@ -35,7 +36,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.learning import shared_model  # noqa: E402
 from modelac_cli.backends.registry import open_robot  # noqa: E402
-from modelac_cli.backends.spec import robots_root  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
 from modelac_cli.pipeline.controllers import HeldPose, PolicyController  # noqa: E402
 from modelac_cli.pipeline.evaluate import EvaluateConfig, run_trials, summarise  # noqa: E402
@@ -148,7 +148,7 @@ def main() -> None:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed", type=int, default=0, help="seed of the search's sampling")
     p.add_argument("--json", default=None, help="write the result here")
-    p.add_argument("--write", action="store_true", help="store the ceiling in robots/crawler/ceiling.json under its state count (the learning tables read it)")
+    p.add_argument("--write", action="store_true", help="store the ceiling in ceiling.json of the model's robot folder under its state count (the learning tables read it)")
     args = p.parse_args()
     started = time.perf_counter()
     model = args.model or str(shared_model(Path("bench/out/learning"), 3000, args.states))
@@ -173,8 +173,9 @@ def main() -> None:
 
 
 def store_ceiling(result: dict) -> None:
-    """Add (or replace) this state count's entry of robots/crawler/ceiling.json."""
-    path = robots_root() / "crawler" / "ceiling.json"
+    """Add (or replace) this state count's entry of ceiling.json in the folder of the model's robot
+    (robots/crawler/ceiling.json for the learning bench's; --model of the A1: robots/a1/)."""
+    path = snapshots.robot_of(snapshots.read(result["model"]), None).folder / "ceiling.json"
     table = json.loads(path.read_text()) if path.exists() else {}
     keep = ("n_states", "ceiling_mm_s", "ceiling_per_trial_mm_s", "search_best_mm_s", "decision_steps", "table_first_choice", "wall_s", "command_line")
     table[str(result["n_states"])] = {k: result[k] for k in keep}
