@@ -76,7 +76,8 @@ def main() -> None:
     rows = [(named[0][0], results[0])] + sorted(zip([n for n, _ in named[1:]], results[1:]), key=lambda x: -x[1]["speed"])[: args.top]
     for name, r in rows:
         print(f"| {name} | {r['speed']:.1f} | {r['reward_per_step']:.2f} | {r['duration_s']:.3f} | {r['reward_per_s']:.1f} |")
-    better = sum(r["speed"] > results[0]["speed"] * 1.1 for r in results[1:])
+    base = results[0]["speed"]
+    better = sum(r["speed"] > base + 0.1 * abs(base) for r in results[1:])
     print(f"\n{better} of {len(results) - 1} one-state changes are over 10% faster than the learned table")
 
 
