@@ -51,8 +51,11 @@ def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 
 def trial(job: dict) -> dict:
     started = time.perf_counter()
     out = Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
+    asked = {k: v for k, v in job.items() if k != "folder"}  # a stored result counts only for the same run
     if (out / "result.json").exists():
-        return json.loads((out / "result.json").read_text())
+        stored = json.loads((out / "result.json").read_text())
+        if stored.get("job") == asked:
+            return stored
     if out.exists():
         import shutil
 
@@ -68,6 +71,7 @@ def trial(job: dict) -> dict:
         ev = evaluate(EvaluateConfig(snapshot=str(out / "snapshot.h5"), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"], greedy=greedy))
         result["greedy_mm_s" if greedy else "stochastic_mm_s"] = ev["forward_speed_mm_s"]
     result["wall_s"] = time.perf_counter() - started
+    result["job"] = asked
     (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
 
