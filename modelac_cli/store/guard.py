@@ -52,6 +52,9 @@ whole read stays under 5 s on a loaded machine)."""
 PROBE_MEMORY_BYTES = 1 << 28
 """Memory the probe's child may take beyond its own and the file's size (256 MB): far more than
 a walk of an intact file needs."""
+READ_BY_NAME = ("kind", "schema_version")
+"""Root attributes that readers read by name (`file_kind`, `check_kind`): the walk reads them so
+too, also when listing the attributes fails (a damaged list can hide one the library crashes on)."""
 PROBE_OUT_OF_MEMORY = 3
 """The child's exit code when the library ran out of that memory."""
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -142,10 +145,12 @@ def _walk(path: Path) -> None:
                     if datasets:
                         _walk_dataset(obj, size)
                     continue
-                attrs = obj.attrs
-                for key in list(attrs):
+                attrs, keys = obj.attrs, []
+                with _skip():
+                    keys = list(attrs)
+                for key in keys + list(READ_BY_NAME if obj is f else ()):
                     with _skip():
-                        if _attr_nbytes(attrs.get_id(key)) <= size:
+                        if key in attrs and _attr_nbytes(attrs.get_id(key)) <= size:
                             attrs[key]
 
 

@@ -86,6 +86,26 @@ def test_a_string_claiming_gigabytes_is_one_line_without_allocating_them(snapsho
         inspect_file(snapshot)
 
 
+def test_an_attribute_list_that_fails_does_not_hide_a_crash_in_kind(snapshot, monkeypatch):
+    """A damaged attribute list made iterating raise, and reading `kind` by name crash (make fuzz)."""
+    parent, real_getitem = os.getpid(), guard.h5py.AttributeManager.__getitem__
+
+    def crash_on_kind(self, name):
+        if name == "kind":
+            if os.getpid() != parent:
+                os.kill(os.getpid(), signal.SIGSEGV)
+            raise AssertionError("the parent read 'kind' of a file whose probe crashed on it")
+        return real_getitem(self, name)
+
+    def listing_fails(self):
+        raise RuntimeError("Error iterating over attributes (ran off end of input buffer while decoding)")
+
+    monkeypatch.setattr(guard.h5py.AttributeManager, "__iter__", listing_fails)
+    monkeypatch.setattr(guard.h5py.AttributeManager, "__getitem__", crash_on_kind)
+    with pytest.raises(InputError, match="crashed reading it: signal 11"):
+        inspect_file(snapshot)
+
+
 def test_inspect_probes_a_file_once(snapshot, log, monkeypatch):
     waits = []
     real_wait = guard._wait
