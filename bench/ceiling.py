@@ -62,15 +62,19 @@ def _controller(model_path: str, theta: np.ndarray, rng):
     return spec, PolicyController(theta, 1.0, rep, rng, greedy=True, held=HeldPose.of(spec))
 
 
-def score(job: tuple[str, np.ndarray, int]) -> tuple[float, int]:
-    """(forward speed mm/s, decision steps) of one table over `steps` steps from the reset posture."""
-    model_path, theta, steps = job
+def table_rollout(model_path: str, theta: np.ndarray, steps: int):
+    """RolloutStats of one table over `steps` decision steps from the reset posture (SEARCH_SEED)."""
     spec, ctrl = _controller(model_path, theta, np.random.default_rng(0))
     robot = open_robot(spec, seed=SEARCH_SEED)
     try:
-        stats = rollout(robot, ctrl, steps, seed=SEARCH_SEED)
+        return rollout(robot, ctrl, steps, seed=SEARCH_SEED)
     finally:
         robot.close()
+
+
+def score(job: tuple[str, np.ndarray, int]) -> tuple[float, int]:
+    """(forward speed mm/s, decision steps) of one table over `steps` steps from the reset posture."""
+    stats = table_rollout(*job)
     return stats.speed, stats.steps
 
 

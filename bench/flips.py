@@ -6,7 +6,7 @@ A learner on a fixed representation ends with a nearly deterministic state -> po
 bench takes that table (the snapshot's greedy first and second choices; the second is commanded
 where the first is the held pose, as in `train`) and scores it and every table that differs from
 it in one state's first choice, each by --steps decision steps from the reset posture (the
-simulator seed of bench/ceiling.py). For each it prints the speed (mm/s of progress), the reward
+simulator seed of bench/ceiling.py, through its table_rollout). For each it prints the speed (mm/s of progress), the reward
 per decision step, the mean step duration and the reward per second: a change that raises the
 reward per second while lowering the reward per step is one that a learner discounting per
 decision step is right to refuse, and one discounting per second of robot time should take.
@@ -23,21 +23,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.ceiling import SEARCH_SEED, _controller, table_theta  # noqa: E402
-from modelac_cli.backends.registry import open_robot  # noqa: E402
+from bench.ceiling import table_rollout, table_theta  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
-from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
 
 def measure(job: tuple[str, np.ndarray, int]) -> dict:
     """Speed, reward per step, mean duration and reward per second of one table."""
-    model_path, theta, steps = job
-    spec, ctrl = _controller(model_path, theta, np.random.default_rng(0))
-    robot = open_robot(spec, seed=SEARCH_SEED)
-    try:
-        st = rollout(robot, ctrl, steps, seed=SEARCH_SEED)
-    finally:
-        robot.close()
+    st = table_rollout(*job)
     return {"speed": st.speed, "reward_per_step": st.reward / st.steps, "duration_s": st.robot_time_s / st.steps,
             "reward_per_s": st.reward / st.robot_time_s}
 
