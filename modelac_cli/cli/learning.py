@@ -99,7 +99,8 @@ def train(
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount per decision step, used when --gamma-per-s is 0 [default: 0.9].")] = None,
     gamma_per_s: Annotated[Optional[float], typer.Option("--gamma-per-s", help="Discount per second of robot time instead of per step (a step of d s counts gamma_per_s ** d), so the learner values speed, not travel per step; 0.3 is the best measured on a frozen 13-state model (docs/learning.md) [default: 0 = per step with --gamma, the paper's].")] = None,
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
-    temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature [default: 1.0].")] = None,
+    temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature (at the start, with --temperature-end) [default: 1.0].")] = None,
+    temperature_end: Annotated[Optional[float], typer.Option("--temperature-end", help="Anneal the temperature geometrically from --temperature to this over the budget (--minutes, else --steps): explore early, end with a policy nearly as sure as its greedy choice (0 = constant).")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
     td_scale: Annotated[Optional[TdScale], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
     entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
@@ -111,6 +112,7 @@ def train(
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
+    reset_warmup: Annotated[Optional[int], typer.Option("--reset-warmup", help="Random poses commanded after each reset (from the second episode on, as evaluate's warm-up), so episodes start from varied postures; not logged or learned from (0 = none).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint and log, with its stored settings; with --steps N, extend it to N steps.")] = False,
     replay: Annotated[Optional[Path], typer.Option("--replay", help="Offline: feed this log's steps through the learner instead of a robot.")] = None,
     gui: GuiOpt = False,
@@ -140,6 +142,7 @@ def train(
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
         "poses": str(poses) if poses else None, "count_bonus": count_bonus,
+        "temperature_end": temperature_end, "reset_warmup": reset_warmup,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}

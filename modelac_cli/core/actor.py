@@ -53,6 +53,13 @@ class SoftmaxActor:
     def n_states(self) -> int:
         return self.theta.shape[0]
 
+    def set_tau(self, tau: float) -> None:
+        """A new temperature: pi = softmax(theta / tau) from here on (theta and traces kept)."""
+        if not tau > 0:
+            raise ValueError(f"tau must be > 0, got {tau}")
+        self.tau = float(tau)
+        self.pi = softmax_rows(self.theta, self.tau)
+
     def probs(self, s: int):
         """(A,) pi(.|s) (a copy)."""
         return self.pi[s].copy()

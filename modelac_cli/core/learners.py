@@ -186,6 +186,10 @@ class _PolicyGradientLearner(_ModelLearner):
     def end_episode(self) -> None:
         self.actor.clear_traces()
 
+    def set_temperature(self, tau: float) -> None:
+        """The actor's softmax temperature from here on (a schedule: train --temperature-end)."""
+        self.actor.set_tau(tau)
+
     def grow(self, n_states: int) -> None:
         """Append states: theta 0 (uniform), no trace, V 0, no counts."""
         if int(n_states) < self.n_states:

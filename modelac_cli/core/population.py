@@ -89,6 +89,10 @@ class ModelACPopulation:
     def act(self, s: int, rng, allowed=None) -> int:
         return self.members[self.behaviour].act(s, rng, allowed)
 
+    def set_temperature(self, tau: float) -> None:
+        for member in self.members:
+            member.set_temperature(tau)
+
     def greedy_action(self, s: int) -> int:
         return self.best().greedy_action(s)
 

@@ -32,6 +32,7 @@ def replay_steps(run: TrainRun, steps: dict, start: int, stop: int, *, check_act
         if i > 0 and episode != int(steps["episode"][i - 1]):
             ctrl.end_episode()
         obs, logged = steps["obs"][i], int(steps["action"][i])
+        run.follow_schedule()
         drawn = ctrl.act(obs, i)
         if check_actions and drawn != logged:
             raise InputError(f"step {i}: the learner draws action {drawn}, the log holds {logged}: the log was not made by this run's config and seed")

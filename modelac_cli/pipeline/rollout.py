@@ -97,12 +97,29 @@ class RolloutStats:
         }
 
 
-def next_episode(robot: Robot, controller: Controller, seed: int, episode: int) -> tuple[int, np.ndarray]:
+def start_episode(robot: Robot, seed: int, warmup: int = 0) -> np.ndarray:
+    """Reset the robot (seeded `seed`), then command `warmup` uniform random poses drawn from a
+    generator of that seed, so the episode starts from a varied posture (as `evaluate`'s trials
+    do). Warm-up steps are part of the reset: nobody logs or learns from them. A fall during the
+    warm-up resets the robot again, without one. Returns the observation the episode starts from."""
+    obs = robot.reset(seed)
+    if warmup:
+        rng, targets = np.random.default_rng(seed), robot.spec.poses.targets_u
+        for _ in range(warmup):
+            result = robot.execute(targets[int(rng.integers(len(targets)))])
+            if result.end_reason == FALLEN:
+                return robot.reset(seed)
+            obs = result.obs
+    return obs
+
+
+def next_episode(robot: Robot, controller: Controller, seed: int, episode: int, warmup: int = 0) -> tuple[int, np.ndarray]:
     """End `episode` (the controller's `end_episode` when it has one) and reset the robot for the
-    next, seeded seed + its id. Returns (new episode id, the reset observation)."""
+    next, seeded seed + its id, with `warmup` random poses (start_episode). Returns (new episode
+    id, the observation it starts from)."""
     if hasattr(controller, "end_episode"):
         controller.end_episode()
-    return episode + 1, robot.reset(seed + episode + 1)
+    return episode + 1, start_episode(robot, seed + episode + 1, warmup)
 
 
 def rollout(

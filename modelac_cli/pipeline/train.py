@@ -23,7 +23,7 @@ from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.replay import replay_steps
-from modelac_cli.pipeline.rollout import ProgressFn, RolloutStats, log_step, next_episode, open_log
+from modelac_cli.pipeline.rollout import ProgressFn, RolloutStats, log_step, next_episode, open_log, start_episode
 from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 from modelac_cli.pipeline.train_config import (  # noqa: F401  (train's settings, importable from here)
     METHODS,
@@ -86,7 +86,8 @@ def _learn(run: TrainRun, robot: Robot, obs: np.ndarray, on_progress: ProgressFn
             if run.curve.robot_time >= budget_s:
                 break
             if config.episode_steps and step > 0 and step % config.episode_steps == 0:
-                _, obs = next_episode(robot, ctrl, config.seed, ctrl.episode)
+                _, obs = next_episode(robot, ctrl, config.seed, ctrl.episode, config.reset_warmup)
+            run.follow_schedule()
             action = ctrl.act(obs, step)
             result = robot.execute(targets[action])
             log_step(log, obs, action, targets[action], result, ctrl.episode)
@@ -98,7 +99,7 @@ def _learn(run: TrainRun, robot: Robot, obs: np.ndarray, on_progress: ProgressFn
                 run.checkpoint()
             obs = result.obs
             if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
-                _, obs = next_episode(robot, ctrl, config.seed, ctrl.episode)
+                _, obs = next_episode(robot, ctrl, config.seed, ctrl.episode, config.reset_warmup)
             if on_progress is not None:
                 on_progress({"done": stats.steps, "total": config.steps - first, "robot_time_s": stats.robot_time_s,
                              "speed_mm_s": run.curve.window_speed or stats.speed, "extra": f"{run.n_states} states"})
@@ -139,12 +140,12 @@ def _restore_robot(robot: Robot, run: TrainRun, log: ExperienceLog) -> np.ndarra
     else:
         last_episode = int(steps["episode"][-1])
         first = int(np.argmax(steps["episode"] == last_episode))
-        obs = robot.reset(seed + last_episode if first > 0 else seed)
+        obs = start_episode(robot, seed + last_episode, run.config.reset_warmup) if first > 0 else robot.reset(seed)
         targets = robot.spec.poses.targets_u
         for i in range(first, log.n_steps):
             obs = robot.execute(targets[int(steps["action"][i])]).obs
         if not np.array_equal(obs, steps["next_obs"][-1]):
             raise InputError("the simulator did not reproduce the logged steps: cannot resume this run exactly")
     if int(steps["end_reason"][-1]) == FALLEN:
-        run.episode, obs = next_episode(robot, run.controller, seed, run.controller.episode)
+        run.episode, obs = next_episode(robot, run.controller, seed, run.controller.episode, run.config.reset_warmup)
     return obs

@@ -70,7 +70,11 @@ class TrainConfig:
     lam: float = 1.0
     """Actor trace decay lambda."""
     temperature: float = 1.0
-    """Softmax temperature of the actor."""
+    """Softmax temperature of the actor (at the start of the run, with temperature_end)."""
+    temperature_end: float = 0.0
+    """Anneal the temperature geometrically from `temperature` to this over the run's budget
+    (robot time with `minutes`, else steps), so the actor explores early and the policy it ends
+    with is nearly as sure as its greedy choice; 0: constant (the paper's)."""
     beta: float = 0.4
     """TD(0) critic learning rate (method ac)."""
     td_scale: str = "none"
@@ -105,13 +109,16 @@ class TrainConfig:
     """Decision steps per learning-curve row."""
     episode_steps: int = 0
     """Reset the robot every this many steps; 0 keeps one episode."""
+    reset_warmup: int = 0
+    """Random poses commanded after each reset but the first (as evaluate's warm-up), so episodes
+    start from varied postures; part of the reset: not logged, not learned from (0: none)."""
     gui: bool = False
     """pybullet GUI."""
     port: str | None = None
     """Serial link of a real robot."""
 
 
-PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "beta": 0.4,
+PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0}
 """The paper's learner settings (section 4): every field a preset sets."""
@@ -124,6 +131,16 @@ def train_config(preset: str = "default", **given) -> TrainConfig:
     if preset not in PRESETS:
         raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
     return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+
+
+def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float:
+    """The actor's temperature at this point of the run: `temperature`, or with temperature_end
+    the geometric mean of the two weighted by the budget used (robot time over `minutes`, or
+    steps over `steps` when no time budget is set)."""
+    if not config.temperature_end:
+        return config.temperature
+    used = robot_time_s / (config.minutes * 60.0) if config.minutes is not None else step / config.steps
+    return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
 def config_from_dict(data: dict) -> TrainConfig:
@@ -142,6 +159,7 @@ def check_config(config: TrainConfig) -> None:
     checks.integer("--steps", config.steps, low=1)
     checks.seed(config.seed)
     checks.integer("--episode-steps", config.episode_steps, low=0)
+    checks.integer("--reset-warmup", config.reset_warmup, low=0)
     if config.minutes is not None:
         checks.number("--minutes", config.minutes, above=0)
     checks.choice("--untried", config.untried, UNTRIED_RULES)
@@ -154,6 +172,9 @@ def check_config(config: TrainConfig) -> None:
     checks.choice("--td-scale", config.td_scale, TD_SCALES)
     checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
     checks.choice("--share", config.share, SHARES)
+    checks.number("--temperature-end", config.temperature_end, low=0)
+    if config.temperature_end and config.method == "rnd-dp":
+        raise InputError("--temperature-end is for the actor-critic methods; rnd-dp has no actor")
     for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)

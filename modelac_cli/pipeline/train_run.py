@@ -20,7 +20,7 @@ from modelac_cli.pipeline.controllers import HeldPose, LearningController
 from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
 from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation
-from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict
+from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict, temperature_at
 from modelac_cli.store.atomic import write_text_atomic
 from modelac_cli.store.h5io import check_writable_folder
 
@@ -68,6 +68,13 @@ class TrainRun:
     def n_states(self) -> int:
         return self.controller.rep.quantizer.n_states
 
+    def follow_schedule(self) -> None:
+        """Settings that follow the run's progress, set before each step's action (online and
+        in replay alike) and once more before the final snapshot: the actor's temperature under
+        --temperature-end."""
+        if self.config.temperature_end:
+            self.learner.set_temperature(temperature_at(self.config, self.step, self.curve.robot_time))
+
     def record(self, reward: float, duration_s: float, episode: int) -> None:
         """One step taken: count it and add it to the learning curve."""
         self.step += 1
@@ -100,6 +107,7 @@ class TrainRun:
 
     def finish(self, session: dict, wall_time_s: float) -> dict:
         """Write curve.csv, snapshot.h5 and curve.png; the run's summary."""
+        self.follow_schedule()  # the stored policy at the temperature the run ended at
         return finish_run(self.folder, self.config, self.spec, self.curve, steps=self.step, n_states=self.n_states, save=self.save,
                           session=session, wall_time_s=wall_time_s)
 

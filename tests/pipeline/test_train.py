@@ -251,3 +251,63 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3)
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
+
+
+# --- temperature schedule and warm-up resets --------------------------------------------------
+
+
+def test_the_temperature_anneals_geometrically_over_the_budget():
+    from modelac_cli.pipeline.train_config import temperature_at
+
+    timed = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5)
+    assert temperature_at(timed, 0, 0.0) == 2.0
+    assert temperature_at(timed, 7, 300.0) == pytest.approx(1.0)  # half the robot time: sqrt(2 * 0.5)
+    assert temperature_at(timed, 9, 600.0) == pytest.approx(0.5)
+    assert temperature_at(timed, 9, 900.0) == pytest.approx(0.5)  # past the budget it stays at the end
+    counted = TrainConfig(steps=200, temperature=1.0, temperature_end=0.25)
+    assert temperature_at(counted, 100, 55.0) == pytest.approx(0.5)  # no time budget: steps count
+    assert temperature_at(TrainConfig(temperature=0.7), 100, 55.0) == 0.7  # no schedule: constant
+
+
+def test_an_annealed_run_with_warm_up_resets_resumes_and_replays_exactly(tmp_path):
+    """--temperature-end and --reset-warmup across a kill in the middle of a warmed-up episode:
+    the resumed run equals the whole one, and so does an offline replay of its log."""
+    settings = dict(steps=240, seed=5, checkpoint_every=50, episode_steps=60, threshold=1.5, temperature_end=0.25, reset_warmup=3)
+    whole = tmp_path / "whole"
+    train(TrainConfig(out=str(whole), **settings))
+    policy = read_snapshot(whole / "snapshot.h5").groups["policy"]
+    assert float(policy["temperature"]) == pytest.approx(0.25)  # the stored policy is the one the run ended with
+    cut = tmp_path / "cut"
+    cut_run(whole, cut, checkpoint_step=150, log_steps=187)  # step 187: episode 3, which began with a warm-up
+    train(TrainConfig(out=str(cut)), resume=True)
+    assert_same_run(whole, cut)
+    again = tmp_path / "again"
+    result = run_modelac("train", "--replay", whole / "log.h5", "--out", again, "--json")
+    assert result.returncode == 0, result.stderr
+    assert_same_datasets(whole / "snapshot.h5", again / "snapshot.h5")
+    # without the schedule the learner's own draws leave the log's actions: the replay says so
+    result = run_modelac("train", "--replay", whole / "log.h5", "--temperature-end", "0", "--out", tmp_path / "flat")
+    assert result.returncode == 2 and "not made by this run's config" in result.stderr
+
+
+def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):
+    from modelac_cli.backends.registry import open_robot
+
+    runs = {}
+    for warmup in (0, 4):
+        runs[warmup] = tmp_path / f"w{warmup}"
+        train(TrainConfig(steps=90, seed=7, episode_steps=30, reset_warmup=warmup, out=str(runs[warmup])))
+    plain, warmed = (read_log(runs[w] / "log.h5").steps for w in (0, 4))
+    np.testing.assert_array_equal(plain["obs"][:30], warmed["obs"][:30])  # the first episode starts as always
+    robot = open_robot(SPEC, seed=8)
+    try:
+        reset_obs = robot.reset(8)  # episode 1 resets with seed 7 + 1
+        rng = np.random.default_rng(8)
+        for _ in range(4):  # the warm-up: 4 uniform poses from a generator of the episode's seed
+            obs = robot.execute(SPEC.poses.targets_u[int(rng.integers(A))]).obs
+    finally:
+        robot.close()
+    np.testing.assert_array_equal(plain["obs"][30], reset_obs)
+    np.testing.assert_array_equal(warmed["obs"][30], obs)
+    assert not np.array_equal(obs, reset_obs)
+    assert list(warmed["episode"][[29, 30, 60]]) == [0, 1, 2] and read_log(runs[4] / "log.h5").n_steps == 90  # not logged
