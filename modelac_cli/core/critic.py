@@ -42,16 +42,19 @@ _ROUNDING_FLOOR = 64 * np.finfo(np.float64).eps  # tol is never asked below this
 
 
 class Backup:
-    """E[V(s') | s, a] and r(s, a) of a model snapshot, rows r = s * A + a.
+    """E[V(s') | s, a] and r(s, a) of a model snapshot, rows r = s * A + a; reward_offset (S, A)
+    is added to r (the learners' time cost: minus the reward rate times each pair's duration).
 
     Built once per model state (O(S A) work plus the cached count matrix); `expect(V)` is
     then one matrix-vector product.  dense: use a dense (S*A, S) count array (small S).
     """
 
-    def __init__(self, model, dense: bool | None = None):
+    def __init__(self, model, dense: bool | None = None, reward_offset=None):
         self.S, self.A = model.n_states, model.n_actions
         self.dense = self.S <= DENSE_MAX_STATES if dense is None else dense
         self.coef, self.selfw, self.rbar = model.backup_terms()
+        if reward_offset is not None:  # (S, A) added to every pair's expected reward (a time cost)
+            self.rbar = self.rbar + np.asarray(reward_offset, dtype=np.float64).reshape(-1)
         self.counts = model.dense_counts() if self.dense else model.count_matrix()
         self.self_state = np.repeat(np.arange(self.S), self.A)
 
@@ -119,18 +122,19 @@ def _check(model, pi, gamma):
     return pi
 
 
-def solve_policy(model, pi, gamma: float):
+def solve_policy(model, pi, gamma: float, backup: Backup | None = None):
     """Exact V_pi (S,) by a linear solve of (I - gamma P_pi) V = r_pi.
 
     Dense LAPACK for S <= DENSE_SOLVE_MAX, scipy sparse LU (spsolve) beyond.  Cold: no warm
     start.  Units: reward unit per decision step, summed with discount gamma per step.
+    backup: a prebuilt `Backup` (e.g. with a reward offset).
     """
     pi = _check(model, pi, gamma)
     S = model.n_states
     if S == 0:
         return np.zeros(0)
     g, discount, _ = _split_discount(gamma)
-    P_pi, r_pi = Backup(model).policy_matrix(pi, discount)
+    P_pi, r_pi = (Backup(model) if backup is None else backup).policy_matrix(pi, discount)
     if S <= DENSE_SOLVE_MAX:
         P_pi = P_pi.toarray() if sp.issparse(P_pi) else P_pi
         return np.linalg.solve(np.eye(S) - g * P_pi, r_pi)

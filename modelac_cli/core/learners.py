@@ -102,10 +102,14 @@ class _ModelLearner:
         (pairs never tried: the mean duration of all tried steps)."""
         if not self.gamma_per_s:
             return self.gamma
+        return step_discounts(self.gamma_per_s, *self.pair_durations())
+
+    def pair_durations(self):
+        """((S, A) mean step duration of each tried pair, 0 for the others; the mean duration of
+        all tried steps, which stands in for the untried pairs; 0.05 s before any step)."""
         d = self.model.mean_duration()
         n = self.model.visits()
-        fallback = float((d * n).sum() / n.sum()) if n.sum() else 0.05
-        return step_discounts(self.gamma_per_s, d, fallback)
+        return d, float((d * n).sum() / n.sum()) if n.sum() else 0.05
 
     @property
     def n_actions(self) -> int:
@@ -138,6 +142,14 @@ class _PolicyGradientLearner(_ModelLearner):
       count_bonus c: the actor steps on delta + c / sqrt(n(s_t, a_t)), n the model's count of the
           pair including this step: a rarely tried pose is credited for being rare, so the actor
           keeps trying it until its count makes the bonus small (the critic sees real rewards).
+      rate_baseline eta: time costs reward. Every reward the learner sees (TD error and critic)
+          is r - rho d, d the step's duration and rho >= 0 the reward per second achieved so
+          far: a running average sum(r) / sum(d) over the steps, each sum decayed by (1 - eta)
+          per step (about 1 / eta steps of memory), before this step; 0 while that is negative.
+          A step then pays only for the reward it earns beyond what its time would earn at the
+          current pace, so even a learner that discounts per step maximises reward per second
+          (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
+          objectives). The critic's model subtracts rho times each pair's mean duration.
     """
 
     @property
@@ -145,12 +157,13 @@ class _PolicyGradientLearner(_ModelLearner):
         return self.actor.floor
 
     _SCALARS: tuple[str, ...] = ()
-    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor", "count_bonus")
+    _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor", "count_bonus",
+                      "rate_baseline", "rate_r", "rate_t")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0):
+                 count_bonus=0.0, rate_baseline=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -164,7 +177,11 @@ class _PolicyGradientLearner(_ModelLearner):
             raise ValueError(f"entropy must be >= 0, got {entropy}")
         if not count_bonus >= 0.0:
             raise ValueError(f"count_bonus must be >= 0, got {count_bonus}")
+        if not 0.0 <= rate_baseline < 1.0:
+            raise ValueError(f"rate_baseline must be in [0, 1), got {rate_baseline}")
         self.count_bonus = float(count_bonus)
+        self.rate_baseline = float(rate_baseline)
+        self.rate_r, self.rate_t = 0.0, 0.0  # decayed sums of reward and duration (rate_baseline)
         self.alpha, self.lam = float(alpha), float(lam)
         self.trace_prune = float(trace_prune)
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
@@ -201,6 +218,26 @@ class _PolicyGradientLearner(_ModelLearner):
         """Append states to the actor and V only (the model grew already: a shared model)."""
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
+
+    def reward_rate(self) -> float:
+        """rho: the running reward per second (rate_baseline > 0; never below 0), else 0."""
+        if not self.rate_baseline or self.rate_t <= 0.0:
+            return 0.0
+        return max(0.0, self.rate_r / self.rate_t)
+
+    def _track_rate(self, r: float, duration: float) -> None:
+        if self.rate_baseline:
+            keep = 1.0 - self.rate_baseline
+            self.rate_r = keep * self.rate_r + r
+            self.rate_t = keep * self.rate_t + duration
+
+    def time_cost(self):
+        """(S, A) -rho x each pair's mean duration (untried pairs: the mean of all steps), what
+        the critic adds to the model's rewards; None without rate_baseline."""
+        if not self.rate_baseline:
+            return None
+        d, fallback = self.pair_durations()
+        return -self.reward_rate() * np.where(d > 0.0, d, fallback)
 
     def td_sigma(self, delta: float) -> float:
         """Fold delta into the running mean square and return sigma (1.0 unless td_scale 'rms')."""
@@ -244,11 +281,12 @@ class _PolicyGradientLearner(_ModelLearner):
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
                 "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0)),
-                "count_bonus": float(d.get("count_bonus", 0.0))}
+                "count_bonus": float(d.get("count_bonus", 0.0)), "rate_baseline": float(d.get("rate_baseline", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
                    trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
         self.td_ms, self.td_n = float(d.get("td_ms", 0.0)), int(d.get("td_n", 0))
+        self.rate_r, self.rate_t = float(d.get("rate_r", 0.0)), float(d.get("rate_t", 0.0))
         self.model = _model_from_state(d)
         self.actor.trace = np.array(d["trace"], dtype=np.float64)
         self.actor.active = np.array(d["trace_active"], dtype=bool)
@@ -301,10 +339,11 @@ class ModelAC(_PolicyGradientLearner):
         the caller has it already."""
         pi = self.actor.behaviour_policy()
         gamma = self.critic_gamma() if gamma is None else gamma
+        cost = self.time_cost()
         if self.n_states <= DENSE_MAX_STATES:
-            return solve_policy(self.model, pi, gamma), 0
+            return solve_policy(self.model, pi, gamma, None if cost is None else Backup(self.model, reward_offset=cost)), 0
         return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,
-                              backup=Backup(self.model, dense=False))
+                              backup=Backup(self.model, dense=False, reward_offset=cost))
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
@@ -315,7 +354,8 @@ class ModelAC(_PolicyGradientLearner):
         """Steps 2-7 on a model that already holds this step (`update` is step 1 plus this; a
         policy of a population learns here with its importance ratio rho)."""
         discount = self.discount(duration)
-        delta = r + discount * self.V[s2] - self.V[s]
+        delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
+        self._track_rate(r, duration)
         gamma = self.critic_gamma()
         self.V, sweeps = self.evaluate(gamma)
         sigma = self.td_sigma(delta)
@@ -332,7 +372,7 @@ class ModelAC(_PolicyGradientLearner):
         rows = np.flatnonzero(tried.any(axis=1))
         if not rows.size:
             return
-        Q = Backup(self.model).q_values(self.V, gamma)
+        Q = Backup(self.model, reward_offset=self.time_cost()).q_values(self.V, gamma)
         adv = np.where(tried, Q - self.V[:, None], 0.0)
         self.actor.add_to_rows(rows, (self.model_actor / sigma) * adv[rows])
 
@@ -361,7 +401,8 @@ class ActorCritic(_PolicyGradientLearner):
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         discount = self.discount(duration)
-        delta = r + discount * self.V[s2] - self.V[s]
+        delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
+        self._track_rate(r, duration)
         self.V[s] += self.beta * delta
         self._actor_update(s, a, delta, allowed, self.td_sigma(delta), discount)
         self.steps += 1

@@ -96,6 +96,10 @@ class TrainConfig:
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
+    rate_baseline: float = 0.0
+    """Time costs reward: the learner sees each reward minus rho times the step's duration, rho
+    the reward per second achieved so far (a running average forgetting this fraction per step,
+    never below 0), so it maximises speed even when it discounts per step (0: off, the paper's)."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -120,7 +124,7 @@ class TrainConfig:
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
-                  "prob_floor": 0.0, "count_bonus": 0.0}
+                  "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -143,14 +147,20 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
+LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0}
+"""Settings added after runs were first stored, with the value every run that does not name them
+ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
+
+
 def config_from_dict(data: dict) -> TrainConfig:
     """The TrainConfig a run folder or log stored. Files from before presets existed name none
-    and ran the paper's actor: the settings they lack are the paper's."""
+    and ran the paper's actor: the settings they lack are the paper's; a setting added later
+    (LATER_FIELDS) takes the value those runs had."""
     known = {f.name for f in fields(TrainConfig)}
     stored = {k: v for k, v in data.items() if k in known}
     if "preset" not in stored:
         stored = {**PAPER_SETTINGS, **stored, "preset": "paper"}
-    return TrainConfig(**stored)
+    return TrainConfig(**{**LATER_FIELDS, **stored})
 
 
 def check_config(config: TrainConfig) -> None:
@@ -178,6 +188,7 @@ def check_config(config: TrainConfig) -> None:
     for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
+    checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
     if config.model_actor and config.method != "modelac":
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
     if config.policies < 1 or config.segment_steps < 1:
