@@ -142,6 +142,8 @@ def _controller(learner, rep: Representation, rng: np.random.Generator, config: 
 def prepare_folder(out: Path) -> None:
     """Refuse a run folder that cannot be made, or holds something already."""
     parent = out.parent if str(out.parent) else Path(".")
+    if parent.exists() and not parent.is_dir():
+        raise InputError(f"{out}: {parent} is not a folder")
     if not parent.is_dir():
         raise InputError(f"{out}: folder {parent} does not exist")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):

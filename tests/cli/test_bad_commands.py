@@ -109,6 +109,13 @@ BAD = [
     ("plan {model_bad_json} --out {dir}/n.h5", "inputs"),
     # train
     ("train --seed -1 --out {dir}/t", "--seed"),
+    ("train --out {log}/t", "is not a folder"),
+    ("train --temperature-end -1 --out {dir}/t", "--temperature-end"),
+    ("train --temperature-end nan --out {dir}/t", "--temperature-end"),
+    ("train --method rnd-dp --temperature-end 0.5 --out {dir}/t", "--temperature-end"),
+    ("train --reset-warmup -2 --out {dir}/t", "--reset-warmup"),
+    ("train --rate-baseline 1 --out {dir}/t", "--rate-baseline"),
+    ("train --rate-baseline nan --out {dir}/t", "--rate-baseline"),
     ("train --seed 1180591620717411303424 --out {dir}/t", "--seed"),
     ("train --alpha inf --out {dir}/t", "--alpha"),
     ("train --alpha nan --out {dir}/t", "--alpha"),
