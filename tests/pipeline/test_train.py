@@ -249,6 +249,12 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     legacy = config_from_dict({"method": "ac", "seed": 3, "alpha": 0.01})
     assert legacy.preset == "paper" and legacy.alpha == 0.01 and legacy.td_scale == PAPER_SETTINGS["td_scale"]
     assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3)
+    # a setting added after a run was stored reads as what that run ran with, whatever today's default
+    from modelac_cli.pipeline.train_config import LATER_FIELDS
+
+    old_run = config_from_dict({"preset": "default", "seed": 3})
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0}
+    assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
 
