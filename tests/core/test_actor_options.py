@@ -146,15 +146,18 @@ class TwoPaces:
         return (0, 2.0, 0.1) if a == 0 else (0, 1.0, 0.02)
 
 
+def pace_chosen(method, **options):
+    """(the pace a learner settles on in TwoPaces after 3000 steps, the learner); it must be sure of it."""
+    learner = make_learner(method, 1, 2, alpha=0.05, **options)
+    run(learner, TwoPaces(), 3000, np.random.default_rng(0), episode_len=0)
+    chosen = learner.greedy_action(0)
+    assert learner.policy()[0, chosen] > 0.9
+    return chosen, learner
+
+
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_discounting_per_second_prefers_the_faster_pace_and_per_step_the_longer_step(method):
-    chosen = {}
-    for gamma_per_s in (0.0, 0.1):
-        learner = make_learner(method, 1, 2, alpha=0.05, gamma_per_s=gamma_per_s)
-        run(learner, TwoPaces(), 3000, np.random.default_rng(0), episode_len=0)
-        chosen[gamma_per_s] = learner.greedy_action(0)
-        assert learner.policy()[0, chosen[gamma_per_s]] > 0.9
-    assert chosen == {0.0: 0, 0.1: 1}
+    assert {g: pace_chosen(method, gamma_per_s=g)[0] for g in (0.0, 0.1)} == {0.0: 0, 0.1: 1}
 
 
 def test_the_semi_markov_critic_solves_the_discounted_system_by_hand():
@@ -313,13 +316,9 @@ def test_a_time_cost_makes_a_per_step_learner_prefer_the_faster_pace(method):
     """TwoPaces at gamma 0.9 per step: without the rate baseline the long step (2 mm per step)
     wins; with it each step pays rho x its duration, and at the short pace's rate (50 mm/s) the
     long step nets 2 - 5 = -3 mm against the short one's 0, so the short pace wins."""
-    chosen = {}
-    for eta in (0.0, 0.01):
-        learner = make_learner(method, 1, 2, alpha=0.05, rate_baseline=eta)
-        run(learner, TwoPaces(), 3000, np.random.default_rng(0), episode_len=0)
-        chosen[eta] = learner.greedy_action(0)
-        assert learner.policy()[0, chosen[eta]] > 0.9
-    assert chosen == {0.0: 0, 0.01: 1}
+    assert pace_chosen(method)[0] == 0
+    chosen, learner = pace_chosen(method, rate_baseline=0.01)
+    assert chosen == 1
     assert learner.reward_rate() == pytest.approx(50.0, rel=0.05)  # the pace it settled on
 
 
