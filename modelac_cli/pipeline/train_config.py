@@ -73,8 +73,9 @@ class TrainConfig:
     """Softmax temperature of the actor (at the start of the run, with temperature_end)."""
     temperature_end: float = 0.0
     """Anneal the temperature geometrically from `temperature` to this over the run's budget
-    (robot time with `minutes`, else steps), so the actor explores early and the policy it ends
-    with is nearly as sure as its greedy choice; 0: constant (the paper's)."""
+    (robot time with `minutes`, else steps): explore early, commit late. On the crawler every
+    schedule tried did worse than a constant temperature (docs/learning.md section 14); 0:
+    constant (the paper's)."""
     beta: float = 0.4
     """TD(0) critic learning rate (method ac)."""
     td_scale: str = "none"
@@ -99,7 +100,9 @@ class TrainConfig:
     rate_baseline: float = 0.0
     """Time costs reward: the learner sees each reward minus rho times the step's duration, rho
     the reward per second achieved so far (a running average forgetting this fraction per step,
-    never below 0), so it maximises speed even when it discounts per step (0: off, the paper's)."""
+    never below 0), so it maximises speed even when it discounts per step. Level with the
+    defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
+    0: off, the paper's."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -115,7 +118,9 @@ class TrainConfig:
     """Reset the robot every this many steps; 0 keeps one episode."""
     reset_warmup: int = 0
     """Random poses commanded after each reset but the first (as evaluate's warm-up), so episodes
-    start from varied postures; part of the reset: not logged, not learned from (0: none)."""
+    start from varied postures; part of the reset: not logged, not learned from, its robot time
+    not counted in `minutes` (0: none). With episode_steps 1000 and gamma_per_s 0.3 it gives the
+    best 13-state benchmark row (docs/learning.md section 12)."""
     gui: bool = False
     """pybullet GUI."""
     port: str | None = None
