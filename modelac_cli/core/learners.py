@@ -231,6 +231,13 @@ class _PolicyGradientLearner(_ModelLearner):
             self.rate_r = keep * self.rate_r + r
             self.rate_t = keep * self.rate_t + duration
 
+    def _td_error(self, s, r, s2, duration, discount) -> float:
+        """delta = r - rho d + discount V(s') - V(s) with the V and rho before this step (rho 0
+        without rate_baseline); then this step's reward and duration go into rho."""
+        delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
+        self._track_rate(r, duration)
+        return delta
+
     def time_cost(self):
         """(S, A) -rho x each pair's mean duration (untried pairs: the mean of all steps), what
         the critic adds to the model's rewards; None without rate_baseline."""
@@ -341,7 +348,7 @@ class ModelAC(_PolicyGradientLearner):
         gamma = self.critic_gamma() if gamma is None else gamma
         cost = self.time_cost()
         if self.n_states <= DENSE_MAX_STATES:
-            return solve_policy(self.model, pi, gamma, None if cost is None else Backup(self.model, reward_offset=cost)), 0
+            return solve_policy(self.model, pi, gamma, Backup(self.model, reward_offset=cost)), 0
         return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,
                               backup=Backup(self.model, dense=False, reward_offset=cost))
 
@@ -354,8 +361,7 @@ class ModelAC(_PolicyGradientLearner):
         """Steps 2-7 on a model that already holds this step (`update` is step 1 plus this; a
         policy of a population learns here with its importance ratio rho)."""
         discount = self.discount(duration)
-        delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
-        self._track_rate(r, duration)
+        delta = self._td_error(s, r, s2, duration, discount)
         gamma = self.critic_gamma()
         self.V, sweeps = self.evaluate(gamma)
         sigma = self.td_sigma(delta)
@@ -401,8 +407,7 @@ class ActorCritic(_PolicyGradientLearner):
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         discount = self.discount(duration)
-        delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
-        self._track_rate(r, duration)
+        delta = self._td_error(s, r, s2, duration, discount)
         self.V[s] += self.beta * delta
         self._actor_update(s, a, delta, allowed, self.td_sigma(delta), discount)
         self.steps += 1
