@@ -5,8 +5,8 @@ The learning benchmark (bench/learning.py) scores a policy by its travel along t
 robot had at reset; the learner is paid the travel along each step's own heading minus a turning
 penalty. A gait that turns slowly, or turns once while it starts, earns its full reward but loses
 progress to the angle between where it walks and where it started facing. This bench evaluates
-each run's snapshot exactly as bench/learning.py does (3 trials x 500 decision steps after 5
-random warm-up poses, seeds 10000 + seed + k, sampled), and prints per run the forward speed, the
+each run's snapshot exactly as bench/learning.py does (its evaluate_run: 3 trials x 500 decision
+steps after 5 random warm-up poses, seeds 10000 + seed + k, sampled), and prints per run the forward speed, the
 reward per second and their ratio; then the mean and median of each over the runs.
 
     .venv/bin/python bench/heading.py bench/out/v-NAME [--method modelac] [--greedy]
@@ -22,13 +22,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate  # noqa: E402
+from bench.learning import evaluate_run  # noqa: E402
 
 
-def run_rates(snapshot: Path, seed: int, greedy: bool, steps: int = 500) -> tuple[float, float]:
+def run_rates(snapshot: Path, seed: int, greedy: bool) -> tuple[float, float]:
     """(forward speed, reward per second) over the benchmark's 3 evaluation trials, each the
     trials' mean, as bench/learning.py averages them."""
-    ev = evaluate(EvaluateConfig(snapshot=str(snapshot), steps=steps, trials=3, seed=10_000 + seed, greedy=greedy))
+    ev = evaluate_run(snapshot, seed, greedy)
     return ev["forward_speed_mm_s"], float(np.mean([r["reward_per_s"] for r in ev["results"]]))
 
 

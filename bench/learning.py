@@ -48,6 +48,12 @@ def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 
     raise InputError(f"no data set of seeds {data_seed} + 10000 j (j < 5) gives exactly {states} states")
 
 
+def evaluate_run(snapshot: Path | str, seed: int, greedy: bool, steps: int = 500) -> dict:
+    """The benchmark's evaluation of one run's snapshot: `evaluate`, 3 trials x `steps` decision
+    steps after its random warm-up, trial k seeded 10000 + seed + k."""
+    return evaluate(EvaluateConfig(snapshot=str(snapshot), steps=steps, trials=3, seed=10_000 + seed, greedy=greedy))
+
+
 def trial(job: dict) -> dict:
     started = time.perf_counter()
     out = Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
@@ -68,7 +74,7 @@ def trial(job: dict) -> dict:
     result = {"method": job["method"], "seed": job["seed"], "train_steps": summary["steps"], "train_robot_min": summary["robot_time_s"] / 60,
               "train_speed_mm_s": summary["forward_speed_mm_s"], "final_window_mm_s": summary["final_window_speed_mm_s"]}
     for greedy in (True, False):
-        ev = evaluate(EvaluateConfig(snapshot=str(out / "snapshot.h5"), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"], greedy=greedy))
+        ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"])
         result["greedy_mm_s" if greedy else "stochastic_mm_s"] = ev["forward_speed_mm_s"]
     result["wall_s"] = time.perf_counter() - started
     result["job"] = asked
