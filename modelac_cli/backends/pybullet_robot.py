@@ -58,7 +58,8 @@ class PybulletRobot(RobotLifecycle):
 
     Reward (mm): forward travel of the body base during a step along the heading it had at the
     step's start (spec.reward.frame "step") or at reset ("reset"), minus
-    spec.reward.turn_penalty_mm_per_rad times the step's absolute change of heading. Progress (mm):
+    spec.reward.turn_penalty_mm_per_rad times the step's absolute change of heading, minus the
+    net-turn penalty (`_turn_cost`). Progress (mm):
     the travel along the reset heading, the measure of reported speeds.
     `deterministic`: the same resets and commands reproduce the same observations bit for bit, so
     `train --resume` can bring a fresh robot back to a logged state by re-executing its actions.
@@ -111,6 +112,7 @@ class PybulletRobot(RobotLifecycle):
         self._time_s = 0.0
         yaw = _yaw(world.base_pose()[1])
         self._heading = (math.cos(yaw), math.sin(yaw))
+        self._net_turn = 0.0  # rad, the fading sum of signed turns (net_turn_penalty_mm_per_rad)
         return self._obs()
 
     def observe(self) -> np.ndarray:
@@ -176,13 +178,13 @@ class PybulletRobot(RobotLifecycle):
             reward_mm = progress_mm
         else:
             reward_mm = 1000.0 * (dx * math.cos(yaw0) + dy * math.sin(yaw0))
-        turn = abs(math.remainder(yaw1 - yaw0, math.tau))
-        reward_mm -= self.spec.reward.turn_penalty_mm_per_rad * turn
+        turn = math.remainder(yaw1 - yaw0, math.tau)
+        duration = n * self._dt
+        reward_mm -= self._turn_cost(turn, duration)
         x, y = orn[0], orn[1]
         if (pos[2] < rules.fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z
                 or (self._base_contact_counts and world.base_contact_force() > rules.fallen_base_contact_n)):
             reason, reward_mm, progress_mm = FALLEN, 0.0, 0.0
-        duration = n * self._dt
         self._time_s += duration
         return StepResult(
             obs=self._obs(),
@@ -194,6 +196,18 @@ class PybulletRobot(RobotLifecycle):
             robot_time_s=self._time_s,
             substeps=n,
         )
+
+    def _turn_cost(self, turn: float, duration: float) -> float:
+        """mm of reward a step that turned the body by `turn` rad (signed) in `duration` s costs:
+        the per-step penalty on |turn|, plus the net-turn penalty on the fading sum of signed
+        turns (spec.reward; the sum restarts at reset)."""
+        rules = self.spec.reward
+        cost = rules.turn_penalty_mm_per_rad * abs(turn)
+        if rules.net_turn_penalty_mm_per_rad:
+            keep = math.exp(-duration / rules.net_turn_window_s)
+            self._net_turn = keep * self._net_turn + turn
+            cost += rules.net_turn_penalty_mm_per_rad * abs(self._net_turn) * (1.0 - keep)
+        return cost
 
     def frame(self, width: int = 320, height: int = 240) -> np.ndarray:
         """An RGB picture (height, width, 3) uint8 from a camera following the body (backends/camera.py)."""

@@ -13,6 +13,7 @@ step; the same calls give bit-identical states.
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 import sys
@@ -95,7 +96,7 @@ class PybulletWorld:
         self._closed = False
 
     def build(self, q0: np.ndarray) -> None:
-        """A fresh world: the robot's base at (0, 0, start_height_m) heading +x, its joints at q0
+        """A fresh world: the robot's base at (0, 0, start_height_m) heading start_yaw_deg, its joints at q0
         (J,) radians and commanded to hold them, then `settle_s` of physics."""
         c, phys = self.client, self.physics
         pb.resetSimulation(physicsClientId=c)
@@ -107,7 +108,8 @@ class PybulletWorld:
         self.plane = pb.loadURDF(
             str(pybullet_data.getDataPath() + "/plane.urdf"), useFixedBase=True, physicsClientId=c
         )
-        self.body = r = pb.loadURDF(str(self.urdf), [0.0, 0.0, phys.start_height_m], physicsClientId=c)
+        heading = pb.getQuaternionFromEuler([0.0, 0.0, math.radians(phys.start_yaw_deg)])
+        self.body = r = pb.loadURDF(str(self.urdf), [0.0, 0.0, phys.start_height_m], heading, physicsClientId=c)
         by_joint, by_link = {}, {}
         for i in range(pb.getNumJoints(r, physicsClientId=c)):
             info = pb.getJointInfo(r, i, physicsClientId=c)

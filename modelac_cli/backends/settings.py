@@ -93,6 +93,14 @@ class RewardSettings:
     start of each decision step, as wheels on the body would) or "reset" (the heading at reset)."""
     turn_penalty_mm_per_rad: float = setting("mm/rad", 0.0, low=0.0)
     """mm subtracted from a step's reward per radian the body turned during it (pybullet robots)."""
+    net_turn_penalty_mm_per_rad: float = setting("mm/rad", 0.0, low=0.0)
+    """mm per radian of *net* turn (pybullet robots): the signed turns are summed into a heading
+    change that fades with net_turn_window_s, and each step pays this times its size times the
+    fraction that fades during the step. A turn that stays paid once per radian, a slow drift pays
+    per radian too, but a gait's yaw wobble (left, right, left within a cycle) cancels in the sum
+    and costs almost nothing, unlike under turn_penalty_mm_per_rad, which charges every swing."""
+    net_turn_window_s: float = setting("s", 1.0, low=1e-3)
+    """Time constant of the net turn's fading (s): longer than a gait cycle, so the wobble cancels."""
 
 
 # ---------------------------------------------------------- pybullet robots
@@ -137,6 +145,11 @@ class PybulletPhysics:
     """URDF links of the touch sensors, in the order FL, FR, BL, BR."""
     plane_friction: float = setting("1", 1.0, low=0.0)
     """Lateral friction coefficient of the ground plane."""
+    start_yaw_deg: float = setting("deg", 0.0)
+    """Heading of the base at reset, degrees from the world's +x axis. pybullet's floor is not
+    isotropic: its contact friction acts along the world axes, and a walking gait is pulled onto
+    the world's diagonals (45 degrees and every 90 from there). A robot started facing +x sits
+    halfway between two of them and turns 45 degrees as it walks off; started at 45 it walks on."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -148,6 +148,8 @@ class RobotSpec:
             "reward_unit": self.reward.unit,
             "reward_frame": self.reward.frame,
             "turn_penalty_mm_per_rad": self.reward.turn_penalty_mm_per_rad,
+            "net_turn_penalty_mm_per_rad": self.reward.net_turn_penalty_mm_per_rad,
+            "net_turn_window_s": self.reward.net_turn_window_s,
             "poses": ",".join(self.poses.patterns()),
             "pose_names": ",".join(self.poses.names),
             "pose_margin": self.poses.margin,

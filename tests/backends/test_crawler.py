@@ -87,6 +87,64 @@ def test_reward_is_travel_along_the_step_heading_minus_turning_and_progress_alon
     assert x0 == pytest.approx(0.0, abs=0.05) and y0 == pytest.approx(0.0, abs=0.05)
 
 
+NET = dataclasses.replace(SPEC, reward=dataclasses.replace(
+    SPEC.reward, turn_penalty_mm_per_rad=0.0, net_turn_penalty_mm_per_rad=700.0, net_turn_window_s=0.5))
+
+
+def test_net_turn_penalty_follows_its_definition_step_by_step_and_restarts_at_reset():
+    """Recomputed from the body poses: the fading sum of signed turns n <- exp(-d / T) n + turn,
+    and a step pays 700 |n| (1 - exp(-d / T)) on top of its travel along its own heading."""
+    rng = np.random.default_rng(3)
+    actions = [int(a) for a in rng.integers(0, SPEC.poses.n_actions, 120)]
+    with PybulletRobot(NET, seed=0) as robot:
+        for _ in range(2):  # the second pass after a reset gives the same rewards: n starts at 0 again
+            robot.reset(0)
+            before, n, rewards, charged = robot.body_pose(), 0.0, [], 0.0
+            for a in actions:
+                result = robot.execute(TARGETS[a])
+                after = result.body_pose
+                dx, dy, yaw_a = after[0] - before[0], after[1] - before[1], _yaw(before)
+                turn = float(np.angle(np.exp(1j * (_yaw(after) - yaw_a))))
+                keep = np.exp(-result.duration_s / 0.5)
+                n = keep * n + turn
+                expected = 1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - 700.0 * abs(n) * (1.0 - keep)
+                assert result.reward == pytest.approx(expected, abs=1e-6)
+                charged += 700.0 * abs(n) * (1.0 - keep)
+                rewards.append(result.reward)
+                before = after
+            if _ == 0:
+                first = rewards
+        assert rewards == first
+    assert charged > 50.0  # mm: the random run turned, so the penalty was there to be checked
+
+
+def test_net_turn_penalty_charges_a_turn_once_per_radian_and_lets_wobble_cancel():
+    """On the cost rule alone (no physics): one 0.5 rad turn followed by straight steps pays 700 x
+    0.5 mm in all; a wobble of +-0.2 rad per 0.05 s step, which a per-step penalty of the same
+    700 mm/rad would charge 2 x 0.2 x 700 mm per cycle, pays well under a tenth of that as net turn
+    (its sum swings between +-0.2 / (1 + exp(-0.1)), about 0.1 rad: 14 mm a cycle)."""
+    with PybulletRobot(NET, seed=0) as robot:
+        costs = [robot._turn_cost(0.5, 0.05)] + [robot._turn_cost(0.0, 0.05) for _ in range(400)]
+        assert sum(costs) == pytest.approx(700.0 * 0.5, rel=1e-9)
+        robot.reset(0)
+        wobble = [robot._turn_cost(0.2 if k % 2 == 0 else -0.2, 0.05) for k in range(400)]
+        assert sum(wobble[200:]) / 100 < 0.1 * 2 * 0.2 * 700.0
+
+
+def test_start_yaw_turns_the_reset_heading_and_progress_follows_it():
+    """start_yaw_deg 90: the robot settles facing the world's +y axis, and progress is the travel
+    along that settled heading (the reset heading), not along +x."""
+    facing_y = dataclasses.replace(SPEC, physics=dataclasses.replace(SPEC.physics, start_yaw_deg=90.0))
+    with PybulletRobot(facing_y, seed=0) as robot:
+        start = robot.body_pose()
+        assert _yaw(start) == pytest.approx(np.pi / 2, abs=0.02)
+        results = [robot.execute(TARGETS[BEST_CYCLE[i % 2]]) for i in range(60)]
+    travel, heading = results[-1].body_pose[:2] - start[:2], _yaw(start)  # the settled heading, 90 +- 1 degree
+    along = travel[0] * np.cos(heading) + travel[1] * np.sin(heading)
+    assert sum(r.progress for r in results) == pytest.approx(1000.0 * along, abs=1e-6)
+    assert abs(travel[1]) > 2.0 * abs(travel[0])  # it walked off along +y, so the test tells the axes apart
+
+
 def test_random_steps_end_by_touch_and_reaching_not_by_timeouts(random_run):
     _, reasons, results = random_run
     assert reasons[TIMEOUT] < 0.2 * N_STEPS

@@ -1,0 +1,99 @@
+"""Is the simulated floor isotropic? Where an open-loop gait ends up heading, from several postures
+and start headings.
+
+    .venv/bin/python bench/floor.py [--robot crawler|PATH] [--cycle 6,7] [--start-yaw 0,45]
+                                    [--postures 6] [--steps 1500] [--every 150]
+
+From each start heading (degrees from the world's +x axis, the robot's [physics] start_yaw_deg
+replaced) and each of --postures warm-ups (5 uniform random poses, generator seeded 100 + k), the
+cycle runs --steps decision steps. Printed per run: the body's heading every --every steps, in
+units of 45 degrees of the world frame (so +1.00 is the world's diagonal x = y), and the speed
+along the start heading. On an isotropic floor a gait's heading would wander the same way from
+every start; on pybullet's plane the crawler's headings lock onto odd multiples of 45 degrees of
+the world (docs/learning.md section 19), whatever heading it started at.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from modelac_cli.backends.registry import open_robot  # noqa: E402
+from modelac_cli.backends.spec import load_robot  # noqa: E402
+from modelac_cli.pipeline.controllers import CyclePolicy, RandomPolicy, parse_cycle  # noqa: E402
+from modelac_cli.pipeline.rollout import rollout  # noqa: E402
+
+WARMUP_POSES = 5
+
+
+def yaw(body_pose) -> float:
+    """Heading (rad, world frame) of a body pose (x, y, z, qx, qy, qz, qw)."""
+    x, y, z, w = body_pose[3:]
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class _Headings:
+    """A controller wrapper that keeps every step's body heading."""
+
+    def __init__(self, inner):
+        self.inner, self.yaws = inner, []
+
+    def act(self, obs, step):
+        return self.inner.act(obs, step)
+
+    def observe(self, obs, action, result):
+        self.inner.observe(obs, action, result)
+        self.yaws.append(yaw(result.body_pose))
+
+
+def walk(spec, cycle: list[int], start_yaw_deg: float, posture: int, steps: int) -> tuple[np.ndarray, float]:
+    """(headings (steps,) unwrapped, rad in the world frame; speed mm/s along the start heading)
+    of the cycle after warm-up `posture`."""
+    spec = dataclasses.replace(spec, physics=dataclasses.replace(spec.physics, start_yaw_deg=start_yaw_deg))
+    robot = open_robot(spec, seed=0)
+    try:
+        obs = robot.reset(0)
+        rollout(robot, RandomPolicy(spec.poses.n_actions, np.random.default_rng(100 + posture)), WARMUP_POSES, obs=obs)
+        rec = _Headings(CyclePolicy(cycle))
+        stats = rollout(robot, rec, steps, obs=robot.observe())
+    finally:
+        robot.close()
+    return np.unwrap(rec.yaws), stats.speed
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--robot", default="crawler")
+    p.add_argument("--cycle", default="6,7")
+    p.add_argument("--start-yaw", default="0,45", help="start headings, degrees from the world's +x, comma-separated")
+    p.add_argument("--postures", type=int, default=6)
+    p.add_argument("--steps", type=int, default=1500)
+    p.add_argument("--every", type=int, default=150)
+    args = p.parse_args()
+    spec = load_robot(args.robot)
+    if spec.physics is None:
+        sys.exit(f"bench/floor.py: robot {spec.name!r} is not simulated")
+    cycle = parse_cycle(args.cycle, spec.poses.n_actions)
+    marks = list(range(args.every - 1, args.steps, args.every))
+    print(f"{spec.name}, cycle:{args.cycle}, {args.steps} steps after {WARMUP_POSES} random poses; "
+          f"heading in units of 45 degrees of the world frame after every {args.every} steps\n")
+    print("| start heading | posture | " + " | ".join(str(m + 1) for m in marks) + " | off a diagonal at the end | speed mm/s |")
+    print("|---:|---:|" + "---:|" * len(marks) + "---:|---:|")
+    for start in (float(v) for v in args.start_yaw.split(",")):
+        for k in range(args.postures):
+            h, speed = walk(spec, cycle, start, k, args.steps)
+            units = h / (math.pi / 4)
+            off = abs(math.remainder(h[-1] - math.pi / 4, math.pi / 2))  # rad to the nearest odd multiple of 45
+            cells = " | ".join(f"{units[m]:+.2f}" for m in marks)
+            print(f"| {start:g} | {k} | {cells} | {math.degrees(off):.1f} deg | {speed:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
