@@ -1,10 +1,11 @@
 """Is the simulated floor isotropic? Where an open-loop gait ends up heading, from several postures
 and start headings.
 
-    .venv/bin/python bench/floor.py [--robot crawler|PATH] [--cycle 6,7] [--start-yaw 0,45]
+    .venv/bin/python bench/floor.py [--robot crawler|PATH] [--cycle 6,7 | --snapshot S.h5] [--start-yaw 0,45]
                                     [--postures 6] [--steps 1500] [--every 150]
 
-From each start heading (degrees from the world's +x axis, the robot's [physics] start_yaw_deg
+--snapshot walks a trained policy instead (sampled, its generator the warm-up's; the robot the
+snapshot's, start heading replaced). From each start heading (degrees from the world's +x axis, the robot's [physics] start_yaw_deg
 replaced) and each of --postures warm-ups (5 uniform random poses, generator seeded 100 + k), the
 cycle runs --steps decision steps. Printed per run: the body's heading every --every steps, in
 units of 45 degrees of the world frame (so +1.00 is the world's diagonal x = y), and the speed
@@ -27,7 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import load_robot  # noqa: E402
-from modelac_cli.pipeline.controllers import CyclePolicy, RandomPolicy, parse_cycle  # noqa: E402
+from modelac_cli.pipeline import snapshots  # noqa: E402
+from modelac_cli.pipeline.controllers import CyclePolicy, RandomPolicy, make_snapshot_policy, parse_cycle  # noqa: E402
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
 WARMUP_POSES = 5
@@ -53,15 +55,16 @@ class _Headings:
         self.yaws.append(yaw(result.body_pose))
 
 
-def walk(spec, cycle: list[int], start_yaw_deg: float, posture: int, steps: int) -> tuple[np.ndarray, float]:
+def walk(spec, make_controller, start_yaw_deg: float, posture: int, steps: int) -> tuple[np.ndarray, float]:
     """(headings (steps,) unwrapped, rad in the world frame; speed mm/s along the start heading)
-    of the cycle after warm-up `posture`."""
+    of make_controller(rng)'s gait after warm-up `posture` (rng seeded 100 + posture)."""
     spec = dataclasses.replace(spec, physics=dataclasses.replace(spec.physics, start_yaw_deg=start_yaw_deg))
     robot = open_robot(spec, seed=0)
+    rng = np.random.default_rng(100 + posture)
     try:
         obs = robot.reset(0)
-        rollout(robot, RandomPolicy(spec.poses.n_actions, np.random.default_rng(100 + posture)), WARMUP_POSES, obs=obs)
-        rec = _Headings(CyclePolicy(cycle))
+        rollout(robot, RandomPolicy(spec.poses.n_actions, rng), WARMUP_POSES, obs=obs)
+        rec = _Headings(make_controller(rng))
         stats = rollout(robot, rec, steps, obs=robot.observe())
     finally:
         robot.close()
@@ -72,23 +75,36 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--robot", default="crawler")
     p.add_argument("--cycle", default="6,7")
+    p.add_argument("--snapshot", help="walk this trained policy (sampled) instead of the cycle")
     p.add_argument("--start-yaw", default="0,45", help="start headings, degrees from the world's +x, comma-separated")
     p.add_argument("--postures", type=int, default=6)
     p.add_argument("--steps", type=int, default=1500)
     p.add_argument("--every", type=int, default=150)
     args = p.parse_args()
-    spec = load_robot(args.robot)
+    if args.snapshot:
+        snap = snapshots.read(args.snapshot)
+        spec = snapshots.robot_of(snap, None)
+        gait = args.snapshot
+
+        def make_controller(rng):
+            return make_snapshot_policy(snap, rng, False, spec)[0]
+    else:
+        spec = load_robot(args.robot)
+        cycle = parse_cycle(args.cycle, spec.poses.n_actions)
+        gait = f"cycle:{args.cycle}"
+
+        def make_controller(rng):
+            return CyclePolicy(cycle)
     if spec.physics is None:
         sys.exit(f"bench/floor.py: robot {spec.name!r} is not simulated")
-    cycle = parse_cycle(args.cycle, spec.poses.n_actions)
     marks = list(range(args.every - 1, args.steps, args.every))
-    print(f"{spec.name}, cycle:{args.cycle}, {args.steps} steps after {WARMUP_POSES} random poses; "
+    print(f"{spec.name}, {gait}, {args.steps} steps after {WARMUP_POSES} random poses; "
           f"heading in units of 45 degrees of the world frame after every {args.every} steps\n")
     print("| start heading | posture | " + " | ".join(str(m + 1) for m in marks) + " | off a diagonal at the end | speed mm/s |")
     print("|---:|---:|" + "---:|" * len(marks) + "---:|---:|")
     for start in (float(v) for v in args.start_yaw.split(",")):
         for k in range(args.postures):
-            h, speed = walk(spec, cycle, start, k, args.steps)
+            h, speed = walk(spec, make_controller, start, k, args.steps)
             units = h / (math.pi / 4)
             off = abs(math.remainder(h[-1] - math.pi / 4, math.pi / 2))  # rad to the nearest odd multiple of 45
             cells = " | ".join(f"{units[m]:+.2f}" for m in marks)
