@@ -1,17 +1,18 @@
-"""Is the simulated floor isotropic? Where an open-loop gait ends up heading, from several postures
-and start headings.
+"""Is the simulated floor isotropic? Where a gait ends up heading, from several postures and start
+headings.
 
     .venv/bin/python bench/floor.py [--robot crawler|PATH] [--cycle 6,7 | --snapshot S.h5] [--start-yaw 0,45]
                                     [--postures 6] [--steps 1500] [--every 150]
 
---snapshot walks a trained policy instead (sampled, its generator the warm-up's; the robot the
-snapshot's, start heading replaced). From each start heading (degrees from the world's +x axis, the robot's [physics] start_yaw_deg
-replaced) and each of --postures warm-ups (5 uniform random poses, generator seeded 100 + k), the
-cycle runs --steps decision steps. Printed per run: the body's heading every --every steps, in
-units of 45 degrees of the world frame (so +1.00 is the world's diagonal x = y), and the speed
-along the start heading. On an isotropic floor a gait's heading would wander the same way from
-every start; on pybullet's plane the crawler's headings lock onto odd multiples of 45 degrees of
-the world (docs/learning.md section 19), whatever heading it started at.
+--snapshot walks a trained policy instead of the cycle (sampled, drawing from the warm-up's
+generator; the robot is the snapshot's). From each start heading (degrees from the world's +x
+axis: the robot's [physics] start_yaw_deg replaced) and each of --postures warm-ups (5 uniform
+random poses, generator seeded 100 + k), the gait runs --steps decision steps. Printed per run:
+the body's heading every --every steps, in units of 45 degrees of the world frame (so +1.00 is
+the world's diagonal x = y), how far the last heading is from the nearest diagonal, and the speed
+along the start heading. On an isotropic floor a gait's heading would not care where the world's
+axes are; on pybullet's plane the crawler's headings lock onto odd multiples of 45 degrees of the
+world (docs/learning.md section 19), whatever heading it started at.
 """
 
 from __future__ import annotations

@@ -96,7 +96,7 @@ class RewardSettings:
     net_turn_penalty_mm_per_rad: float = setting("mm/rad", 0.0, low=0.0)
     """mm per radian of *net* turn (pybullet robots): the signed turns are summed into a heading
     change that fades with net_turn_window_s, and each step pays this times its size times the
-    fraction that fades during the step. A turn that stays paid once per radian, a slow drift pays
+    fraction that fades during the step. A lasting turn pays once per radian, a slow drift pays
     per radian too, but a gait's yaw wobble (left, right, left within a cycle) cancels in the sum
     and costs almost nothing, unlike under turn_penalty_mm_per_rad, which charges every swing."""
     net_turn_window_s: float = setting("s", 1.0, low=1e-3)
@@ -149,7 +149,8 @@ class PybulletPhysics:
     """Heading of the base at reset, degrees from the world's +x axis. pybullet's floor is not
     isotropic: its contact friction acts along the world axes, and a walking gait is pulled onto
     the world's diagonals (45 degrees and every 90 from there). A robot started facing +x sits
-    halfway between two of them and turns 45 degrees as it walks off; started at 45 it walks on."""
+    halfway between two of them and turns 45 degrees as it walks off; started at 45 it mostly keeps
+    its heading (bench/floor.py)."""
 
 
 @dataclass(frozen=True, kw_only=True)
