@@ -93,11 +93,13 @@ NET = dataclasses.replace(SPEC, reward=dataclasses.replace(
 
 def test_net_turn_penalty_follows_its_definition_step_by_step_and_restarts_at_reset():
     """Recomputed from the body poses: the fading sum of signed turns n <- exp(-d / T) n + turn,
-    and a step pays 700 |n| (1 - exp(-d / T)) on top of its travel along its own heading."""
+    and a step pays 700 |n| (1 - exp(-d / T)) on top of its travel along its own heading. A
+    second pass after a reset gives the same rewards: the sum starts at 0 again."""
     rng = np.random.default_rng(3)
     actions = [int(a) for a in rng.integers(0, SPEC.poses.n_actions, 120)]
+    passes = []
     with PybulletRobot(NET, seed=0) as robot:
-        for _ in range(2):  # the second pass after a reset gives the same rewards: n starts at 0 again
+        for _ in range(2):
             robot.reset(0)
             before, n, rewards, charged = robot.body_pose(), 0.0, [], 0.0
             for a in actions:
@@ -107,14 +109,13 @@ def test_net_turn_penalty_follows_its_definition_step_by_step_and_restarts_at_re
                 turn = float(np.angle(np.exp(1j * (_yaw(after) - yaw_a))))
                 keep = np.exp(-result.duration_s / 0.5)
                 n = keep * n + turn
-                expected = 1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - 700.0 * abs(n) * (1.0 - keep)
-                assert result.reward == pytest.approx(expected, abs=1e-6)
-                charged += 700.0 * abs(n) * (1.0 - keep)
+                cost = 700.0 * abs(n) * (1.0 - keep)
+                assert result.reward == pytest.approx(1000.0 * (dx * np.cos(yaw_a) + dy * np.sin(yaw_a)) - cost, abs=1e-6)
+                charged += cost
                 rewards.append(result.reward)
                 before = after
-            if _ == 0:
-                first = rewards
-        assert rewards == first
+            passes.append(rewards)
+    assert passes[0] == passes[1]
     assert charged > 50.0  # mm: the random run turned, so the penalty was there to be checked
 
 
