@@ -15,8 +15,12 @@ from modelac_cli.emulator.firmware import Faults, Firmware
 from modelac_cli.emulator.lines import PtyLine, SocketLine
 from modelac_cli.emulator.record import Recorder
 
-MAX_CATCHUP_SUBSTEPS = 48
-"""Substeps simulated at most between two looks at the line; beyond it robot time slips."""
+MAX_CATCHUP_SUBSTEPS = 12
+"""Substeps simulated at most between two looks at the line; beyond it robot time slips. Small, so
+that a reply never waits long behind physics: a frame can wait for two catch-ups, and at 48 a slow
+or busy machine (2 cores shared with other work) took longer than the driver's 50 ms reply timeout
+five times over and the driver stopped the robot (tests/cli/test_real4leg_*.py failed 2 in 11 under
+two busy-loop processes; at 12, 21 of 21 of those and tests/backends/test_real4leg.py passed)."""
 MAX_SELECT_WAIT_S = 0.02
 """Wall seconds the loop waits for bytes at most before it advances the physics again."""
 
