@@ -147,10 +147,10 @@ class PybulletPhysics:
     """Lateral friction coefficient of the ground plane."""
     start_yaw_deg: float = setting("deg", 0.0)
     """Heading of the base at reset, degrees from the world's +x axis. pybullet's floor is not
-    isotropic: its contact friction acts along the world axes, and a walking gait is pulled onto
-    the world's diagonals (45 degrees and every 90 from there). A robot started facing +x sits
-    halfway between two of them and turns 45 degrees as it walks off; started at 45 it mostly keeps
-    its heading (bench/floor.py)."""
+    isotropic: its contact friction acts along the world axes, and a fast gait is pulled onto the
+    world's diagonals (45 degrees and every 90 from there). The crawler's best cycle, started facing
+    +x, sits halfway between two of them and turns 45 degrees as it walks off; started at 45 it
+    mostly keeps its heading (bench/floor.py)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -17,7 +17,7 @@ from modelac_cli.emulator.record import Recorder
 
 MAX_CATCHUP_SUBSTEPS = 12
 """Substeps simulated at most between two looks at the line; beyond it robot time slips. Small, so
-that a reply never waits long behind physics: a frame can wait for two catch-ups, and at 48 a slow
+that a reply does not wait long behind physics: a frame can wait for two catch-ups, and at 48 a slow
 or busy machine (2 cores shared with other work) took longer than the driver's 50 ms reply timeout
 five times over and the driver stopped the robot (tests/cli/test_real4leg_*.py failed 2 in 11 under
 two busy-loop processes; at 12, 21 of 21 of those and tests/backends/test_real4leg.py passed)."""
