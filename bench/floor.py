@@ -27,6 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from modelac_cli.backends.pybullet_robot import yaw_of  # noqa: E402
 from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import load_robot  # noqa: E402
 from modelac_cli.pipeline import snapshots  # noqa: E402
@@ -34,12 +35,6 @@ from modelac_cli.pipeline.controllers import CyclePolicy, RandomPolicy, make_sna
 from modelac_cli.pipeline.rollout import rollout  # noqa: E402
 
 WARMUP_POSES = 5
-
-
-def yaw(body_pose) -> float:
-    """Heading (rad, world frame) of a body pose (x, y, z, qx, qy, qz, qw)."""
-    x, y, z, w = body_pose[3:]
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class _Headings:
@@ -53,7 +48,7 @@ class _Headings:
 
     def observe(self, obs, action, result):
         self.inner.observe(obs, action, result)
-        self.yaws.append(yaw(result.body_pose))
+        self.yaws.append(yaw_of(result.body_pose[3:]))  # body pose: x, y, z, then the quaternion
 
 
 def walk(spec, make_controller, start_yaw_deg: float, posture: int, steps: int) -> tuple[np.ndarray, float]:

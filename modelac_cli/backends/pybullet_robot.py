@@ -47,7 +47,7 @@ def build(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None
     return PybulletRobot(spec, seed=seed, gui=gui)
 
 
-def _yaw(quaternion) -> float:
+def yaw_of(quaternion) -> float:
     """Heading (rad) of a body orientation quaternion (x, y, z, w): its rotation about z."""
     x, y, z, w = quaternion
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -110,7 +110,7 @@ class PybulletRobot(RobotLifecycle):
         self._touch = world.touch()
         self._q = [s[0] for s in world.joint_states()]
         self._time_s = 0.0
-        yaw = _yaw(world.base_pose()[1])
+        yaw = yaw_of(world.base_pose()[1])
         self._heading = (math.cos(yaw), math.sin(yaw))
         self._net_turn = 0.0  # rad, the fading sum of signed turns (net_turn_penalty_mm_per_rad)
         return self._obs()
@@ -173,7 +173,7 @@ class PybulletRobot(RobotLifecycle):
         dx, dy = pos[0] - start_pos[0], pos[1] - start_pos[1]
         hx, hy = self._heading
         progress_mm = 1000.0 * (dx * hx + dy * hy)
-        yaw0, yaw1 = _yaw(start_orn), _yaw(orn)
+        yaw0, yaw1 = yaw_of(start_orn), yaw_of(orn)
         if self.spec.reward.frame == "reset":
             reward_mm = progress_mm
         else:
