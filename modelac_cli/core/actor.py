@@ -137,6 +137,11 @@ class SoftmaxActor:
         self.theta[rows] += np.reshape(delta_theta, (rows.size, self.n_actions))
         self.pi[rows] = softmax_rows(self.theta[rows], self.tau)
 
+    def set_row(self, s: int, values) -> None:
+        """theta[s] = values (A,), then refresh pi there."""
+        self.theta[s] = values
+        self.pi[s] = softmax_rows(self.theta[s : s + 1], self.tau)[0]
+
     def accumulate(self, s: int, a: int, allowed=None, weight: float = 1.0) -> None:
         """e <- e + weight d log pi(a_t|s_t) / d theta, at the current policy (weight: an
         importance ratio when another policy chose a_t)."""

@@ -29,6 +29,7 @@ from .actor import TRACE_PRUNE, SoftmaxActor
 from .critic import (DENSE_MAX_STATES, Backup, greedy_policy, iterate_policy, solve_policy, step_discounts,
                      value_iteration)
 from .model import TransitionModel
+from .trials import FlipTrials
 
 _MODEL_KEYS = ("model_s", "model_a", "model_s2", "model_n", "model_rsum", "model_dsum")
 
@@ -150,6 +151,10 @@ class _PolicyGradientLearner(_ModelLearner):
           current pace, so even a learner that discounts per step maximises reward per second
           (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
           objectives). The critic's model subtracts rho times each pair's mean duration.
+      flip_trials L: segments of L steps, normal and trial in turn; a trial always gives one
+          state one other pose and keeps the change if it earns more reward per second than
+          the normal segment before it (`trials.FlipTrials`); only the model learns from
+          trial steps.
     """
 
     @property
@@ -163,7 +168,7 @@ class _PolicyGradientLearner(_ModelLearner):
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0, rate_baseline=0.0):
+                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -188,10 +193,18 @@ class _PolicyGradientLearner(_ModelLearner):
         self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
         self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)
+        if not (flip_trials == 0 or flip_trials >= 4):
+            raise ValueError(f"flip_trials must be 0 (off) or at least 4 steps, got {flip_trials}")
+        self.trials = FlipTrials(n_states, n_actions, int(flip_trials)) if flip_trials else None
 
     def act(self, s: int, rng, allowed=None) -> int:
         """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng); `allowed` ((A,) bool) restricts
-        the softmax to the actions available in this observation."""
+        the softmax to the actions available in this observation. In a flip trial, the trial's
+        state gets the trial's pose."""
+        if self.trials is not None:
+            forced = self.trials.forced(s, self.actor.theta, rng, allowed)
+            if forced is not None:
+                return forced
         return self.actor.sample(s, rng, allowed)
 
     def greedy_action(self, s: int) -> int:
@@ -213,11 +226,21 @@ class _PolicyGradientLearner(_ModelLearner):
             raise ValueError("cannot shrink a learner")
         self.model.grow(n_states)
         self.grow_policy(n_states)
+        if self.trials is not None:
+            self.trials.grow(n_states)
 
     def grow_policy(self, n_states: int) -> None:
         """Append states to the actor and V only (the model grew already: a shared model)."""
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
+
+    def on_trial(self, s, r, duration) -> bool:
+        """Count the step in the flip trials (if any); True when it was a trial step, which
+        the actor and V do not learn from."""
+        if self.trials is None or not self.trials.record(s, r, duration, self.actor):
+            return False
+        self.steps += 1
+        return True
 
     def reward_rate(self) -> float:
         """rho: the running reward per second (rate_baseline > 0; never below 0), else 0."""
@@ -278,6 +301,7 @@ class _PolicyGradientLearner(_ModelLearner):
              "trace_active": self.actor.active.copy(), "V": self.V.copy()}
         d.update({k: getattr(self, k) for k in (*self._SCALARS, *self._ACTOR_SCALARS)})
         d.update(_model_state(self.model))
+        d.update(self.trials.state_dict() if self.trials is not None else {"trial_length": 0})
         return d
 
     @classmethod
@@ -299,6 +323,7 @@ class _PolicyGradientLearner(_ModelLearner):
         self.actor.active = np.array(d["trace_active"], dtype=bool)
         self.V = np.array(d["V"], dtype=np.float64)
         self.steps = int(d["steps"])
+        self.trials = FlipTrials.from_state_dict(d)
         return self
 
 
@@ -355,6 +380,8 @@ class ModelAC(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        if self.on_trial(s, r, duration):
+            return {"td_error": 0.0, "dp_sweeps": 0}
         return self.learn(s, a, r, s2, duration, allowed)
 
     def learn(self, s, a, r, s2, duration, allowed=None, rho=1.0) -> dict:
@@ -406,6 +433,8 @@ class ActorCritic(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        if self.on_trial(s, r, duration):
+            return {"td_error": 0.0}
         discount = self.discount(duration)
         delta = self._td_error(s, r, s2, duration, discount)
         self.V[s] += self.beta * delta

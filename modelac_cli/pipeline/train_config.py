@@ -103,6 +103,11 @@ class TrainConfig:
     never below 0), so it maximises speed even when it discounts per step. Level with the
     defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
     0: off, the paper's."""
+    flip_trials: int = 0
+    """Flip trials of this many decision steps: the run alternates normal segments and trials; a
+    trial always gives one state (drawn by its visits) one other pose, and the actor keeps the
+    change if the trial earns more reward per second than the normal segment before it; only the
+    model learns from trial steps (0: none, the paper's)."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -129,7 +134,8 @@ class TrainConfig:
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
-                  "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0}
+                  "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
+                  "flip_trials": 0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -152,7 +158,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0}
+LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -194,6 +200,11 @@ def check_config(config: TrainConfig) -> None:
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
+    checks.integer("--flip-trials", config.flip_trials, low=0)
+    if 0 < config.flip_trials < 4:
+        raise InputError(f"--flip-trials must be 0 (off) or at least 4 steps, got {config.flip_trials}")
+    if config.flip_trials and (config.method == "rnd-dp" or config.policies > 1):
+        raise InputError("--flip-trials is for one actor (--method modelac or ac, --policies 1)")
     if config.model_actor and config.method != "modelac":
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
     if config.policies < 1 or config.segment_steps < 1:

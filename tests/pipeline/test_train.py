@@ -253,7 +253,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     from modelac_cli.pipeline.train_config import LATER_FIELDS
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0}
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
@@ -294,6 +294,24 @@ def test_an_annealed_run_with_warm_up_resets_resumes_and_replays_exactly(tmp_pat
     # without the schedule the learner's own draws leave the log's actions: the replay says so
     result = run_modelac("train", "--replay", whole / "log.h5", "--temperature-end", "0", "--out", tmp_path / "flat")
     assert result.returncode == 2 and "not made by this run's config" in result.stderr
+
+
+def test_a_run_with_flip_trials_resumes_and_replays_exactly(tmp_path):
+    """--flip-trials 20 on the crawler, killed in the middle of a trial: the resumed run equals
+    the whole one, and so does an offline replay of its log; trials were judged on the way."""
+    settings = dict(steps=200, seed=3, checkpoint_every=50, threshold=1.5, flip_trials=20)
+    whole = tmp_path / "whole"
+    train(TrainConfig(out=str(whole), **settings))
+    learner = read_snapshot(whole / "snapshot.h5").groups["learner"]
+    assert int(learner["trial_trials"]) == 5 and int(learner["trial_t"]) == 200
+    cut = tmp_path / "cut"
+    cut_run(whole, cut, checkpoint_step=100, log_steps=131)  # step 131: inside the trial of steps 120-139
+    train(TrainConfig(out=str(cut)), resume=True)
+    assert_same_run(whole, cut)
+    again = tmp_path / "again"
+    result = run_modelac("train", "--replay", whole / "log.h5", "--out", again, "--json")
+    assert result.returncode == 0, result.stderr
+    assert_same_datasets(whole / "snapshot.h5", again / "snapshot.h5")
 
 
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):

@@ -1,0 +1,160 @@
+"""Flip trials: one-state experiments on the robot, judged by reward per second.
+
+A learner on a fixed representation settles in whichever gait it meets first (docs/learning.md
+section 5): by the time one state's other choice could be worth more, the actor tries it once in
+a hundred visits and the slow gait resumes at once, so its worth never shows. A flip trial tries
+it for long enough to see. The learner's steps are cut into segments of `length` decision steps,
+normal and trial in turn:
+
+- in a normal segment the actor acts and learns as always; the segment's reward per second, over
+  its steps after the first quarter (the gait settles in that quarter), is the baseline;
+- in the trial segment that follows, one state s (drawn in proportion to its visits in the normal
+  segment) always gets one other pose a (drawn evenly among the poses not yet rejected in s,
+  never the actor's first choice there), whenever the robot does not already hold a; everything
+  else acts as the actor says. Only the model learns from those steps: the actor and its value
+  estimate stay as they were, since the behaviour was not the actor's;
+- at the trial's end, if its reward per second (same quarter left out) beats the baseline by more
+  than `margin` of the baseline's size, the actor's preferences for a and for its first choice in
+  s are swapped, so a becomes the first choice with the probability the old one had and the actor
+  goes on learning from there; otherwise (s, a) is rejected until the next swap.
+
+So trials are a hill climb over one-state changes of the policy, scored on the robot itself,
+beside the actor's own gradient steps. Everything here is plain numbers and numpy arrays in the
+learner's state dict: resume and replay repeat a run exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BURN_FRACTION = 0.25
+"""Share of each segment left out of its score: the gait changes at a segment's start."""
+
+
+class FlipTrials:
+    """Segments of `length` steps, normal and trial in turn (see the module docstring)."""
+
+    def __init__(self, n_states: int, n_actions: int, length: int, margin: float = 0.1):
+        if length < 4:
+            raise ValueError(f"trial segments need at least 4 steps, got {length}")
+        if not margin >= 0.0:
+            raise ValueError(f"the trial margin must be >= 0, got {margin}")
+        self.length, self.margin = int(length), float(margin)
+        self.burn = int(BURN_FRACTION * self.length)
+        self.t = 0  # steps recorded so far
+        self.visits = np.zeros(n_states)  # visits of the normal segment under way
+        self.last_visits = np.zeros(n_states)  # visits of the last finished normal segment
+        self.rejected = np.zeros((n_states, n_actions), dtype=bool)
+        self.score_r, self.score_d = 0.0, 0.0  # reward and robot time of the segment's scored steps
+        self.baseline = np.nan  # reward per second of the last normal segment
+        self.state, self.action = -1, -1  # the pair on trial, -1 while none
+        self.trials, self.swaps = 0, 0
+
+    # -- the schedule -------------------------------------------------------------------------
+    def in_trial(self) -> bool:
+        """Whether the step about to be taken belongs to a trial segment."""
+        return (self.t // self.length) % 2 == 1
+
+    def forced(self, s: int, theta: np.ndarray, rng, allowed=None) -> int | None:
+        """The trial's pose if state s is on trial now (and the robot does not hold it), else
+        None. The pair is drawn (one uniform from rng) at the first step of a trial."""
+        if not self.in_trial():
+            return None
+        if self.state < 0 and self.t % self.length == 0:
+            self._draw(theta, rng)
+        if s != self.state or (allowed is not None and not allowed[self.action]):
+            return None
+        return self.action
+
+    def _draw(self, theta: np.ndarray, rng) -> None:
+        weights = self._weights(theta)
+        if not weights.any():  # every pair of the visited states rejected: start over
+            self.rejected[self.last_visits > 0] = False
+            weights = self._weights(theta)
+        if not weights.any():
+            return
+        flat = np.cumsum(weights.ravel())
+        k = int(np.searchsorted(flat, rng.random() * flat[-1], side="right"))
+        self.state, self.action = divmod(min(k, flat.size - 1), theta.shape[1])
+
+    def _weights(self, theta: np.ndarray) -> np.ndarray:
+        """(S, A) chance of each pair: a state's share of the normal segment's visits, split
+        evenly over its poses that are not its first choice and not rejected."""
+        open_ = ~self.rejected
+        open_[np.arange(theta.shape[0]), theta.argmax(axis=1)] = False
+        n_open = open_.sum(axis=1)
+        share = np.where(n_open > 0, self.last_visits / np.maximum(n_open, 1), 0.0)
+        return np.where(open_, share[:, None], 0.0)
+
+    # -- one step -----------------------------------------------------------------------------
+    def record(self, s: int, reward: float, duration_s: float, actor) -> bool:
+        """Count the step just taken in state s; at a segment's end set the baseline or judge
+        the trial (swapping the actor's preferences in the trial's state when it won). Returns
+        whether the step was a trial step (the caller then leaves the actor and V alone)."""
+        trial = self.in_trial()
+        pos = self.t % self.length
+        if trial and pos == 0:
+            actor.clear_traces()  # the trial's behaviour is not the actor's
+        if not trial:
+            self.visits[s] += 1
+        if pos >= self.burn:
+            self.score_r += reward
+            self.score_d += duration_s
+        self.t += 1
+        if pos == self.length - 1:
+            rate = self.score_r / self.score_d if self.score_d > 0 else np.nan
+            self.score_r, self.score_d = 0.0, 0.0
+            if trial:
+                self._judge(rate, actor)
+            else:
+                self.baseline = rate
+                self.last_visits, self.visits = self.visits, np.zeros_like(self.visits)
+        return trial
+
+    def _judge(self, rate: float, actor) -> None:
+        s, a = self.state, self.action
+        self.state, self.action = -1, -1
+        if s < 0 or not np.isfinite(rate) or not np.isfinite(self.baseline):
+            return
+        self.trials += 1
+        if rate > self.baseline + self.margin * abs(self.baseline):
+            first = int(actor.theta[s].argmax())
+            row = actor.theta[s].copy()
+            row[a], row[first] = row[first], row[a]
+            actor.set_row(s, row)
+            self.rejected[:] = False
+            self.swaps += 1
+        else:
+            self.rejected[s, a] = True
+
+    def grow(self, n_states: int) -> None:
+        extra = int(n_states) - self.visits.size
+        if extra > 0:
+            self.visits = np.concatenate([self.visits, np.zeros(extra)])
+            self.last_visits = np.concatenate([self.last_visits, np.zeros(extra)])
+            self.rejected = np.vstack([self.rejected, np.zeros((extra, self.rejected.shape[1]), dtype=bool)])
+
+    # -- state dict ---------------------------------------------------------------------------
+    _SCALARS = ("t", "score_r", "score_d", "baseline", "state", "action", "trials", "swaps")
+
+    def state_dict(self) -> dict:
+        d = {f"trial_{k}": getattr(self, k) for k in self._SCALARS}
+        d.update(trial_length=self.length, trial_margin=self.margin, trial_visits=self.visits.copy(),
+                 trial_last_visits=self.last_visits.copy(), trial_rejected=self.rejected.copy())
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d: dict) -> "FlipTrials | None":
+        """The trials of a state dict, or None when it has none (length 0 or an older file)."""
+        if int(d.get("trial_length", 0)) == 0:
+            return None
+        rejected = np.array(d["trial_rejected"], dtype=bool)
+        self = cls(rejected.shape[0], rejected.shape[1], int(d["trial_length"]), float(d["trial_margin"]))
+        for k in ("t", "state", "action", "trials", "swaps"):
+            setattr(self, k, int(d[f"trial_{k}"]))
+        for k in ("score_r", "score_d", "baseline"):
+            setattr(self, k, float(d[f"trial_{k}"]))
+        self.visits = np.array(d["trial_visits"], dtype=np.float64)
+        self.last_visits = np.array(d["trial_last_visits"], dtype=np.float64)
+        self.rejected = rejected
+        return self
