@@ -110,7 +110,8 @@ def train(
     share: Annotated[Optional[Share], typer.Option("--share", help="With --policies: is = every policy learns from every step, importance-weighted; own = each only from its own turns (independent searches sharing the model) [default: is].")] = None,
     count_bonus: Annotated[Optional[float], typer.Option("--count-bonus", help="Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)), so rarely tried poses keep being tried (0 = none).")] = None,
     rate_baseline: Annotated[Optional[float], typer.Option("--rate-baseline", help="Time costs reward: the learner sees each reward minus rho x the step's duration, rho the reward per second so far (a running average forgetting this fraction per step, never below 0), so a per-step learner maximises speed; level with the defaults on fresh data (docs/learning.md sections 15, 17) (0 = off).")] = None,
-    flip_trials: Annotated[Optional[int], typer.Option("--flip-trials", help="Flip trials of N steps: normal segments and trials in turn; a trial always gives one state (drawn by its visits) one other pose, and the actor keeps the change if the trial earns more reward per second than the segment before it (0 = none).")] = None,
+    flip_trials: Annotated[Optional[int], typer.Option("--flip-trials", help="Flip trials of N steps, after --flip-trials-after: one normal segment, then two trials, over and over; a trial always gives one state (drawn by its visits) one other pose, and the actor keeps the change if the trial earns over 10%% more reward per second than the normal segment (or the last winning trial); only the model learns from trials (0 = none).")] = None,
+    flip_trials_after: Annotated[Optional[float], typer.Option("--flip-trials-after", help="Robot-minutes the actor learns alone, settling in a gait, before the first flip trial [default: 5].")] = None,
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
@@ -145,7 +146,7 @@ def train(
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
         "poses": str(poses) if poses else None, "count_bonus": count_bonus,
         "temperature_end": temperature_end, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline,
-        "flip_trials": flip_trials,
+        "flip_trials": flip_trials, "flip_trials_after": flip_trials_after,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}

@@ -151,10 +151,11 @@ class _PolicyGradientLearner(_ModelLearner):
           current pace, so even a learner that discounts per step maximises reward per second
           (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
           objectives). The critic's model subtracts rho times each pair's mean duration.
-      flip_trials L: segments of L steps, normal and trial in turn; a trial always gives one
-          state one other pose and keeps the change if it earns more reward per second than
-          the normal segment before it (`trials.FlipTrials`); only the model learns from
-          trial steps.
+      flip_trials L (from flip_trials_after_s seconds of robot time on): segments of L steps,
+          one normal and two trials in turn; a trial always gives one state one other pose and
+          keeps the change if it earns more reward per second than the baseline (the normal
+          segment before it, or the last winning trial) (`trials.FlipTrials`); only the model
+          learns from trial steps.
     """
 
     @property
@@ -168,7 +169,7 @@ class _PolicyGradientLearner(_ModelLearner):
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0):
+                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0, flip_trials_after_s=0.0):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -195,7 +196,7 @@ class _PolicyGradientLearner(_ModelLearner):
         self.V = np.zeros(n_states)
         if not (flip_trials == 0 or flip_trials >= 4):
             raise ValueError(f"flip_trials must be 0 (off) or at least 4 steps, got {flip_trials}")
-        self.trials = FlipTrials(n_states, n_actions, int(flip_trials)) if flip_trials else None
+        self.trials = FlipTrials(n_states, n_actions, int(flip_trials), after_s=flip_trials_after_s) if flip_trials else None
 
     def act(self, s: int, rng, allowed=None) -> int:
         """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng); `allowed` ((A,) bool) restricts

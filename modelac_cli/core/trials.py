@@ -3,12 +3,13 @@
 A learner on a fixed representation settles in whichever gait it meets first (docs/learning.md
 section 5): by the time one state's other choice could be worth more, the actor tries it once in
 a hundred visits and the slow gait resumes at once, so its worth never shows. A flip trial tries
-it for long enough to see. The learner's steps are cut into segments of `length` decision steps,
-normal and trial in turn:
+it for long enough to see. For the first `after_s` seconds of robot time the actor learns alone
+and settles in a gait; from then on the learner's steps are cut into segments of `length`
+decision steps, one normal segment and then `per_baseline` trials, over and over:
 
 - in a normal segment the actor acts and learns as always; the segment's reward per second, over
   its steps after the first quarter (the gait settles in that quarter), is the baseline;
-- in the trial segment that follows, one state s (drawn in proportion to its visits in the normal
+- in each trial segment, one state s (drawn in proportion to its visits in the normal
   segment) always gets one other pose a (drawn evenly among the poses not yet rejected in s,
   never the actor's first choice there), whenever the robot does not already hold a; everything
   else acts as the actor says. Only the model learns from those steps: the actor and its value
@@ -16,7 +17,8 @@ normal and trial in turn:
 - at the trial's end, if its reward per second (same quarter left out) beats the baseline by more
   than `margin` of the baseline's size, the actor's preferences for a and for its first choice in
   s are swapped, so a becomes the first choice with the probability the old one had and the actor
-  goes on learning from there; otherwise (s, a) is rejected until the next swap.
+  goes on learning from there, and the trial's rate is the baseline of the next trial; otherwise
+  (s, a) is rejected until the next swap.
 
 So trials are a hill climb over one-state changes of the policy, scored on the robot itself,
 beside the actor's own gradient steps. Everything here is plain numbers and numpy arrays in the
@@ -34,14 +36,17 @@ BURN_FRACTION = 0.25
 class FlipTrials:
     """Segments of `length` steps, normal and trial in turn (see the module docstring)."""
 
-    def __init__(self, n_states: int, n_actions: int, length: int, margin: float = 0.1):
+    def __init__(self, n_states: int, n_actions: int, length: int, *, after_s: float = 0.0, per_baseline: int = 2,
+                 margin: float = 0.1):
         if length < 4:
             raise ValueError(f"trial segments need at least 4 steps, got {length}")
-        if not margin >= 0.0:
-            raise ValueError(f"the trial margin must be >= 0, got {margin}")
+        if not (margin >= 0.0 and after_s >= 0.0 and per_baseline >= 1):
+            raise ValueError(f"need margin >= 0, after_s >= 0, per_baseline >= 1; got {margin}, {after_s}, {per_baseline}")
         self.length, self.margin = int(length), float(margin)
+        self.after_s, self.per_baseline = float(after_s), int(per_baseline)
         self.burn = int(BURN_FRACTION * self.length)
-        self.t = 0  # steps recorded so far
+        self.robot_time = 0.0  # seconds of the steps recorded so far
+        self.t = -1  # steps recorded since the trials began; -1 before they begin
         self.visits = np.zeros(n_states)  # visits of the normal segment under way
         self.last_visits = np.zeros(n_states)  # visits of the last finished normal segment
         self.rejected = np.zeros((n_states, n_actions), dtype=bool)
@@ -53,7 +58,7 @@ class FlipTrials:
     # -- the schedule -------------------------------------------------------------------------
     def in_trial(self) -> bool:
         """Whether the step about to be taken belongs to a trial segment."""
-        return (self.t // self.length) % 2 == 1
+        return self.t >= 0 and (self.t // self.length) % (self.per_baseline + 1) != 0
 
     def forced(self, s: int, theta: np.ndarray, rng, allowed=None) -> int | None:
         """The trial's pose if state s is on trial now (and the robot does not hold it), else
@@ -91,6 +96,12 @@ class FlipTrials:
         """Count the step just taken in state s; at a segment's end set the baseline or judge
         the trial (swapping the actor's preferences in the trial's state when it won). Returns
         whether the step was a trial step (the caller then leaves the actor and V alone)."""
+        if self.t < 0:
+            if self.robot_time < self.after_s:
+                self.robot_time += duration_s
+                return False
+            self.t = 0  # the first step begun after after_s opens the first normal segment
+        self.robot_time += duration_s
         trial = self.in_trial()
         pos = self.t % self.length
         if trial and pos == 0:
@@ -124,6 +135,7 @@ class FlipTrials:
             actor.set_row(s, row)
             self.rejected[:] = False
             self.swaps += 1
+            self.baseline = rate
         else:
             self.rejected[s, a] = True
 
@@ -135,11 +147,12 @@ class FlipTrials:
             self.rejected = np.vstack([self.rejected, np.zeros((extra, self.rejected.shape[1]), dtype=bool)])
 
     # -- state dict ---------------------------------------------------------------------------
-    _SCALARS = ("t", "score_r", "score_d", "baseline", "state", "action", "trials", "swaps")
+    _SCALARS = ("t", "score_r", "score_d", "baseline", "state", "action", "trials", "swaps", "robot_time")
 
     def state_dict(self) -> dict:
         d = {f"trial_{k}": getattr(self, k) for k in self._SCALARS}
-        d.update(trial_length=self.length, trial_margin=self.margin, trial_visits=self.visits.copy(),
+        d.update(trial_length=self.length, trial_margin=self.margin, trial_after_s=self.after_s,
+                 trial_per_baseline=self.per_baseline, trial_visits=self.visits.copy(),
                  trial_last_visits=self.last_visits.copy(), trial_rejected=self.rejected.copy())
         return d
 
@@ -149,10 +162,11 @@ class FlipTrials:
         if int(d.get("trial_length", 0)) == 0:
             return None
         rejected = np.array(d["trial_rejected"], dtype=bool)
-        self = cls(rejected.shape[0], rejected.shape[1], int(d["trial_length"]), float(d["trial_margin"]))
+        self = cls(rejected.shape[0], rejected.shape[1], int(d["trial_length"]), after_s=float(d["trial_after_s"]),
+                   per_baseline=int(d["trial_per_baseline"]), margin=float(d["trial_margin"]))
         for k in ("t", "state", "action", "trials", "swaps"):
             setattr(self, k, int(d[f"trial_{k}"]))
-        for k in ("score_r", "score_d", "baseline"):
+        for k in ("score_r", "score_d", "baseline", "robot_time"):
             setattr(self, k, float(d[f"trial_{k}"]))
         self.visits = np.array(d["trial_visits"], dtype=np.float64)
         self.last_visits = np.array(d["trial_last_visits"], dtype=np.float64)

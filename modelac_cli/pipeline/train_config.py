@@ -104,10 +104,13 @@ class TrainConfig:
     defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
     0: off, the paper's."""
     flip_trials: int = 0
-    """Flip trials of this many decision steps: the run alternates normal segments and trials; a
-    trial always gives one state (drawn by its visits) one other pose, and the actor keeps the
-    change if the trial earns more reward per second than the normal segment before it; only the
-    model learns from trial steps (0: none, the paper's)."""
+    """Flip trials of this many decision steps, from `flip_trials_after` on: one normal segment,
+    then two trials, over and over; a trial always gives one state (drawn by its visits) one
+    other pose, and the actor keeps the change if the trial earns over 10% more reward per second
+    than the baseline (the normal segment, or the last winning trial); only the model learns
+    from trial steps (0: none, the paper's)."""
+    flip_trials_after: float = 5.0
+    """Robot-minutes the actor learns alone, settling in a gait, before the first flip trial."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -158,7 +161,8 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0}
+LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
+               "flip_trials_after": 5.0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -203,6 +207,7 @@ def check_config(config: TrainConfig) -> None:
     checks.integer("--flip-trials", config.flip_trials, low=0)
     if 0 < config.flip_trials < 4:
         raise InputError(f"--flip-trials must be 0 (off) or at least 4 steps, got {config.flip_trials}")
+    checks.number("--flip-trials-after", config.flip_trials_after, low=0)
     if config.flip_trials and (config.method == "rnd-dp" or config.policies > 1):
         raise InputError("--flip-trials is for one actor (--method modelac or ac, --policies 1)")
     if config.model_actor and config.method != "modelac":

@@ -40,8 +40,10 @@ def test_a_trial_of_the_faster_pace_swaps_it_in(method):
     np.testing.assert_allclose(learner.actor.theta, theta[:, ::-1])  # the last trial step judged it: swapped
     assert (learner.trials.trials, learner.trials.swaps) == (1, 1)
     assert learner.model.count(0, 1) == 8 and learner.model.count(0, 0) == 8  # the model learned from all 16
-    assert steps_on(learner, TwoPaces(), 8, rng) == [1] * 8  # the actor now takes the short pace
-    assert learner.trials.baseline == pytest.approx(1.0 / 0.02)
+    assert learner.trials.baseline == pytest.approx(1.0 / 0.02)  # the winner's rate is the next trial's bar
+    assert steps_on(learner, TwoPaces(), 8, rng) == [0] * 8  # the second trial: the long pace again, rejected
+    assert (learner.trials.trials, learner.trials.swaps) == (2, 1) and learner.trials.rejected.tolist() == [[True, False]]
+    assert steps_on(learner, TwoPaces(), 8, rng) == [1] * 8  # a normal segment: the actor takes the short pace
 
 
 def test_a_losing_trial_is_rejected_and_the_actor_kept():
@@ -54,7 +56,7 @@ def test_a_losing_trial_is_rejected_and_the_actor_kept():
     assert learner.trials.rejected.tolist() == [[True, False]]
     assert (learner.trials.trials, learner.trials.swaps) == (1, 0)
     # every other pose of the visited state rejected: the next trial starts the sweep over
-    assert steps_on(learner, TwoPaces(), 16, rng) == [1] * 8 + [0] * 8
+    assert steps_on(learner, TwoPaces(), 16, rng) == [0] * 8 + [1] * 8  # a second trial, then a normal segment
     assert learner.trials.trials == 2 and learner.trials.rejected.tolist() == [[True, False]]
 
 
@@ -117,3 +119,13 @@ def test_flip_trials_grow_with_the_representation():
     assert learner.trials.rejected.shape == (5, 2) and learner.trials.last_visits.shape == (5,)
     with pytest.raises(ValueError, match="flip_trials"):
         make_learner("ac", 2, 2, flip_trials=3)
+
+
+def test_trials_begin_once_the_actor_has_had_its_robot_time():
+    """after_s 0.95 with 0.1 s steps: the first 10 steps are the actor's alone; the 11th opens the
+    first normal segment (8 steps), and the 19th step is the first trial step."""
+    learner = make_learner("modelac", 1, 2, alpha=1e-12, theta=np.array([[20.0, 0.0]]), flip_trials=8, flip_trials_after_s=0.95)
+    rng = np.random.default_rng(0)
+    assert steps_on(learner, TwoPaces(), 18, rng) == [0] * 18
+    assert learner.trials.t == 8 and learner.trials.baseline == pytest.approx(20.0)
+    assert steps_on(learner, TwoPaces(), 1, rng) == [1]

@@ -253,7 +253,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     from modelac_cli.pipeline.train_config import LATER_FIELDS
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0}
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
@@ -299,13 +299,13 @@ def test_an_annealed_run_with_warm_up_resets_resumes_and_replays_exactly(tmp_pat
 def test_a_run_with_flip_trials_resumes_and_replays_exactly(tmp_path):
     """--flip-trials 20 on the crawler, killed in the middle of a trial: the resumed run equals
     the whole one, and so does an offline replay of its log; trials were judged on the way."""
-    settings = dict(steps=200, seed=3, checkpoint_every=50, threshold=1.5, flip_trials=20)
+    settings = dict(steps=200, seed=3, checkpoint_every=50, threshold=1.5, flip_trials=20, flip_trials_after=0.0)
     whole = tmp_path / "whole"
     train(TrainConfig(out=str(whole), **settings))
     learner = read_snapshot(whole / "snapshot.h5").groups["learner"]
-    assert int(learner["trial_trials"]) == 5 and int(learner["trial_t"]) == 200
+    assert int(learner["trial_trials"]) == 6 and int(learner["trial_t"]) == 200  # segments N T T N T T N T T N
     cut = tmp_path / "cut"
-    cut_run(whole, cut, checkpoint_step=100, log_steps=131)  # step 131: inside the trial of steps 120-139
+    cut_run(whole, cut, checkpoint_step=100, log_steps=111)  # step 111: inside the trial of steps 100-119
     train(TrainConfig(out=str(cut)), resume=True)
     assert_same_run(whole, cut)
     again = tmp_path / "again"
