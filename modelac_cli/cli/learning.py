@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, SeedOpt, Share, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, SeedOpt, Share, FlipTrialMode, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -112,6 +112,7 @@ def train(
     rate_baseline: Annotated[Optional[float], typer.Option("--rate-baseline", help="Time costs reward: the learner sees each reward minus rho x the step's duration, rho the reward per second so far (a running average forgetting this fraction per step, never below 0), so a per-step learner maximises speed; level with the defaults on fresh data (docs/learning.md sections 15, 17) (0 = off).")] = None,
     flip_trials: Annotated[Optional[int], typer.Option("--flip-trials", help="Flip trials of N steps, after --flip-trials-after: one normal segment, then two trials, over and over; a trial always gives one state (drawn by its visits) one other pose, and the actor keeps the change if the trial earns over 10%% more reward per second than the normal segment (or the last winning trial); only the model learns from trials (0 = none).")] = None,
     flip_trials_after: Annotated[Optional[float], typer.Option("--flip-trials-after", help="Robot-minutes the actor learns alone, settling in a gait, before the first flip trial [default: 5].")] = None,
+    flip_trials_mode: Annotated[Optional[FlipTrialMode], typer.Option("--flip-trials-mode", help="Once flip trials begin, the actor goes on learning in the normal segments (learn) or stops and acts greedily, so baseline and trials compare deterministic tables (polish) [default: learn].")] = None,
     model_actor: Annotated[Optional[float], typer.Option("--model-actor", help="modelac: each step moves the actor in every state by this times the model's advantage Q - V (0 = only along the path, the paper's).")] = None,
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps; 0 = one episode [default: 0].")] = None,
@@ -146,7 +147,7 @@ def train(
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
         "poses": str(poses) if poses else None, "count_bonus": count_bonus,
         "temperature_end": temperature_end, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline,
-        "flip_trials": flip_trials, "flip_trials_after": flip_trials_after,
+        "flip_trials": flip_trials, "flip_trials_after": flip_trials_after, "flip_trials_mode": flip_trials_mode,
     }
     given = {k: v for k, v in given.items() if v is not None}
     flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}

@@ -18,6 +18,7 @@ PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
 TRAIN_PRESETS = ("default", "paper")
 TD_SCALES = ("none", "rms")
 SHARES = ("is", "own")
+FLIP_TRIAL_MODES = ("learn", "polish")
 
 
 def one_of(choices) -> object:
@@ -45,6 +46,7 @@ TrainPreset = one_of(TRAIN_PRESETS)
 TdScale = one_of(TD_SCALES)
 
 Share = one_of(SHARES)
+FlipTrialMode = one_of(FLIP_TRIAL_MODES)
 
 
 def complete_robot(incomplete: str) -> list[str]:

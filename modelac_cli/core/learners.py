@@ -169,7 +169,8 @@ class _PolicyGradientLearner(_ModelLearner):
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0, flip_trials_after_s=0.0):
+                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0, flip_trials_after_s=0.0,
+                 flip_trials_polish=False):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -196,7 +197,8 @@ class _PolicyGradientLearner(_ModelLearner):
         self.V = np.zeros(n_states)
         if not (flip_trials == 0 or flip_trials >= 4):
             raise ValueError(f"flip_trials must be 0 (off) or at least 4 steps, got {flip_trials}")
-        self.trials = FlipTrials(n_states, n_actions, int(flip_trials), after_s=flip_trials_after_s) if flip_trials else None
+        self.trials = FlipTrials(n_states, n_actions, int(flip_trials), after_s=flip_trials_after_s,
+                                 polish=flip_trials_polish) if flip_trials else None
 
     def act(self, s: int, rng, allowed=None) -> int:
         """Sample a_t ~ pi(.|s_t) (one uniform drawn from rng); `allowed` ((A,) bool) restricts
@@ -206,6 +208,8 @@ class _PolicyGradientLearner(_ModelLearner):
             forced = self.trials.forced(s, self.actor.theta, rng, allowed)
             if forced is not None:
                 return forced
+            if self.trials.polish and self.trials.started():
+                return self.actor.greedy(s, allowed)
         return self.actor.sample(s, rng, allowed)
 
     def greedy_action(self, s: int) -> int:
@@ -236,8 +240,8 @@ class _PolicyGradientLearner(_ModelLearner):
         self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
 
     def on_trial(self, s, r, duration) -> bool:
-        """Count the step in the flip trials (if any); True when it was a trial step, which
-        the actor and V do not learn from."""
+        """Count the step in the flip trials (if any); True when the actor and V learn nothing
+        from it (a trial step; with polish, every step once the trials began)."""
         if self.trials is None or not self.trials.record(s, r, duration, self.actor):
             return False
         self.steps += 1

@@ -21,7 +21,10 @@ decision steps, one normal segment and then `per_baseline` trials, over and over
   (s, a) is rejected until the next swap.
 
 So trials are a hill climb over one-state changes of the policy, scored on the robot itself,
-beside the actor's own gradient steps. Everything here is plain numbers and numpy arrays in the
+beside the actor's own gradient steps. With `polish`, the actor stops learning when the trials
+begin and acts greedily from then on, in normal segments and trials alike (the state on trial
+excepted): baseline and trial then compare two deterministic tables, which the sampled policy's
+own variety no longer blurs, and the trials polish the table the actor learned. Everything here is plain numbers and numpy arrays in the
 learner's state dict: resume and replay repeat a run exactly.
 """
 
@@ -37,13 +40,13 @@ class FlipTrials:
     """Segments of `length` steps, normal and trial in turn (see the module docstring)."""
 
     def __init__(self, n_states: int, n_actions: int, length: int, *, after_s: float = 0.0, per_baseline: int = 2,
-                 margin: float = 0.1):
+                 margin: float = 0.1, polish: bool = False):
         if length < 4:
             raise ValueError(f"trial segments need at least 4 steps, got {length}")
         if not (margin >= 0.0 and after_s >= 0.0 and per_baseline >= 1):
             raise ValueError(f"need margin >= 0, after_s >= 0, per_baseline >= 1; got {margin}, {after_s}, {per_baseline}")
         self.length, self.margin = int(length), float(margin)
-        self.after_s, self.per_baseline = float(after_s), int(per_baseline)
+        self.after_s, self.per_baseline, self.polish = float(after_s), int(per_baseline), bool(polish)
         self.burn = int(BURN_FRACTION * self.length)
         self.robot_time = 0.0  # seconds of the steps recorded so far
         self.t = -1  # steps recorded since the trials began; -1 before they begin
@@ -56,6 +59,10 @@ class FlipTrials:
         self.trials, self.swaps = 0, 0
 
     # -- the schedule -------------------------------------------------------------------------
+    def started(self) -> bool:
+        """Whether the step about to be taken comes after the actor's time alone."""
+        return self.t >= 0 or self.robot_time >= self.after_s
+
     def in_trial(self) -> bool:
         """Whether the step about to be taken belongs to a trial segment."""
         return self.t >= 0 and (self.t // self.length) % (self.per_baseline + 1) != 0
@@ -95,7 +102,8 @@ class FlipTrials:
     def record(self, s: int, reward: float, duration_s: float, actor) -> bool:
         """Count the step just taken in state s; at a segment's end set the baseline or judge
         the trial (swapping the actor's preferences in the trial's state when it won). Returns
-        whether the step was a trial step (the caller then leaves the actor and V alone)."""
+        whether the actor and V are to learn nothing from the step: a trial step, or with
+        polish any step once the trials began."""
         if self.t < 0:
             if self.robot_time < self.after_s:
                 self.robot_time += duration_s
@@ -120,7 +128,7 @@ class FlipTrials:
             else:
                 self.baseline = rate
                 self.last_visits, self.visits = self.visits, np.zeros_like(self.visits)
-        return trial
+        return trial or self.polish
 
     def _judge(self, rate: float, actor) -> None:
         s, a = self.state, self.action
@@ -151,7 +159,7 @@ class FlipTrials:
 
     def state_dict(self) -> dict:
         d = {f"trial_{k}": getattr(self, k) for k in self._SCALARS}
-        d.update(trial_length=self.length, trial_margin=self.margin, trial_after_s=self.after_s,
+        d.update(trial_length=self.length, trial_margin=self.margin, trial_after_s=self.after_s, trial_polish=self.polish,
                  trial_per_baseline=self.per_baseline, trial_visits=self.visits.copy(),
                  trial_last_visits=self.last_visits.copy(), trial_rejected=self.rejected.copy())
         return d
@@ -163,7 +171,7 @@ class FlipTrials:
             return None
         rejected = np.array(d["trial_rejected"], dtype=bool)
         self = cls(rejected.shape[0], rejected.shape[1], int(d["trial_length"]), after_s=float(d["trial_after_s"]),
-                   per_baseline=int(d["trial_per_baseline"]), margin=float(d["trial_margin"]))
+                   per_baseline=int(d["trial_per_baseline"]), margin=float(d["trial_margin"]), polish=bool(d["trial_polish"]))
         for k in ("t", "state", "action", "trials", "swaps"):
             setattr(self, k, int(d[f"trial_{k}"]))
         for k in ("score_r", "score_d", "baseline", "robot_time"):

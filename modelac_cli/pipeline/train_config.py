@@ -111,6 +111,10 @@ class TrainConfig:
     from trial steps (0: none, the paper's)."""
     flip_trials_after: float = 5.0
     """Robot-minutes the actor learns alone, settling in a gait, before the first flip trial."""
+    flip_trials_mode: str = "learn"
+    """What the actor does once flip trials begin: learn (samples and learns in the normal
+    segments) or polish (stops learning and acts greedily, so baseline and trials compare
+    deterministic tables; the model still learns)."""
     prob_floor: float = 0.0
     """Exploration floor f: the actor acts with (1 - f) softmax + f uniform over the offered
     poses (its eligibility and the critic use that mixture), so no pose is ever dropped in any
@@ -134,6 +138,8 @@ class TrainConfig:
     port: str | None = None
     """Serial link of a real robot."""
 
+
+FLIP_TRIAL_MODES = ("learn", "polish")
 
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
@@ -162,7 +168,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
 
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
-               "flip_trials_after": 5.0}
+               "flip_trials_after": 5.0, "flip_trials_mode": "learn"}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -208,6 +214,7 @@ def check_config(config: TrainConfig) -> None:
     if 0 < config.flip_trials < 4:
         raise InputError(f"--flip-trials must be 0 (off) or at least 4 steps, got {config.flip_trials}")
     checks.number("--flip-trials-after", config.flip_trials_after, low=0)
+    checks.choice("--flip-trials-mode", config.flip_trials_mode, FLIP_TRIAL_MODES)
     if config.flip_trials and (config.method == "rnd-dp" or config.policies > 1):
         raise InputError("--flip-trials is for one actor (--method modelac or ac, --policies 1)")
     if config.model_actor and config.method != "modelac":

@@ -45,6 +45,9 @@ def test_choice_tuples_match_the_pipeline():
     assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
     assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS) and options.TD_SCALES == TD_SCALES
     assert options.SHARES == SHARES
+    from modelac_cli.pipeline.train_config import FLIP_TRIAL_MODES
+
+    assert options.FLIP_TRIAL_MODES == FLIP_TRIAL_MODES
     assert options._robot_names() == tuple(available_robots())
 
 

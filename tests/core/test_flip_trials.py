@@ -129,3 +129,26 @@ def test_trials_begin_once_the_actor_has_had_its_robot_time():
     assert steps_on(learner, TwoPaces(), 18, rng) == [0] * 18
     assert learner.trials.t == 8 and learner.trials.baseline == pytest.approx(20.0)
     assert steps_on(learner, TwoPaces(), 1, rng) == [1]
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_polish_freezes_the_actor_and_acts_greedily_once_the_trials_begin(method):
+    """theta prefers pose 0 only slightly (a sampled actor would take pose 1 about 45% of the
+    time): with polish, from after_s on every normal step takes pose 0, the actor's parameters and
+    V change only by the swap, and the model still learns from every step."""
+    learner = make_learner(method, 1, 2, alpha=0.05, theta=np.array([[0.2, 0.0]]), flip_trials=8, flip_trials_after_s=0.45,
+                           flip_trials_polish=True)
+    rng = np.random.default_rng(3)
+    taken = 0
+    while not learner.trials.started():  # the actor's own time: sampled and learning
+        taken += len(steps_on(learner, TwoPaces(), 1, rng))
+    theta, V = learner.actor.theta.copy(), learner.V.copy()
+    assert theta[0, 0] > theta[0, 1] and theta[0, 0] != 0.2  # it learned, and still prefers pose 0
+    assert steps_on(learner, TwoPaces(), 8, rng) == [0] * 8
+    np.testing.assert_array_equal(learner.actor.theta, theta)
+    np.testing.assert_array_equal(learner.V, V)
+    assert steps_on(learner, TwoPaces(), 8, rng) == [1] * 8  # the trial, won: swapped
+    np.testing.assert_array_equal(learner.actor.theta, theta[:, ::-1])
+    assert steps_on(learner, TwoPaces(), 16, rng) == [0] * 8 + [1] * 8  # a lost trial, then greedy on the winner
+    np.testing.assert_array_equal(learner.V, V)
+    assert learner.model.visits().sum() == taken + 32
