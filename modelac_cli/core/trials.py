@@ -24,8 +24,13 @@ So trials are a hill climb over one-state changes of the policy, scored on the r
 beside the actor's own gradient steps. With `polish`, the actor stops learning when the trials
 begin and acts greedily from then on, in normal segments and trials alike (the state on trial
 excepted): baseline and trial then compare two deterministic tables, which the sampled policy's
-own variety no longer blurs, and the trials polish the table the actor learned. Everything here is plain numbers and numpy arrays in the
-learner's state dict: resume and replay repeat a run exactly.
+own variety no longer blurs, and the trials polish the table the actor learned. Everything here
+is plain numbers and numpy arrays in the learner's state dict: resume and replay repeat a run
+exactly.
+
+Measured on the crawler (docs/learning.md section 21), both forms end far below the plain actor:
+one deterministic table has several limit cycles, a trial throws the robot from one into
+another, and a segment's score says more about where it started than about the change tried.
 """
 
 from __future__ import annotations

@@ -108,7 +108,8 @@ class TrainConfig:
     then two trials, over and over; a trial always gives one state (drawn by its visits) one
     other pose, and the actor keeps the change if the trial earns over 10% more reward per second
     than the baseline (the normal segment, or the last winning trial); only the model learns
-    from trial steps (0: none, the paper's)."""
+    from trial steps. Far below the defaults on the crawler (docs/learning.md section 21); 0:
+    none, the paper's."""
     flip_trials_after: float = 5.0
     """Robot-minutes the actor learns alone, settling in a gait, before the first flip trial."""
     flip_trials_mode: str = "learn"
