@@ -54,6 +54,17 @@ def evaluate_run(snapshot: Path | str, seed: int, greedy: bool, steps: int = 500
     return evaluate(EvaluateConfig(snapshot=str(snapshot), steps=steps, trials=3, seed=10_000 + seed, greedy=greedy))
 
 
+def set_value(key: str, text: str):
+    """A --set KEY=VALUE value in the type of TrainConfig's field (true/false for a flag; a number
+    where the default is None)."""
+    default = getattr(TrainConfig(), key)
+    if isinstance(default, bool):
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise SystemExit(f"--set {key}: a flag takes true or false, got {text!r}")
+        return text.lower() in ("true", "1")
+    return type(default)(text) if default is not None else float(text)
+
+
 def trial(job: dict) -> dict:
     started = time.perf_counter()
     out = Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
@@ -142,10 +153,7 @@ def main() -> None:
     args = p.parse_args()
     folder = Path(args.out)
     folder.mkdir(parents=True, exist_ok=True)
-    overrides = {}
-    for item in args.set:
-        k, v = item.split("=", 1)
-        overrides[k] = type(getattr(TrainConfig(), k))(v) if getattr(TrainConfig(), k) is not None else float(v)
+    overrides = {k: set_value(k, v) for k, v in (item.split("=", 1) for item in args.set)}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if args.own_data:
         models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot) for s in seeds}
