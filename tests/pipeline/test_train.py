@@ -275,6 +275,19 @@ def test_the_temperature_anneals_geometrically_over_the_budget():
     assert temperature_at(TrainConfig(temperature=0.7), 100, 55.0) == 0.7  # no schedule: constant
 
 
+def assert_resumes_and_replays(whole, tmp_path, *, checkpoint_step: int, log_steps: int) -> None:
+    """The run in `whole`, killed after `log_steps` logged steps with its checkpoint at
+    `checkpoint_step`, resumes to the same run; an offline replay of its log gives the same snapshot."""
+    cut = tmp_path / "cut"
+    cut_run(whole, cut, checkpoint_step=checkpoint_step, log_steps=log_steps)
+    train(TrainConfig(out=str(cut)), resume=True)
+    assert_same_run(whole, cut)
+    again = tmp_path / "again"
+    result = run_modelac("train", "--replay", whole / "log.h5", "--out", again, "--json")
+    assert result.returncode == 0, result.stderr
+    assert_same_datasets(whole / "snapshot.h5", again / "snapshot.h5")
+
+
 def test_an_annealed_run_with_warm_up_resets_resumes_and_replays_exactly(tmp_path):
     """--temperature-end and --reset-warmup across a kill in the middle of a warmed-up episode:
     the resumed run equals the whole one, and so does an offline replay of its log."""
@@ -283,14 +296,7 @@ def test_an_annealed_run_with_warm_up_resets_resumes_and_replays_exactly(tmp_pat
     train(TrainConfig(out=str(whole), **settings))
     policy = read_snapshot(whole / "snapshot.h5").groups["policy"]
     assert float(policy["temperature"]) == pytest.approx(0.25)  # the stored policy is the one the run ended with
-    cut = tmp_path / "cut"
-    cut_run(whole, cut, checkpoint_step=150, log_steps=187)  # step 187: episode 3, which began with a warm-up
-    train(TrainConfig(out=str(cut)), resume=True)
-    assert_same_run(whole, cut)
-    again = tmp_path / "again"
-    result = run_modelac("train", "--replay", whole / "log.h5", "--out", again, "--json")
-    assert result.returncode == 0, result.stderr
-    assert_same_datasets(whole / "snapshot.h5", again / "snapshot.h5")
+    assert_resumes_and_replays(whole, tmp_path, checkpoint_step=150, log_steps=187)  # step 187: episode 3, which began with a warm-up
     # without the schedule the learner's own draws leave the log's actions: the replay says so
     result = run_modelac("train", "--replay", whole / "log.h5", "--temperature-end", "0", "--out", tmp_path / "flat")
     assert result.returncode == 2 and "not made by this run's config" in result.stderr
@@ -304,14 +310,7 @@ def test_a_run_with_flip_trials_resumes_and_replays_exactly(tmp_path):
     train(TrainConfig(out=str(whole), **settings))
     learner = read_snapshot(whole / "snapshot.h5").groups["learner"]
     assert int(learner["trial_trials"]) == 6 and int(learner["trial_t"]) == 200  # segments N T T N T T N T T N
-    cut = tmp_path / "cut"
-    cut_run(whole, cut, checkpoint_step=100, log_steps=111)  # step 111: inside the trial of steps 100-119
-    train(TrainConfig(out=str(cut)), resume=True)
-    assert_same_run(whole, cut)
-    again = tmp_path / "again"
-    result = run_modelac("train", "--replay", whole / "log.h5", "--out", again, "--json")
-    assert result.returncode == 0, result.stderr
-    assert_same_datasets(whole / "snapshot.h5", again / "snapshot.h5")
+    assert_resumes_and_replays(whole, tmp_path, checkpoint_step=100, log_steps=111)  # step 111: inside the trial of steps 100-119
 
 
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):
