@@ -152,3 +152,27 @@ def test_polish_freezes_the_actor_and_acts_greedily_once_the_trials_begin(method
     assert steps_on(learner, TwoPaces(), 16, rng) == [0] * 8 + [1] * 8  # a lost trial, then greedy on the winner
     np.testing.assert_array_equal(learner.V, V)
     assert learner.model.visits().sum() == taken + 32
+
+
+def test_bench_segments_scores_a_segment_as_the_trials_do():
+    """bench/segments.py's segment_rates, on the steps of a run, gives the learner's own baseline."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "bench" / "segments.py"
+    spec = importlib.util.spec_from_file_location("bench_segments", path)
+    segments = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(segments)
+    learner = make_learner("modelac", 6, 3, alpha=0.05, flip_trials=12)
+    world, rng, s = SparseWorld(6, 3, seed=2), np.random.default_rng(1), 0
+    rewards, durations = [], []
+    for _ in range(48):  # segments N T T N
+        a = learner.act(s, rng)
+        s2, r, d = world.step(s, a, rng)
+        d = 0.05 + 0.01 * a  # steps of unequal length
+        learner.update(s, a, r, s2, d)
+        rewards.append(r)
+        durations.append(d)
+        s = s2
+    rates = segments.segment_rates(np.array(rewards), np.array(durations), 0, 12)
+    assert rates.size == 4 and learner.trials.baseline == pytest.approx(rates[3], rel=1e-12)
