@@ -59,7 +59,7 @@ class FlipTrials:
         self.last_visits = np.zeros(n_states)  # visits of the last finished normal segment
         self.rejected = np.zeros((n_states, n_actions), dtype=bool)
         self.score_r, self.score_d = 0.0, 0.0  # reward and robot time of the segment's scored steps
-        self.baseline = np.nan  # reward per second of the last normal segment
+        self.baseline = np.nan  # reward per second of the last normal segment, or of the last winning trial
         self.state, self.action = -1, -1  # the pair on trial, -1 while none
         self.trials, self.swaps = 0, 0
 
