@@ -195,8 +195,6 @@ class _PolicyGradientLearner(_ModelLearner):
         self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
         self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)
-        if not (flip_trials == 0 or flip_trials >= 4):
-            raise ValueError(f"flip_trials must be 0 (off) or at least 4 steps, got {flip_trials}")
         self.trials = FlipTrials(n_states, n_actions, int(flip_trials), after_s=flip_trials_after_s,
                                  polish=flip_trials_polish) if flip_trials else None
 

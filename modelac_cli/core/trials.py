@@ -39,15 +39,17 @@ import numpy as np
 
 BURN_FRACTION = 0.25
 """Share of each segment left out of its score: the gait changes at a segment's start."""
+PER_BASELINE = 2
+"""Trial segments after each normal one."""
 
 
 class FlipTrials:
     """Segments of `length` steps, normal and trial in turn (see the module docstring)."""
 
-    def __init__(self, n_states: int, n_actions: int, length: int, *, after_s: float = 0.0, per_baseline: int = 2,
+    def __init__(self, n_states: int, n_actions: int, length: int, *, after_s: float = 0.0, per_baseline: int = PER_BASELINE,
                  margin: float = 0.1, polish: bool = False):
         if length < 4:
-            raise ValueError(f"trial segments need at least 4 steps, got {length}")
+            raise ValueError(f"flip_trials (steps per segment) must be at least 4, got {length}")
         if not (margin >= 0.0 and after_s >= 0.0 and per_baseline >= 1):
             raise ValueError(f"need margin >= 0, after_s >= 0, per_baseline >= 1; got {margin}, {after_s}, {per_baseline}")
         self.length, self.margin = int(length), float(margin)
