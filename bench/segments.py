@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from modelac_cli.core.trials import BURN_FRACTION  # noqa: E402
+from modelac_cli.core.trials import BURN_FRACTION, PER_BASELINE  # noqa: E402
 from modelac_cli.store.episode_log import read_log  # noqa: E402
 
 
@@ -56,13 +56,14 @@ def main() -> None:
     before = slice(max(0, start - 1000), start)
     if start:
         print(f"the 1000 steps before step {start}: {reward[before].sum() / duration[before].sum():.0f} reward per second")
-    labels = ["N" if k % 3 == 0 else "T" for k in range(rates.size)] if trials else [""] * rates.size
+    cycle = PER_BASELINE + 1  # one normal segment, then the trials
+    labels = ["N" if k % cycle == 0 else "T" for k in range(rates.size)] if trials else [""] * rates.size
     print(f"{rates.size} segments of {length} steps from {after_min:g} robot-minutes (step {start}), reward per second:")
     print(" ".join(f"{lab}{r:.0f}" for lab, r in zip(labels, rates)))
     if trials:
-        normal = rates[0::3]
+        normal = rates[0::cycle]
         print(f"normal segments: median {np.median(normal):.0f}, range [{normal.min():.0f}, {normal.max():.0f}]; "
-              f"trials: median {np.median(np.delete(rates, np.s_[0::3])):.0f}")
+              f"trials: median {np.median(np.delete(rates, np.s_[0::cycle])):.0f}")
 
 
 if __name__ == "__main__":
