@@ -110,6 +110,7 @@ def train(
     share: Annotated[Optional[Share], typer.Option("--share", help="With --policies: is = every policy learns from every step, importance-weighted; own = each only from its own turns (independent searches sharing the model) [default: is].")] = None,
     count_bonus: Annotated[Optional[float], typer.Option("--count-bonus", help="Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)), so rarely tried poses keep being tried (0 = none).")] = None,
     rate_baseline: Annotated[Optional[float], typer.Option("--rate-baseline", help="Time costs reward: the learner sees each reward minus rho x the step's duration, rho the reward per second so far (a running average forgetting this fraction per step, never below 0), so a per-step learner maximises speed; level with the defaults on fresh data (docs/learning.md sections 15, 17) (0 = off).")] = None,
+    speed_reward: Annotated[Optional[float], typer.Option("--speed-reward", help="Pay the learner each step's speed (reward / duration) times this many seconds instead of its reward, so a per-step learner maximises the mean speed of its steps; 0.05 keeps the crawler's reward scale (docs/learning.md section 23) (0 = off).")] = None,
     flip_trials: Annotated[Optional[int], typer.Option("--flip-trials", help="Flip trials of N steps, after --flip-trials-after: one normal segment, then two trials, over and over; a trial always gives one state (drawn by its visits) one other pose, and the actor keeps the change if the trial earns over 10% more reward per second than the normal segment (or the last winning trial); only the model learns from trials; far below the defaults on the crawler (docs/learning.md section 21) (0 = none).")] = None,
     flip_trials_after: Annotated[Optional[float], typer.Option("--flip-trials-after", help="Robot-minutes the actor learns alone, settling in a gait, before the first flip trial [default: 5].")] = None,
     flip_trials_mode: Annotated[Optional[FlipTrialMode], typer.Option("--flip-trials-mode", help="Once flip trials begin, the actor goes on learning in the normal segments (learn) or stops and acts greedily, so baseline and trials compare deterministic tables (polish) [default: learn].")] = None,
@@ -146,7 +147,7 @@ def train(
         "td_scale": td_scale, "entropy": entropy, "model_actor": model_actor, "gamma_per_s": gamma_per_s,
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
         "poses": str(poses) if poses else None, "count_bonus": count_bonus,
-        "temperature_end": temperature_end, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline,
+        "temperature_end": temperature_end, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline, "speed_reward": speed_reward,
         "flip_trials": flip_trials, "flip_trials_after": flip_trials_after, "flip_trials_mode": flip_trials_mode,
     }
     given = {k: v for k, v in given.items() if v is not None}

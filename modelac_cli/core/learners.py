@@ -123,6 +123,8 @@ class _ModelLearner:
 
 
 TD_SCALES = ("none", "rms")
+MIN_STEP_S = 1e-3
+"""speed_reward: a step's duration counts as at least this (s) when its speed is taken."""
 
 
 class _PolicyGradientLearner(_ModelLearner):
@@ -151,6 +153,13 @@ class _PolicyGradientLearner(_ModelLearner):
           current pace, so even a learner that discounts per step maximises reward per second
           (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
           objectives). The critic's model subtracts rho times each pair's mean duration.
+      speed_reward D (seconds): the learner is paid each step's speed instead of its reward:
+          r / d times D, d the step's duration (at least MIN_STEP_S), in the TD error and the
+          critic, whose model keeps the raw rewards and pays each pair D times its total reward
+          over its total duration (`TransitionModel.speed_rewards`). A per-step learner then
+          maximises the mean speed of its steps: a short fast step is worth as much as a long
+          one at the same speed, where the raw reward pays the long one more. With D about the
+          mean step (0.05 s on the crawler) the rewards keep their scale, so alpha carries over.
       flip_trials L (from flip_trials_after_s seconds of robot time on): segments of L steps,
           one normal and two trials in turn; a trial always gives one state one other pose and
           keeps the change if it earns more reward per second than the baseline (the normal
@@ -164,12 +173,12 @@ class _PolicyGradientLearner(_ModelLearner):
 
     _SCALARS: tuple[str, ...] = ()
     _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor", "count_bonus",
-                      "rate_baseline", "rate_r", "rate_t")
+                      "rate_baseline", "rate_r", "rate_t", "speed_reward")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0, rate_baseline=0.0, flip_trials=0, flip_trials_after_s=0.0,
+                 count_bonus=0.0, rate_baseline=0.0, speed_reward=0.0, flip_trials=0, flip_trials_after_s=0.0,
                  flip_trials_polish=False):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
@@ -186,6 +195,9 @@ class _PolicyGradientLearner(_ModelLearner):
             raise ValueError(f"count_bonus must be >= 0, got {count_bonus}")
         if not 0.0 <= rate_baseline < 1.0:
             raise ValueError(f"rate_baseline must be in [0, 1), got {rate_baseline}")
+        if not speed_reward >= 0.0:
+            raise ValueError(f"speed_reward must be >= 0, got {speed_reward}")
+        self.speed_reward = float(speed_reward)
         self.count_bonus = float(count_bonus)
         self.rate_baseline = float(rate_baseline)
         self.rate_r, self.rate_t = 0.0, 0.0  # decayed sums of reward and duration (rate_baseline)
@@ -257,6 +269,11 @@ class _PolicyGradientLearner(_ModelLearner):
             self.rate_r = keep * self.rate_r + r
             self.rate_t = keep * self.rate_t + duration
 
+    def seen_reward(self, r: float, duration: float) -> float:
+        """The reward the actor and critic learn from: r, or with speed_reward D the step's speed
+        times D."""
+        return r / max(duration, MIN_STEP_S) * self.speed_reward if self.speed_reward else r
+
     def _td_error(self, s, r, s2, duration, discount) -> float:
         """delta = r - rho d + discount V(s') - V(s) with the V and rho before this step (rho 0
         without rate_baseline); then this step's reward and duration go into rho."""
@@ -264,13 +281,18 @@ class _PolicyGradientLearner(_ModelLearner):
         self._track_rate(r, duration)
         return delta
 
-    def time_cost(self):
-        """(S, A) -rho x each pair's mean duration (untried pairs: the mean of all steps), what
-        the critic adds to the model's rewards; None without rate_baseline."""
-        if not self.rate_baseline:
-            return None
-        d, fallback = self.pair_durations()
-        return -self.reward_rate() * np.where(d > 0.0, d, fallback)
+    def reward_offset(self):
+        """(S, A) what the critic adds to the model's expected rewards, or None: with speed_reward
+        the pairs' speed rewards minus their raw rewards; with rate_baseline minus rho x each
+        pair's mean duration (untried pairs: the mean of all steps)."""
+        offset = None
+        if self.speed_reward:
+            offset = self.model.speed_rewards(self.speed_reward) - self.model.expected_reward()
+        if self.rate_baseline:
+            d, fallback = self.pair_durations()
+            cost = -self.reward_rate() * np.where(d > 0.0, d, fallback)
+            offset = cost if offset is None else offset + cost
+        return offset
 
     def td_sigma(self, delta: float) -> float:
         """Fold delta into the running mean square and return sigma (1.0 unless td_scale 'rms')."""
@@ -315,7 +337,8 @@ class _PolicyGradientLearner(_ModelLearner):
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
                 "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0)),
-                "count_bonus": float(d.get("count_bonus", 0.0)), "rate_baseline": float(d.get("rate_baseline", 0.0))}
+                "count_bonus": float(d.get("count_bonus", 0.0)), "rate_baseline": float(d.get("rate_baseline", 0.0)),
+                "speed_reward": float(d.get("speed_reward", 0.0))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
                    trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
@@ -374,7 +397,7 @@ class ModelAC(_PolicyGradientLearner):
         the caller has it already."""
         pi = self.actor.behaviour_policy()
         gamma = self.critic_gamma() if gamma is None else gamma
-        cost = self.time_cost()
+        cost = self.reward_offset()
         if self.n_states <= DENSE_MAX_STATES:
             return solve_policy(self.model, pi, gamma, Backup(self.model, reward_offset=cost)), 0
         return iterate_policy(self.model, pi, gamma, V0=self.V, tol=self.dp_tol,
@@ -389,7 +412,8 @@ class ModelAC(_PolicyGradientLearner):
 
     def learn(self, s, a, r, s2, duration, allowed=None, rho=1.0) -> dict:
         """Steps 2-7 on a model that already holds this step (`update` is step 1 plus this; a
-        policy of a population learns here with its importance ratio rho)."""
+        policy of a population learns here with its importance ratio rho). r is the raw reward."""
+        r = self.seen_reward(r, duration)
         discount = self.discount(duration)
         delta = self._td_error(s, r, s2, duration, discount)
         gamma = self.critic_gamma()
@@ -408,7 +432,7 @@ class ModelAC(_PolicyGradientLearner):
         rows = np.flatnonzero(tried.any(axis=1))
         if not rows.size:
             return
-        Q = Backup(self.model, reward_offset=self.time_cost()).q_values(self.V, gamma)
+        Q = Backup(self.model, reward_offset=self.reward_offset()).q_values(self.V, gamma)
         adv = np.where(tried, Q - self.V[:, None], 0.0)
         self.actor.add_to_rows(rows, (self.model_actor / sigma) * adv[rows])
 
@@ -439,7 +463,7 @@ class ActorCritic(_PolicyGradientLearner):
         if self.on_trial(s, r, duration):
             return {"td_error": 0.0}
         discount = self.discount(duration)
-        delta = self._td_error(s, r, s2, duration, discount)
+        delta = self._td_error(s, self.seen_reward(r, duration), s2, duration, discount)
         self.V[s] += self.beta * delta
         self._actor_update(s, a, delta, allowed, self.td_sigma(delta), discount)
         self.steps += 1

@@ -279,6 +279,20 @@ class TransitionModel:
         rr = self._row_reward_sums() if row_rsum is None else row_rsum
         return float((rr[tried] / n[tried]).max())
 
+    def speed_rewards(self, seconds: float):
+        """(S, A) the effective expected reward r(s, a) of a model whose every step paid its speed
+        times `seconds` instead of its reward: each tried pair's total reward over its total
+        duration, times `seconds` (so a pair's long and short steps weigh by their time); the
+        untried-pair rule as in `backup_terms`, with r0 taken over these rewards."""
+        S, A, k = self._S, self._A, self._nnz
+        n = self._row_n[: S * A].astype(np.float64)
+        dsum = np.bincount(self._e_row[:k], weights=self._e_d[:k], minlength=S * A)
+        rr = self._row_reward_sums()
+        speed = np.divide(rr, dsum, out=np.zeros(S * A), where=dsum > 0)
+        rows = n * seconds * speed
+        coef, selfw, _ = self.backup_terms()
+        return (coef * rows + selfw * self.fallback_reward(rows)).reshape(S, A)
+
     def backup_terms(self):
         """Per-row terms of the effective model, rows r = s * A + a, each (S*A,) float64:
 

@@ -23,6 +23,7 @@ def learner_kwargs(config: TrainConfig) -> dict:
     kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
           "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
           "prob_floor": config.prob_floor, "count_bonus": config.count_bonus, "rate_baseline": config.rate_baseline,
+          "speed_reward": config.speed_reward,
           "flip_trials": config.flip_trials, "flip_trials_after_s": 60.0 * config.flip_trials_after,
           "flip_trials_polish": config.flip_trials_mode == "polish"}
     if config.method == "ac":

@@ -103,6 +103,12 @@ class TrainConfig:
     never below 0), so it maximises speed even when it discounts per step. Level with the
     defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
     0: off, the paper's."""
+    speed_reward: float = 0.0
+    """Pay the learner each step's speed instead of its reward: reward / duration times this many
+    seconds (0.05, about the crawler's mean step, keeps the rewards' scale), in the TD error and
+    the critic (whose model pays each pair its total reward over its total duration); a learner
+    that discounts per step then maximises the mean speed of its steps, not the distance per
+    step (docs/learning.md section 23); 0: off, the paper's."""
     flip_trials: int = 0
     """Flip trials of this many decision steps, from `flip_trials_after` on: one normal segment,
     then two trials, over and over; a trial always gives one state (drawn by its visits) one
@@ -145,7 +151,7 @@ FLIP_TRIAL_MODES = ("learn", "polish")
 PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
-                  "flip_trials": 0}
+                  "speed_reward": 0.0, "flip_trials": 0}
 """The paper's learner settings (section 4): every field a preset sets."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
@@ -169,7 +175,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
 
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
-               "flip_trials_after": 5.0, "flip_trials_mode": "learn"}
+               "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -211,6 +217,9 @@ def check_config(config: TrainConfig) -> None:
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
+    checks.number("--speed-reward", config.speed_reward, low=0)
+    if config.speed_reward and config.method == "rnd-dp":
+        raise InputError("--speed-reward is for the actor-critic methods; rnd-dp plans in the model's raw rewards")
     checks.integer("--flip-trials", config.flip_trials, low=0)
     if 0 < config.flip_trials < 4:
         raise InputError(f"--flip-trials must be 0 (off) or at least 4 steps, got {config.flip_trials}")

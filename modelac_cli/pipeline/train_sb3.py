@@ -151,7 +151,7 @@ def check_sb3_config(config, resume: bool) -> None:
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
     preset = train_config(config.preset)  # modelac-only settings count as given when they differ from the preset's
-    for name in ("gamma_per_s", "policies", "rate_baseline", "temperature_end", "reset_warmup", "flip_trials"):
+    for name in ("gamma_per_s", "policies", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials"):
         if getattr(config, name) != getattr(preset, name):
             raise InputError(f"--{name.replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
 

@@ -354,3 +354,85 @@ def test_the_rate_baseline_td_error_and_critic_by_hand(method):
 def test_the_rate_baseline_survives_a_state_dict_round_trip():
     b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, rate_baseline=0.02), SparseWorld(6, 3, seed=2), 500, seed=5)
     assert b.rate_baseline == 0.02 and b.rate_t > 0
+
+
+class VariedSteps:
+    """A world whose steps last 0.01-0.2 s (drawn per step, `k` times that: another time unit),
+    each paying a reward that grows with its duration, so per step and per second disagree."""
+
+    def __init__(self, world, k=1.0):
+        self.world, self.k = world, k
+        self.n_states, self.n_actions = world.n_states, world.n_actions
+
+    def step(self, s, a, rng):
+        s2, r, _ = self.world.step(s, a, rng)
+        d = float(rng.uniform(0.01, 0.2))
+        return s2, r * (1.0 + 10.0 * d), self.k * d
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_paid_its_speed_a_per_step_learner_prefers_the_faster_pace(method):
+    """TwoPaces: the long step pays 2 mm, the short one 1 mm, so paid the reward the long one
+    wins; paid the speed times 0.05 s (20 mm/s x 0.05 = 1.0 against 50 x 0.05 = 2.5 a step),
+    the short one."""
+    assert pace_chosen(method)[0] == 0
+    assert pace_chosen(method, speed_reward=0.05)[0] == 1
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_the_speed_reward_td_error_and_critic_by_hand(method):
+    """Each TD error is r / d x D + 0.9 V(s') - V(s); the model keeps the raw rewards; modelac's
+    V solves the policy's system with each pair paid D x its summed reward over its summed
+    duration."""
+    rng = np.random.default_rng(4)
+    world = VariedSteps(SparseWorld(5, 3, seed=1))
+    learner = make_learner(method, 5, 3, alpha=0.01, speed_reward=0.05)
+    sums = {}
+    s = 0
+    for _ in range(80):
+        a = learner.act(s, rng)
+        s2, r, d = world.step(s, a, rng)
+        before_V = learner.V.copy()
+        out = learner.update(s, a, r, s2, d)
+        assert out["td_error"] == pytest.approx(0.05 * r / d + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
+        rs, ds, n = sums.get((s, a), (0.0, 0.0, 0))
+        sums[(s, a)] = (rs + r, ds + d, n + 1)
+        pi = learner.actor.behaviour_policy().copy()
+        s = s2
+    m = learner.model
+    raw = np.zeros((5, 3))
+    for (i, j), (rs, _, n) in sums.items():
+        raw[i, j] = rs / n
+    tried = m.visits() > 0
+    np.testing.assert_allclose(m.expected_reward()[tried], raw[tried], rtol=1e-12)
+    if method == "modelac":
+        # the critic's DP, run now under the policy `pi` the learner holds, against a solve by hand
+        speed = np.zeros((5, 3))
+        for (i, j), (rs, ds, _) in sums.items():
+            speed[i, j] = 0.05 * rs / ds
+        r0 = speed[tried].max()  # the optimistic rule over the speed rewards
+        R = np.where(tried, speed, r0)
+        np.testing.assert_allclose(m.speed_rewards(0.05), R, rtol=1e-12)
+        V, _ = learner.evaluate()
+        expected = np.linalg.solve(np.eye(5) - 0.9 * np.einsum("sa,sat->st", pi, m.P), (pi * R).sum(axis=1))
+        np.testing.assert_allclose(V, expected, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["modelac", "ac"])
+def test_the_speed_reward_does_not_depend_on_the_time_unit(method):
+    """Durations k times longer and D k times longer pay the same speed rewards: the same actions
+    (a per-step learner); paid the raw reward the durations would not matter at all, so this
+    also checks the speed reward is used."""
+    world = SparseWorld(6, 3, seed=4)
+    a_s = actions_of(make_learner(method, 6, 3, alpha=0.05, speed_reward=0.05), VariedSteps(world), 3000, seed=1)
+    a_ms = actions_of(make_learner(method, 6, 3, alpha=0.05, speed_reward=50.0), VariedSteps(world, 1000.0), 3000, seed=1)
+    assert a_s == a_ms
+    assert a_s != actions_of(make_learner(method, 6, 3, alpha=0.05), VariedSteps(world), 3000, seed=1)
+
+
+def test_the_speed_reward_survives_a_state_dict_round_trip():
+    b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, speed_reward=0.05),
+                               VariedSteps(SparseWorld(6, 3, seed=2)), 500, seed=5)
+    assert b.speed_reward == 0.05
+    with pytest.raises(ValueError, match="speed_reward"):
+        make_learner("ac", 6, 3, speed_reward=-1.0)

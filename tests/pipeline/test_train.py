@@ -253,7 +253,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     from modelac_cli.pipeline.train_config import LATER_FIELDS
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn"}
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
