@@ -155,8 +155,10 @@ class _PolicyGradientLearner(_ModelLearner):
           objectives). The critic's model subtracts rho times each pair's mean duration.
       speed_reward D (seconds): the learner is paid each step's speed instead of its reward:
           r / d times D, d the step's duration (at least MIN_STEP_S), in the TD error and the
-          critic, whose model keeps the raw rewards and pays each pair D times its total reward
-          over its total duration (`TransitionModel.speed_rewards`). A per-step learner then
+          critic, whose model keeps the raw rewards: the learner sums each pair's speed rewards
+          beside it (`speed_sum`, rows s * A + a), and the critic pays each pair their mean. Counts
+          the learner starts with (a --model's) enter that sum as D times the pair's total reward
+          over its total duration (`TransitionModel.speed_row_sums`). A per-step learner then
           maximises the mean speed of its steps: a short fast step is worth as much as a long
           one at the same speed, where the raw reward pays the long one more. With D about the
           mean step (0.05 s on the crawler) the rewards keep their scale, so alpha carries over.
@@ -198,6 +200,7 @@ class _PolicyGradientLearner(_ModelLearner):
         if not speed_reward >= 0.0:
             raise ValueError(f"speed_reward must be >= 0, got {speed_reward}")
         self.speed_reward = float(speed_reward)
+        self.speed_sum = self.model.speed_row_sums(self.speed_reward) if self.speed_reward else None
         self.count_bonus = float(count_bonus)
         self.rate_baseline = float(rate_baseline)
         self.rate_r, self.rate_t = 0.0, 0.0  # decayed sums of reward and duration (rate_baseline)
@@ -245,7 +248,10 @@ class _PolicyGradientLearner(_ModelLearner):
             self.trials.grow(n_states)
 
     def grow_policy(self, n_states: int) -> None:
-        """Append states to the actor and V only (the model grew already: a shared model)."""
+        """Append states to the actor, V and the speed sums only (the model grew already: a
+        shared model)."""
+        if self.speed_reward:
+            self.speed_sum = np.concatenate([self.speed_sum, np.zeros(int(n_states) * self.n_actions - self.speed_sum.size)])
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
 
@@ -269,6 +275,12 @@ class _PolicyGradientLearner(_ModelLearner):
             self.rate_r = keep * self.rate_r + r
             self.rate_t = keep * self.rate_t + duration
 
+    def record_speed(self, s: int, a: int, r: float, duration: float) -> None:
+        """Add this step's speed reward to its pair's sum (speed_reward only; beside the model's
+        update, so the sums count the steps the model counts)."""
+        if self.speed_reward:
+            self.speed_sum[s * self.n_actions + a] += self.seen_reward(r, duration)
+
     def seen_reward(self, r: float, duration: float) -> float:
         """The reward the actor and critic learn from: r, or with speed_reward D the step's speed
         times D."""
@@ -287,7 +299,7 @@ class _PolicyGradientLearner(_ModelLearner):
         pair's mean duration (untried pairs: the mean of all steps)."""
         offset = None
         if self.speed_reward:
-            offset = self.model.speed_rewards(self.speed_reward) - self.model.expected_reward()
+            offset = self.model.rewards_from_row_sums(self.speed_sum) - self.model.expected_reward()
         if self.rate_baseline:
             d, fallback = self.pair_durations()
             cost = -self.reward_rate() * np.where(d > 0.0, d, fallback)
@@ -327,6 +339,8 @@ class _PolicyGradientLearner(_ModelLearner):
         d.update({k: getattr(self, k) for k in (*self._SCALARS, *self._ACTOR_SCALARS)})
         d.update(_model_state(self.model))
         d.update(self.trials.state_dict() if self.trials is not None else {"trial_length": 0})
+        if self.speed_reward:
+            d["speed_sum"] = self.speed_sum.copy()
         return d
 
     @classmethod
@@ -345,6 +359,8 @@ class _PolicyGradientLearner(_ModelLearner):
         self.td_ms, self.td_n = float(d.get("td_ms", 0.0)), int(d.get("td_n", 0))
         self.rate_r, self.rate_t = float(d.get("rate_r", 0.0)), float(d.get("rate_t", 0.0))
         self.model = _model_from_state(d)
+        if self.speed_reward:
+            self.speed_sum = np.array(d["speed_sum"], dtype=np.float64)
         self.actor.trace = np.array(d["trace"], dtype=np.float64)
         self.actor.active = np.array(d["trace_active"], dtype=bool)
         self.V = np.array(d["V"], dtype=np.float64)
@@ -406,6 +422,7 @@ class ModelAC(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        self.record_speed(s, a, r, duration)
         if self.on_trial(s, r, duration):
             return {"td_error": 0.0, "dp_sweeps": 0}
         return self.learn(s, a, r, s2, duration, allowed)
@@ -460,6 +477,7 @@ class ActorCritic(_PolicyGradientLearner):
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        self.record_speed(s, a, r, duration)
         if self.on_trial(s, r, duration):
             return {"td_error": 0.0}
         discount = self.discount(duration)

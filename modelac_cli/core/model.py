@@ -279,19 +279,22 @@ class TransitionModel:
         rr = self._row_reward_sums() if row_rsum is None else row_rsum
         return float((rr[tried] / n[tried]).max())
 
-    def speed_rewards(self, seconds: float):
-        """(S, A) the effective expected reward r(s, a) of a model whose every step paid its speed
-        times `seconds` instead of its reward: each tried pair's total reward over its total
-        duration, times `seconds` (so a pair's long and short steps weigh by their time); the
-        untried-pair rule as in `backup_terms`, with r0 taken over these rewards."""
+    def speed_row_sums(self, seconds: float):
+        """(S*A,) for each row, its count times `seconds` times its total reward over its total
+        duration: what the row's steps would have summed had each paid its speed times
+        `seconds`, when only the sums are known (each step's own speed weighs by its time)."""
         S, A, k = self._S, self._A, self._nnz
         n = self._row_n[: S * A].astype(np.float64)
         dsum = np.bincount(self._e_row[:k], weights=self._e_d[:k], minlength=S * A)
-        rr = self._row_reward_sums()
-        speed = np.divide(rr, dsum, out=np.zeros(S * A), where=dsum > 0)
-        rows = n * seconds * speed
+        return n * seconds * np.divide(self._row_reward_sums(), dsum, out=np.zeros(S * A), where=dsum > 0)
+
+    def rewards_from_row_sums(self, row_sums):
+        """(S, A) effective expected rewards r(s, a) with these per-row reward sums (S*A,) in
+        place of the model's, the untried-pair rule applied as in `backup_terms` (r0 taken over
+        them)."""
+        row_sums = np.asarray(row_sums, dtype=np.float64)
         coef, selfw, _ = self.backup_terms()
-        return (coef * rows + selfw * self.fallback_reward(rows)).reshape(S, A)
+        return (coef * row_sums + selfw * self.fallback_reward(row_sums)).reshape(self._S, self._A)
 
     def backup_terms(self):
         """Per-row terms of the effective model, rows r = s * A + a, each (S*A,) float64:

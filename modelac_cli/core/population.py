@@ -102,6 +102,8 @@ class ModelACPopulation:
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         _check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
+        for member in self.members:
+            member.record_speed(s, a, r, duration)
         p_behaviour = self.members[self.behaviour].actor.row(s, allowed)[a]
         info = {}
         for k, member in enumerate(self.members):

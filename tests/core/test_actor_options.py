@@ -382,12 +382,11 @@ def test_paid_its_speed_a_per_step_learner_prefers_the_faster_pace(method):
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_the_speed_reward_td_error_and_critic_by_hand(method):
     """Each TD error is r / d x D + 0.9 V(s') - V(s); the model keeps the raw rewards; modelac's
-    V solves the policy's system with each pair paid D x its summed reward over its summed
-    duration."""
+    V solves the policy's system with each pair paid the mean of its steps' speed rewards."""
     rng = np.random.default_rng(4)
     world = VariedSteps(SparseWorld(5, 3, seed=1))
     learner = make_learner(method, 5, 3, alpha=0.01, speed_reward=0.05)
-    sums = {}
+    sums, paid = {}, {}
     s = 0
     for _ in range(80):
         a = learner.act(s, rng)
@@ -397,6 +396,7 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
         assert out["td_error"] == pytest.approx(0.05 * r / d + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
         rs, ds, n = sums.get((s, a), (0.0, 0.0, 0))
         sums[(s, a)] = (rs + r, ds + d, n + 1)
+        paid.setdefault((s, a), []).append(0.05 * r / d)
         pi = learner.actor.behaviour_policy().copy()
         s = s2
     m = learner.model
@@ -408,11 +408,11 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
     if method == "modelac":
         # the critic's DP, run now under the policy `pi` the learner holds, against a solve by hand
         speed = np.zeros((5, 3))
-        for (i, j), (rs, ds, _) in sums.items():
-            speed[i, j] = 0.05 * rs / ds
+        for (i, j), (_, _, n) in sums.items():
+            speed[i, j] = np.mean(paid[(i, j)])
         r0 = speed[tried].max()  # the optimistic rule over the speed rewards
         R = np.where(tried, speed, r0)
-        np.testing.assert_allclose(m.speed_rewards(0.05), R, rtol=1e-12)
+        np.testing.assert_allclose(m.expected_reward() + learner.reward_offset(), R, rtol=1e-12)
         V, _ = learner.evaluate()
         expected = np.linalg.solve(np.eye(5) - 0.9 * np.einsum("sa,sat->st", pi, m.P), (pi * R).sum(axis=1))
         np.testing.assert_allclose(V, expected, rtol=1e-9, atol=1e-9)
@@ -436,3 +436,22 @@ def test_the_speed_reward_survives_a_state_dict_round_trip():
     assert b.speed_reward == 0.05
     with pytest.raises(ValueError, match="speed_reward"):
         make_learner("ac", 6, 3, speed_reward=-1.0)
+
+
+def test_counts_a_learner_starts_with_pay_their_pairs_summed_reward_over_summed_duration():
+    """A model given at the start (fit-model's counts: only sums known) enters the speed sums as
+    D x total reward / total duration per pair; the learner's own steps then add their own
+    speed rewards, and a population's policies each count every step."""
+    m = TransitionModel(2, 2)
+    m.update(0, 0, 1, 2.0, 0.1)
+    m.update(0, 0, 1, 1.0, 0.2)  # pair (0, 0): 3 mm in 0.3 s, 10 mm/s
+    m.update(1, 1, 0, 4.0, 0.1)  # pair (1, 1): 40 mm/s
+    learner = make_learner("modelac", 2, 2, speed_reward=0.05, model=m)
+    np.testing.assert_allclose(learner.speed_sum, [2 * 0.05 * 10.0, 0.0, 0.0, 0.05 * 40.0])
+    learner.update(0, 0, 0.5, 1, 0.01)  # 50 mm/s
+    assert learner.speed_sum[0] == pytest.approx(1.0 + 2.5)
+    learner.grow(3)
+    assert learner.speed_sum.shape == (6,) and not learner.speed_sum[4:].any()
+    pop = make_learner("modelac", 2, 2, speed_reward=0.05, policies=2)
+    pop.update(0, 1, 1.0, 1, 0.1)
+    assert [member.speed_sum[1] for member in pop.members] == [pytest.approx(0.5)] * 2
