@@ -123,8 +123,6 @@ class _ModelLearner:
 
 
 TD_SCALES = ("none", "rms")
-MIN_STEP_S = 1e-3
-"""speed_reward: a step's duration counts as at least this (s) when its speed is taken."""
 
 
 class _PolicyGradientLearner(_ModelLearner):
@@ -153,15 +151,18 @@ class _PolicyGradientLearner(_ModelLearner):
           current pace, so even a learner that discounts per step maximises reward per second
           (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
           objectives). The critic's model subtracts rho times each pair's mean duration.
-      speed_reward D (seconds): the learner is paid each step's speed instead of its reward:
-          r / d times D, d the step's duration (at least MIN_STEP_S), in the TD error and the
+      speed_reward D (seconds): time beyond D costs reward: the learner is paid r / max(d, D)
+          times D, d the step's duration (a step up to D long its reward, a longer one what D
+          seconds at its speed would earn), in the TD error and the
           critic, whose model keeps the raw rewards: the learner sums each pair's speed rewards
           beside it (`speed_sum`, rows s * A + a), and the critic pays each pair their mean. Counts
           the learner starts with (a --model's) enter that sum as D times the pair's total reward
-          over its total duration (`TransitionModel.speed_row_sums`). A per-step learner then
-          maximises the mean speed of its steps: a short fast step is worth as much as a long
-          one at the same speed, where the raw reward pays the long one more. With D about the
-          mean step (0.05 s on the crawler) the rewards keep their scale, so alpha carries over.
+          over its total duration (`TransitionModel.speed_row_sums`). A per-step learner paid
+          the raw reward prefers long steps (more distance per decision); paid this, a step
+          longer than D earns no more than D seconds at its speed, while short steps cannot
+          earn more than they move (paying every step its speed times D, short steps at a fast
+          momentary speed would outweigh long slow ones). With D about the mean step (0.05 s on
+          the crawler) the rewards keep their scale, so alpha carries over.
       flip_trials L (from flip_trials_after_s seconds of robot time on): segments of L steps,
           one normal and two trials in turn; a trial always gives one state one other pose and
           keeps the change if it earns more reward per second than the baseline (the normal
@@ -282,9 +283,8 @@ class _PolicyGradientLearner(_ModelLearner):
             self.speed_sum[s * self.n_actions + a] += self.seen_reward(r, duration)
 
     def seen_reward(self, r: float, duration: float) -> float:
-        """The reward the actor and critic learn from: r, or with speed_reward D the step's speed
-        times D."""
-        return r / max(duration, MIN_STEP_S) * self.speed_reward if self.speed_reward else r
+        """The reward the actor and critic learn from: r, or with speed_reward D, r x D / max(d, D)."""
+        return r / max(duration, self.speed_reward) * self.speed_reward if self.speed_reward else r
 
     def _td_error(self, s, r, s2, duration, discount) -> float:
         """delta = r - rho d + discount V(s') - V(s) with the V and rho before this step (rho 0

@@ -280,13 +280,13 @@ class TransitionModel:
         return float((rr[tried] / n[tried]).max())
 
     def speed_row_sums(self, seconds: float):
-        """(S*A,) for each row, its count times `seconds` times its total reward over its total
-        duration: what the row's steps would have summed had each paid its speed times
-        `seconds`, when only the sums are known (each step's own speed weighs by its time)."""
+        """(S*A,) for each row, count x `seconds` x total reward / max(total duration, count x
+        `seconds`): what the row's steps would have summed had each been paid r x `seconds` /
+        max(d, `seconds`) (the learners' speed reward), when only the sums are known."""
         S, A, k = self._S, self._A, self._nnz
         n = self._row_n[: S * A].astype(np.float64)
         dsum = np.bincount(self._e_row[:k], weights=self._e_d[:k], minlength=S * A)
-        return n * seconds * np.divide(self._row_reward_sums(), dsum, out=np.zeros(S * A), where=dsum > 0)
+        return n * seconds * np.divide(self._row_reward_sums(), np.maximum(dsum, n * seconds), out=np.zeros(S * A), where=n > 0)
 
     def rewards_from_row_sums(self, row_sums):
         """(S, A) effective expected rewards r(s, a) with these per-row reward sums (S*A,) in

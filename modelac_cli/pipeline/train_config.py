@@ -104,11 +104,11 @@ class TrainConfig:
     defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
     0: off, the paper's."""
     speed_reward: float = 0.0
-    """Pay the learner each step's speed instead of its reward: reward / duration times this many
-    seconds (0.05, about the crawler's mean step, keeps the rewards' scale), in the TD error and
-    the critic (whose model pays each pair its total reward over its total duration); a learner
-    that discounts per step then maximises the mean speed of its steps, not the distance per
-    step (docs/learning.md section 23); 0: off, the paper's."""
+    """Time beyond this many seconds costs reward: the learner is paid reward x D / max(duration,
+    D), so a step up to D long earns its reward and a longer one what D seconds at its speed would
+    earn (0.05 is about the crawler's mean step), in the TD error and the critic; a learner that
+    discounts per step then no longer prefers long slow steps (docs/learning.md section 23); 0:
+    off, the paper's."""
     flip_trials: int = 0
     """Flip trials of this many decision steps, from `flip_trials_after` on: one normal segment,
     then two trials, over and over; a trial always gives one state (drawn by its visits) one

@@ -373,15 +373,16 @@ class VariedSteps:
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_paid_its_speed_a_per_step_learner_prefers_the_faster_pace(method):
     """TwoPaces: the long step pays 2 mm, the short one 1 mm, so paid the reward the long one
-    wins; paid the speed times 0.05 s (20 mm/s x 0.05 = 1.0 against 50 x 0.05 = 2.5 a step),
-    the short one."""
+    wins; paid the speed times 0.02 s (20 mm/s x 0.02 = 0.4 against 50 x 0.02 = 1.0 a step),
+    the short one. With D = 0.05 s the short step (0.02 s) is paid its 1 mm, the long one
+    2 mm x 0.05 / 0.1 = 1.0: a tie, so D is the longest step paid in full."""
     assert pace_chosen(method)[0] == 0
-    assert pace_chosen(method, speed_reward=0.05)[0] == 1
+    assert pace_chosen(method, speed_reward=0.02)[0] == 1
 
 
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_the_speed_reward_td_error_and_critic_by_hand(method):
-    """Each TD error is r / d x D + 0.9 V(s') - V(s); the model keeps the raw rewards; modelac's
+    """Each TD error is r / max(d, D) x D + 0.9 V(s') - V(s); the model keeps the raw rewards; modelac's
     V solves the policy's system with each pair paid the mean of its steps' speed rewards."""
     rng = np.random.default_rng(4)
     world = VariedSteps(SparseWorld(5, 3, seed=1))
@@ -393,10 +394,10 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
         s2, r, d = world.step(s, a, rng)
         before_V = learner.V.copy()
         out = learner.update(s, a, r, s2, d)
-        assert out["td_error"] == pytest.approx(0.05 * r / d + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
+        assert out["td_error"] == pytest.approx(0.05 * r / max(d, 0.05) + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
         rs, ds, n = sums.get((s, a), (0.0, 0.0, 0))
         sums[(s, a)] = (rs + r, ds + d, n + 1)
-        paid.setdefault((s, a), []).append(0.05 * r / d)
+        paid.setdefault((s, a), []).append(0.05 * r / max(d, 0.05))
         pi = learner.actor.behaviour_policy().copy()
         s = s2
     m = learner.model
@@ -440,16 +441,18 @@ def test_the_speed_reward_survives_a_state_dict_round_trip():
 
 def test_counts_a_learner_starts_with_pay_their_pairs_summed_reward_over_summed_duration():
     """A model given at the start (fit-model's counts: only sums known) enters the speed sums as
-    D x total reward / total duration per pair; the learner's own steps then add their own
-    speed rewards, and a population's policies each count every step."""
+    D x total reward / max(total duration, count x D) per pair; the learner's own steps then add
+    their own speed rewards, and a population's policies each count every step."""
     m = TransitionModel(2, 2)
     m.update(0, 0, 1, 2.0, 0.1)
     m.update(0, 0, 1, 1.0, 0.2)  # pair (0, 0): 3 mm in 0.3 s, 10 mm/s
     m.update(1, 1, 0, 4.0, 0.1)  # pair (1, 1): 40 mm/s
+    m.update(1, 0, 0, 1.0, 0.01)  # pair (1, 0): shorter than D, paid its reward
     learner = make_learner("modelac", 2, 2, speed_reward=0.05, model=m)
-    np.testing.assert_allclose(learner.speed_sum, [2 * 0.05 * 10.0, 0.0, 0.0, 0.05 * 40.0])
-    learner.update(0, 0, 0.5, 1, 0.01)  # 50 mm/s
-    assert learner.speed_sum[0] == pytest.approx(1.0 + 2.5)
+    np.testing.assert_allclose(learner.speed_sum, [2 * 0.05 * 10.0, 0.0, 1.0, 0.05 * 40.0])
+    learner.update(0, 0, 0.5, 1, 0.01)  # 50 mm/s, but shorter than D: paid its 0.5 mm
+    learner.update(0, 0, 1.0, 1, 0.1)  # 10 mm/s for 0.1 s: paid 0.5
+    assert learner.speed_sum[0] == pytest.approx(1.0 + 0.5 + 0.5)
     learner.grow(3)
     assert learner.speed_sum.shape == (6,) and not learner.speed_sum[4:].any()
     pop = make_learner("modelac", 2, 2, speed_reward=0.05, policies=2)
