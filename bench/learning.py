@@ -65,14 +65,33 @@ def set_value(key: str, text: str):
     return type(default)(text) if default is not None else float(text)
 
 
+def run_folder(job: dict) -> Path:
+    return Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
+
+
+def stored_job(job: dict) -> tuple[dict, dict | None]:
+    """(the job as a stored result names it, the result stored in its run folder or None)."""
+    out = run_folder(job)
+    asked = {k: v for k, v in job.items() if k != "folder"}
+    stored = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else None
+    return asked, stored
+
+
+def check_folders(jobs: list[dict]) -> None:
+    """A run folder names only method and seed: refuse to overwrite a finished run of other
+    settings (another --states, --set or budget) rather than lose it; use another --out."""
+    for job in jobs:
+        asked, stored = stored_job(job)
+        if stored is not None and stored.get("job") != asked:
+            raise SystemExit(f"{run_folder(job)} holds a finished run of other settings; give this row its own --out")
+
+
 def trial(job: dict) -> dict:
     started = time.perf_counter()
-    out = Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
-    asked = {k: v for k, v in job.items() if k != "folder"}  # a stored result counts only for the same run
-    if (out / "result.json").exists():
-        stored = json.loads((out / "result.json").read_text())
-        if stored.get("job") == asked:
-            return stored
+    out = run_folder(job)
+    asked, stored = stored_job(job)  # a stored result counts only for the same run
+    if stored is not None and stored.get("job") == asked:
+        return stored
     if out.exists():
         import shutil
 
@@ -164,6 +183,7 @@ def main() -> None:
          "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot}
         for s in seeds for m in args.methods.split(",")
     ]
+    check_folders(jobs)
     started = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(trial, jobs))
