@@ -313,6 +313,17 @@ def test_a_run_with_flip_trials_resumes_and_replays_exactly(tmp_path):
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=100, log_steps=111)  # step 111: inside the trial of steps 100-119
 
 
+def test_a_run_paid_for_time_resumes_and_replays_exactly(tmp_path):
+    """--speed-reward on the crawler with states growing: the learner's speed sums grow with the
+    model, survive the checkpoint, and an offline replay of the log rebuilds them."""
+    settings = dict(steps=160, seed=4, checkpoint_every=50, threshold=1.5, speed_reward=0.05)
+    whole = tmp_path / "whole"
+    train(TrainConfig(out=str(whole), **settings))
+    learner = read_snapshot(whole / "snapshot.h5").groups["learner"]
+    assert learner["speed_sum"].shape == (int(learner["n_states"]) * A,) and int(learner["n_states"]) > A
+    assert_resumes_and_replays(whole, tmp_path, checkpoint_step=100, log_steps=130)
+
+
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):
     from modelac_cli.backends.registry import open_robot
 
