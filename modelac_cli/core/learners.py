@@ -151,18 +151,17 @@ class _PolicyGradientLearner(_ModelLearner):
           current pace, so even a learner that discounts per step maximises reward per second
           (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
           objectives). The critic's model subtracts rho times each pair's mean duration.
-      speed_reward D (seconds): time beyond D costs reward: the learner is paid r / max(d, D)
-          times D, d the step's duration (a step up to D long its reward, a longer one what D
-          seconds at its speed would earn), in the TD error and the
-          critic, whose model keeps the raw rewards: the learner sums each pair's speed rewards
-          beside it (`speed_sum`, rows s * A + a), and the critic pays each pair their mean. Counts
-          the learner starts with (a --model's) enter that sum as D times the pair's total reward
-          over its total duration (`TransitionModel.speed_row_sums`). A per-step learner paid
-          the raw reward prefers long steps (more distance per decision); paid this, a step
-          longer than D earns no more than D seconds at its speed, while short steps cannot
-          earn more than they move (paying every step its speed times D, short steps at a fast
-          momentary speed would outweigh long slow ones). With D about the mean step (0.05 s on
-          the crawler) the rewards keep their scale, so alpha carries over.
+      speed_reward D (seconds): time beyond D costs reward. The learner is paid r x D / max(d, D)
+          for a step of duration d: a step up to D long its reward, a longer one what D seconds
+          at its speed would earn, in the TD error and the critic. The model keeps the raw
+          rewards; the learner sums each pair's paid rewards beside it (`speed_sum`, rows
+          s * A + a) and the critic pays each pair their mean; the counts a learner starts with
+          (a --model's: sums only) enter as `TransitionModel.speed_row_sums`. Paid the raw
+          reward, a per-step learner prefers long slow steps (more distance per decision); paid
+          this, a long step earns no more than D seconds at its speed, and a short one no more
+          than it moves (paid its full speed, short fast steps could outweigh long slow ones
+          and a robot walking backward earn a positive mean). With D about the mean step
+          (0.05 s on the crawler) the rewards keep their scale, so alpha carries over.
       flip_trials L (from flip_trials_after_s seconds of robot time on): segments of L steps,
           one normal and two trials in turn; a trial always gives one state one other pose and
           keeps the change if it earns more reward per second than the baseline (the normal

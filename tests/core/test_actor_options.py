@@ -435,6 +435,9 @@ def test_the_speed_reward_survives_a_state_dict_round_trip():
     b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, speed_reward=0.05),
                                VariedSteps(SparseWorld(6, 3, seed=2)), 500, seed=5)
     assert b.speed_reward == 0.05
+    pop = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, speed_reward=0.05, policies=2),
+                                 VariedSteps(SparseWorld(6, 3, seed=2)), 500, seed=5)
+    assert all(member.speed_sum.sum() != 0 for member in pop.members)
     with pytest.raises(ValueError, match="speed_reward"):
         make_learner("ac", 6, 3, speed_reward=-1.0)
 
