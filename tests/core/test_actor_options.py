@@ -382,12 +382,12 @@ def test_paid_its_speed_a_per_step_learner_prefers_the_faster_pace(method):
 
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_the_speed_reward_td_error_and_critic_by_hand(method):
-    """Each TD error is r / max(d, D) x D + 0.9 V(s') - V(s); the model keeps the raw rewards; modelac's
-    V solves the policy's system with each pair paid the mean of its steps' speed rewards."""
+    """Each TD error is r / max(d, D) x D + 0.9 V(s') - V(s); the model keeps the raw rewards;
+    modelac's V solves the policy's system with each pair paid the mean of its steps' pay."""
     rng = np.random.default_rng(4)
     world = VariedSteps(SparseWorld(5, 3, seed=1))
     learner = make_learner(method, 5, 3, alpha=0.01, speed_reward=0.05)
-    sums, paid = {}, {}
+    raw_sums, paid = {}, {}
     s = 0
     for _ in range(80):
         a = learner.act(s, rng)
@@ -395,22 +395,21 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
         before_V = learner.V.copy()
         out = learner.update(s, a, r, s2, d)
         assert out["td_error"] == pytest.approx(0.05 * r / max(d, 0.05) + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
-        rs, ds, n = sums.get((s, a), (0.0, 0.0, 0))
-        sums[(s, a)] = (rs + r, ds + d, n + 1)
+        raw_sums.setdefault((s, a), []).append(r)
         paid.setdefault((s, a), []).append(0.05 * r / max(d, 0.05))
         pi = learner.actor.behaviour_policy().copy()
         s = s2
     m = learner.model
     raw = np.zeros((5, 3))
-    for (i, j), (rs, _, n) in sums.items():
-        raw[i, j] = rs / n
+    for (i, j), rewards in raw_sums.items():
+        raw[i, j] = np.mean(rewards)
     tried = m.visits() > 0
     np.testing.assert_allclose(m.expected_reward()[tried], raw[tried], rtol=1e-12)
     if method == "modelac":
         # the critic's DP, run now under the policy `pi` the learner holds, against a solve by hand
         speed = np.zeros((5, 3))
-        for (i, j), (_, _, n) in sums.items():
-            speed[i, j] = np.mean(paid[(i, j)])
+        for (i, j), pay in paid.items():
+            speed[i, j] = np.mean(pay)
         r0 = speed[tried].max()  # the optimistic rule over the speed rewards
         R = np.where(tried, speed, r0)
         np.testing.assert_allclose(m.expected_reward() + learner.reward_offset(), R, rtol=1e-12)
