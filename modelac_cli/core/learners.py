@@ -255,6 +255,14 @@ class _PolicyGradientLearner(_ModelLearner):
         self.actor.grow(n_states)
         self.V = np.concatenate([self.V, np.zeros(int(n_states) - self.V.size)])
 
+    def count_step(self, s, a, r, s2, duration) -> bool:
+        """Step 1 of an update: the model (and the speed sums) count the step; then
+        `on_trial`: True when the actor and V learn nothing from it."""
+        _check_step(self.n_states, self.n_actions, s, a, s2)
+        self.model.update(s, a, s2, r, duration)
+        self.record_speed(s, a, r, duration)
+        return self.on_trial(s, r, duration)
+
     def on_trial(self, s, r, duration) -> bool:
         """Count the step in the flip trials (if any); True when the actor and V learn nothing
         from it (a trial step; with polish, every step once the trials began)."""
@@ -419,10 +427,7 @@ class ModelAC(_PolicyGradientLearner):
                               backup=Backup(self.model, dense=False, reward_offset=cost))
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
-        _check_step(self.n_states, self.n_actions, s, a, s2)
-        self.model.update(s, a, s2, r, duration)
-        self.record_speed(s, a, r, duration)
-        if self.on_trial(s, r, duration):
+        if self.count_step(s, a, r, s2, duration):
             return {"td_error": 0.0, "dp_sweeps": 0}
         return self.learn(s, a, r, s2, duration, allowed)
 
@@ -474,10 +479,7 @@ class ActorCritic(_PolicyGradientLearner):
         self.beta = float(beta)
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
-        _check_step(self.n_states, self.n_actions, s, a, s2)
-        self.model.update(s, a, s2, r, duration)
-        self.record_speed(s, a, r, duration)
-        if self.on_trial(s, r, duration):
+        if self.count_step(s, a, r, s2, duration):
             return {"td_error": 0.0}
         discount = self.discount(duration)
         delta = self._td_error(s, self.seen_reward(r, duration), s2, duration, discount)

@@ -387,7 +387,7 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
     rng = np.random.default_rng(4)
     world = VariedSteps(SparseWorld(5, 3, seed=1))
     learner = make_learner(method, 5, 3, alpha=0.01, speed_reward=0.05)
-    raw_sums, paid = {}, {}
+    raw_rewards, paid = {}, {}
     s = 0
     for _ in range(80):
         a = learner.act(s, rng)
@@ -395,13 +395,13 @@ def test_the_speed_reward_td_error_and_critic_by_hand(method):
         before_V = learner.V.copy()
         out = learner.update(s, a, r, s2, d)
         assert out["td_error"] == pytest.approx(0.05 * r / max(d, 0.05) + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
-        raw_sums.setdefault((s, a), []).append(r)
+        raw_rewards.setdefault((s, a), []).append(r)
         paid.setdefault((s, a), []).append(0.05 * r / max(d, 0.05))
         pi = learner.actor.behaviour_policy().copy()
         s = s2
     m = learner.model
     raw = np.zeros((5, 3))
-    for (i, j), rewards in raw_sums.items():
+    for (i, j), rewards in raw_rewards.items():
         raw[i, j] = np.mean(rewards)
     tried = m.visits() > 0
     np.testing.assert_allclose(m.expected_reward()[tried], raw[tried], rtol=1e-12)
