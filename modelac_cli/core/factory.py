@@ -8,13 +8,13 @@ from .population import ModelACPopulation
 
 def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
     """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters.  'modelac'
-    with policies > 1 (and segment_steps, init_noise) is a `population.ModelACPopulation`."""
+    with policies > 1 (and segment_steps, init_noise, share, cull_after_s) is a `population.ModelACPopulation`."""
     try:
         cls = LEARNERS[method]
     except KeyError:
         raise ValueError(f"unknown method {method!r}; choose from {sorted(LEARNERS)}") from None
     policies = int(kwargs.pop("policies", 1))
-    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise", "share") if k in kwargs}
+    population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise", "share", "cull_after_s") if k in kwargs}
     if policies > 1:
         if method != "modelac":
             raise ValueError("several policies (policies > 1) are for method 'modelac'")

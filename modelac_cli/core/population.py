@@ -12,7 +12,11 @@ shared `TransitionModel`:
   * each policy is scored by its reward per second over its own segments (an average of its
     last two: new = (old + latest) / 2);
   * the best-scored policy is the one kept: `act` samples the behaviour policy, while
-    `greedy_action`, `policy`, `actor` and `V` are the best one's (what a snapshot stores).
+    `greedy_action`, `policy`, `actor` and `V` are the best one's (what a snapshot stores);
+  * with `cull_after_s`, at the end of the first segment that finishes past that much robot time
+    the best-scored policy is chosen for good: from then on it alone acts and learns, and it is
+    the one kept whatever the others scored (a selection among independent starts, the rest of
+    the budget spent on the winner).
 
 With share 'own' the policies share only the model: policy k learns from its own segments alone
 (no importance-weighted updates from the others' steps; its traces are cleared and its critic
@@ -31,7 +35,8 @@ import numpy as np
 from .learners import ModelAC, _check_step, _model_from_state, _model_state, _text
 
 SHARES = ("is", "own")
-_OWN = ("policies", "segment_steps", "init_noise", "share", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps")
+_OWN = ("policies", "segment_steps", "init_noise", "share", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps",
+        "cull_after_s", "robot_time", "culled")
 
 
 class ModelACPopulation:
@@ -40,7 +45,7 @@ class ModelACPopulation:
     method = "modelac"
 
     def __init__(self, n_states, n_actions, *, policies=4, segment_steps=300, init_noise=1.0,
-                 share="is", theta=None, model=None, **modelac_options):
+                 share="is", cull_after_s=0.0, theta=None, model=None, **modelac_options):
         if int(policies) < 2:
             raise ValueError(f"a population needs at least 2 policies, got {policies}")
         if int(segment_steps) < 1:
@@ -49,6 +54,8 @@ class ModelACPopulation:
             raise ValueError(f"init_noise must be >= 0, got {init_noise}")
         if share not in SHARES:
             raise ValueError(f"share must be one of {SHARES}, got {share!r}")
+        if not cull_after_s >= 0.0:
+            raise ValueError(f"cull_after_s must be >= 0, got {cull_after_s}")
         self.policies, self.segment_steps, self.init_noise = int(policies), int(segment_steps), float(init_noise)
         self.share = share
         first = ModelAC(n_states, n_actions, theta=theta, model=model, **modelac_options)
@@ -63,6 +70,8 @@ class ModelACPopulation:
         self.scores = np.zeros(self.policies)  # reward per second of own segments, where `scored`
         self.scored = np.zeros(self.policies, dtype=bool)
         self.steps = 0
+        self.cull_after_s, self.robot_time = float(cull_after_s), 0.0
+        self.culled = -1  # the policy chosen for good, -1 while none
 
     @property
     def n_states(self) -> int:
@@ -73,7 +82,10 @@ class ModelACPopulation:
         return self.model.n_actions
 
     def best(self) -> ModelAC:
-        """The policy with the highest score (the first one before any was scored)."""
+        """The policy chosen for good, else the one with the highest score (the first one before
+        any was scored)."""
+        if self.culled >= 0:
+            return self.members[self.culled]
         if not self.scored.any():
             return self.members[0]
         return self.members[int(np.where(self.scored, self.scores, -np.inf).argmax())]
@@ -114,6 +126,7 @@ class ModelACPopulation:
             if k == self.behaviour:
                 info = out
         self.steps += 1
+        self.robot_time += float(duration)
         self.seg_steps += 1
         self.seg_reward += float(r)
         self.seg_time += float(duration)
@@ -126,8 +139,16 @@ class ModelACPopulation:
         b = self.behaviour
         self.scores[b] = 0.5 * (self.scores[b] + rate) if self.scored[b] else rate
         self.scored[b] = True
-        self.behaviour = (self.behaviour + 1) % self.policies
         self.seg_steps, self.seg_reward, self.seg_time = 0, 0.0, 0.0
+        if self.culled >= 0:
+            return
+        if self.cull_after_s and self.robot_time >= self.cull_after_s:
+            self.culled = self.members.index(self.best())
+            self.behaviour = self.culled
+        else:
+            self.behaviour = (self.behaviour + 1) % self.policies
+        if self.behaviour == b:
+            return
         if self.share == "own":
             self.members[b].end_episode()
             nxt = self.members[self.behaviour]
@@ -174,4 +195,6 @@ class ModelACPopulation:
         self.scores = np.array(d["scores"], dtype=np.float64)
         self.scored = np.array(d["scored"], dtype=bool)
         self.steps = int(d["steps"])
+        self.cull_after_s, self.robot_time = float(d.get("cull_after_s", 0.0)), float(d.get("robot_time", 0.0))
+        self.culled = int(d.get("culled", -1))
         return self

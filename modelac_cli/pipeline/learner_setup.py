@@ -31,7 +31,8 @@ def learner_kwargs(config: TrainConfig) -> dict:
     else:
         kw["model_actor"] = config.model_actor
         if config.policies > 1:
-            kw.update(policies=config.policies, segment_steps=config.segment_steps, share=config.share)
+            kw.update(policies=config.policies, segment_steps=config.segment_steps, share=config.share,
+                      cull_after_s=60.0 * config.cull_after)
     return kw
 
 

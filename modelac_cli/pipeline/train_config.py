@@ -94,6 +94,11 @@ class TrainConfig:
     share: str = "is"
     """What the policies of a population learn from: every step, importance-weighted (is), or
     only their own segments (own: independent searches sharing the model)."""
+    cull_after: float = 0.0
+    """With policies: after this many robot-minutes (at the end of the turn under way) the
+    best-scored policy is chosen for good and alone acts and learns for the rest of the run, so
+    the population is a selection among starts and the winner gets the remaining budget (0:
+    the policies take turns to the end)."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -175,7 +180,8 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
 
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
-               "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0}
+               "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
+               "cull_after": 0.0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -233,6 +239,9 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--policies and --segment-steps must be at least 1")
     if config.policies > 1 and config.method != "modelac":
         raise InputError("--policies above 1 needs --method modelac (every policy's critic comes from the shared model)")
+    checks.number("--cull-after", config.cull_after, low=0)
+    if config.cull_after and config.policies < 2:
+        raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
