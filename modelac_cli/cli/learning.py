@@ -101,6 +101,7 @@ def train(
     lam: Annotated[Optional[float], typer.Option("--lambda", help="Actor trace decay [default: 1.0].")] = None,
     temperature: Annotated[Optional[float], typer.Option("--temperature", help="Actor softmax temperature (at the start, with --temperature-end) [default: 1.0].")] = None,
     temperature_end: Annotated[Optional[float], typer.Option("--temperature-end", help="Anneal the temperature geometrically from --temperature to this over the budget (--minutes, else --steps): explore early, commit late; every schedule tried did worse on the crawler (docs/learning.md section 14) (0 = constant).")] = None,
+    temperature_from: Annotated[Optional[float], typer.Option("--temperature-from", help="With --temperature-end: the fraction of the budget run at --temperature before the temperature begins to fall, so the run explores as without cooling and commits over the rest (0 = falls from the start).")] = None,
     beta: Annotated[Optional[float], typer.Option("--beta", help="TD(0) critic rate for --method ac [default: 0.4].")] = None,
     td_scale: Annotated[Optional[TdScale], typer.Option("--td-scale", help="none: the actor steps on the TD error as it is; rms: on the TD error divided by its running RMS, so --alpha counts typical errors and the reward's unit does not matter.")] = None,
     entropy: Annotated[Optional[float], typer.Option("--entropy", help="Entropy bonus: pulls each visited state's policy toward uniform (0 = none).")] = None,
@@ -149,7 +150,7 @@ def train(
         "policies": policies, "segment_steps": segment_steps, "prob_floor": prob_floor, "share": share,
         "cull_after": cull_after,
         "poses": str(poses) if poses else None, "count_bonus": count_bonus,
-        "temperature_end": temperature_end, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline, "speed_reward": speed_reward,
+        "temperature_end": temperature_end, "temperature_from": temperature_from, "reset_warmup": reset_warmup, "rate_baseline": rate_baseline, "speed_reward": speed_reward,
         "flip_trials": flip_trials, "flip_trials_after": flip_trials_after, "flip_trials_mode": flip_trials_mode,
     }
     given = {k: v for k, v in given.items() if v is not None}

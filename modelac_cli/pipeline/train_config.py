@@ -76,6 +76,10 @@ class TrainConfig:
     (robot time with `minutes`, else steps): explore early, commit late. On the crawler every
     schedule tried did worse than a constant temperature (docs/learning.md section 14); 0:
     constant (the paper's)."""
+    temperature_from: float = 0.0
+    """With temperature_end: the fraction of the budget run at `temperature` before the
+    temperature begins to fall, so a run explores as without cooling and commits only over the
+    rest (0: it falls from the start)."""
     beta: float = 0.4
     """TD(0) critic learning rate (method ac)."""
     td_scale: str = "none"
@@ -171,17 +175,19 @@ def train_config(preset: str = "default", **given) -> TrainConfig:
 
 def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float:
     """The actor's temperature at this point of the run: `temperature`, or with temperature_end
-    the geometric mean of the two weighted by the budget used (robot time over `minutes`, or
-    steps over `steps` when no time budget is set)."""
+    the geometric mean of the two weighted by the share of the cooling stretch used: the budget
+    (robot time over `minutes`, or steps over `steps` when no time budget is set) from its
+    fraction `temperature_from` to its end."""
     if not config.temperature_end:
         return config.temperature
     used = robot_time_s / (config.minutes * 60.0) if config.minutes is not None else step / config.steps
+    used = (used - config.temperature_from) / (1.0 - config.temperature_from)
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
                "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
-               "cull_after": 0.0}
+               "cull_after": 0.0, "temperature_from": 0.0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -217,6 +223,9 @@ def check_config(config: TrainConfig) -> None:
     checks.number("--td-scale-rate", config.td_scale_rate, above=0, high=1)
     checks.choice("--share", config.share, SHARES)
     checks.number("--temperature-end", config.temperature_end, low=0)
+    checks.number("--temperature-from", config.temperature_from, low=0, below=1)
+    if config.temperature_from and not config.temperature_end:
+        raise InputError("--temperature-from says when cooling begins: it needs --temperature-end")
     if config.temperature_end and config.method == "rnd-dp":
         raise InputError("--temperature-end is for the actor-critic methods; rnd-dp has no actor")
     for name in ("entropy", "model_actor", "count_bonus"):

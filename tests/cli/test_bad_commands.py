@@ -125,6 +125,8 @@ BAD = [
     ("train --flip-trials 3 --out {dir}/t", "--flip-trials"),
     ("train --flip-trials -1 --out {dir}/t", "--flip-trials"),
     ("train --flip-trials 100 --policies 2 --out {dir}/t", "--flip-trials"),
+    ("train --cull-after 5 --out {dir}/t", "--cull-after"),
+    ("train --cull-after -1 --policies 2 --out {dir}/t", "--cull-after"),
     ("train --method rnd-dp --flip-trials 100 --out {dir}/t", "--flip-trials"),
     ("train --method ppo --flip-trials 100 --out {dir}/t", "--flip-trials"),
     ("train --method a2c --temperature-end 0.3 --out {dir}/t", "--temperature-end"),

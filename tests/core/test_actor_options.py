@@ -311,6 +311,39 @@ def test_a_population_that_shares_only_the_model_learns_each_policy_from_its_own
         make_learner("modelac", 5, 2, policies=2, share="all")
 
 
+def test_a_culled_population_keeps_the_best_scored_policy_and_only_it_acts_and_learns():
+    """cull_after_s: at the end of the first turn finishing past that much robot time, the policy
+    with the best score is chosen; from then on it alone acts and learns, it is the one kept even
+    when another's stale score is higher, and a state-dict round trip continues exactly."""
+    kw = {"alpha": 0.1, "policies": 3, "segment_steps": 20, "share": "own", "cull_after_s": 6.0}
+    pop = make_learner("modelac", 5, 2, **kw)
+    rng = np.random.default_rng(0)
+    s, chosen = 0, None
+    for t in range(400):
+        if chosen is None and pop.culled >= 0:
+            chosen = pop.culled
+            assert pop.robot_time >= 6.0 and pop.scored.all()
+            assert chosen == int(pop.scores.argmax())  # the best score when the turn ended
+            frozen = [m.actor.theta.copy() for m in pop.members]
+        a = pop.act(s, rng)
+        s2, r, d = CHAIN.step(s, a, rng)
+        pop.update(s, a, r, s2, d)
+        s = s2
+        if chosen is not None:
+            assert pop.behaviour == chosen
+    assert chosen is not None and pop.model.visits().sum() == 400
+    for k, member in enumerate(pop.members):
+        moved = not np.array_equal(member.actor.theta, frozen[k])
+        assert moved == (k == chosen)
+    others = [k for k in range(3) if k != chosen]
+    pop.scores[others[0]] = pop.scores[chosen] + 100.0  # a stale score does not unseat the winner
+    assert pop.actor is pop.members[chosen].actor
+    b = assert_resumes_exactly(lambda: make_learner("modelac", 5, 2, **kw), CHAIN, 150, seed=3)
+    assert b.culled >= 0 and b.cull_after_s == 6.0
+    with pytest.raises(ValueError, match="cull_after_s"):
+        make_learner("modelac", 5, 2, policies=2, cull_after_s=-1.0)
+
+
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_a_time_cost_makes_a_per_step_learner_prefer_the_faster_pace(method):
     """TwoPaces at gamma 0.9 per step: without the rate baseline the long step (2 mm per step)
