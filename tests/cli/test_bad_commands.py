@@ -126,6 +126,8 @@ BAD = [
     ("train --flip-trials -1 --out {dir}/t", "--flip-trials"),
     ("train --flip-trials 100 --policies 2 --out {dir}/t", "--flip-trials"),
     ("train --cull-after 5 --out {dir}/t", "--cull-after"),
+    ("train --temperature-from 0.5 --out {dir}/t", "--temperature-from"),
+    ("train --temperature-from 1 --temperature-end 0.3 --out {dir}/t", "--temperature-from"),
     ("train --cull-after -1 --policies 2 --out {dir}/t", "--cull-after"),
     ("train --method rnd-dp --flip-trials 100 --out {dir}/t", "--flip-trials"),
     ("train --method ppo --flip-trials 100 --out {dir}/t", "--flip-trials"),

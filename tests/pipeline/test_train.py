@@ -253,7 +253,8 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     from modelac_cli.pipeline.train_config import LATER_FIELDS
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0}
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
+                                                                "cull_after": 0.0, "temperature_from": 0.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
@@ -273,6 +274,10 @@ def test_the_temperature_anneals_geometrically_over_the_budget():
     counted = TrainConfig(steps=200, temperature=1.0, temperature_end=0.25)
     assert temperature_at(counted, 100, 55.0) == pytest.approx(0.5)  # no time budget: steps count
     assert temperature_at(TrainConfig(temperature=0.7), 100, 55.0) == 0.7  # no schedule: constant
+    late = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5, temperature_from=0.6)
+    assert temperature_at(late, 5, 0.0) == temperature_at(late, 7, 360.0) == 2.0  # the first 60%: no cooling
+    assert temperature_at(late, 9, 480.0) == pytest.approx(1.0)  # half the cooling stretch
+    assert temperature_at(late, 9, 600.0) == temperature_at(late, 9, 700.0) == pytest.approx(0.5)
 
 
 def assert_resumes_and_replays(whole, tmp_path, *, checkpoint_step: int, log_steps: int) -> None:
