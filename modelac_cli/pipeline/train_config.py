@@ -23,14 +23,18 @@ class TrainConfig:
 
     preset: str = "default"
     """Which settings the fields not given explicitly came from: default (the project's measured
-    best, docs/learning.md) or paper (the paper's: gamma 0.9, alpha 0.02, lambda 1, temperature
-    1, no actor options). Recorded in config.json and every snapshot."""
+    best, docs/learning.md) or paper (the paper's: method modelac, gamma 0.9, alpha 0.02, lambda
+    1, temperature 1, one episode, no actor options). Recorded in config.json and every
+    snapshot."""
     robot: str = "crawler"
     """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
     poses: str | None = None
     """Poses file in place of the robot folder's poses.toml; None: the folder's."""
-    method: str = "modelac"
-    """Learner: modelac (DP critic), ac (TD(0) critic), rnd-dp (random behaviour, then value iteration)."""
+    method: str = "ac"
+    """Learner: ac (TD(0) critic), modelac (DP critic in the learned model, the paper's method),
+    rnd-dp (random behaviour, then value iteration). ac is the default because with the default
+    settings below it learns faster gaits than modelac (docs/learning.md section 24): once the
+    learner values time, the DP critic adds nothing on the crawler."""
     steps: int = 3000
     """Decision steps to run (the run also stops when `minutes` of robot time are used)."""
     minutes: float | None = None
@@ -71,15 +75,16 @@ class TrainConfig:
     """Actor trace decay lambda."""
     temperature: float = 1.0
     """Softmax temperature of the actor (at the start of the run, with temperature_end)."""
-    temperature_end: float = 0.0
+    temperature_end: float = 0.3
     """Anneal the temperature geometrically from `temperature` to this over the run's budget
-    (robot time with `minutes`, else steps): explore early, commit late. On the crawler every
-    schedule tried did worse than a constant temperature (docs/learning.md section 14); 0:
-    constant (the paper's)."""
-    temperature_from: float = 0.0
+    (robot time with `minutes`, else steps), from `temperature_from` of it on: explore, then
+    commit, so the sampled policy keeps the gait its greedy one has (docs/learning.md sections
+    14, 24); 0: constant (the paper's)."""
+    temperature_from: float = 0.75
     """With temperature_end: the fraction of the budget run at `temperature` before the
     temperature begins to fall, so a run explores as without cooling and commits only over the
-    rest (0: it falls from the start)."""
+    rest (0: it falls from the start). 0.75 with temperature_end 0.3 is the default: the
+    schedule that keeps the exploration of a constant temperature (docs/learning.md section 24)."""
     beta: float = 0.4
     """TD(0) critic learning rate (method ac)."""
     td_scale: str = "none"
@@ -112,12 +117,12 @@ class TrainConfig:
     never below 0), so it maximises speed even when it discounts per step. Level with the
     defaults on fresh data, below them on the benchmark's (docs/learning.md sections 15, 17);
     0: off, the paper's."""
-    speed_reward: float = 0.0
+    speed_reward: float = 0.05
     """Time beyond this many seconds costs reward: the learner is paid reward x D / max(duration,
     D), so a step up to D long earns its reward and a longer one what D seconds at its speed would
-    earn (0.05 is about the crawler's mean step), in the TD error and the critic; a learner that
-    discounts per step then no longer prefers long slow steps (docs/learning.md section 23); 0:
-    off, the paper's."""
+    earn (0.05, the default, is about the crawler's mean step), in the TD error and the critic; a
+    learner that discounts per step then no longer prefers long slow steps (docs/learning.md
+    sections 23, 24); 0: off, the paper's."""
     flip_trials: int = 0
     """Flip trials of this many decision steps, from `flip_trials_after` on: one normal segment,
     then two trials, over and over; a trial always gives one state (drawn by its visits) one
@@ -142,13 +147,14 @@ class TrainConfig:
     """Decision steps between checkpoints."""
     curve_every: int = 100
     """Decision steps per learning-curve row."""
-    episode_steps: int = 0
-    """Reset the robot every this many steps; 0 keeps one episode."""
-    reset_warmup: int = 0
+    episode_steps: int = 1000
+    """Reset the robot every this many steps, so the learner practises starting a gait
+    (docs/learning.md sections 11, 24); 0 keeps one episode (the paper's)."""
+    reset_warmup: int = 5
     """Random poses commanded after each reset but the first (as evaluate's warm-up), so episodes
     start from varied postures; part of the reset: not logged, not learned from, its robot time
-    not counted in `minutes` (0: none). With episode_steps 1000 and gamma_per_s 0.3 it gives the
-    best 13-state benchmark row (docs/learning.md section 12)."""
+    not counted in `minutes` (0: none, the paper's). 5, the default, practises the starts
+    `evaluate` tests (docs/learning.md sections 12, 24)."""
     gui: bool = False
     """pybullet GUI."""
     port: str | None = None
@@ -157,12 +163,17 @@ class TrainConfig:
 
 FLIP_TRIAL_MODES = ("learn", "polish")
 
-PAPER_SETTINGS = {"gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
+PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
-                  "speed_reward": 0.0, "flip_trials": 0}
-"""The paper's learner settings (section 4): every field a preset sets."""
-PRESETS = {"default": {}, "paper": PAPER_SETTINGS}
+                  "speed_reward": 0.0, "flip_trials": 0, "temperature_from": 0.0, "episode_steps": 0, "reset_warmup": 0}
+"""The paper's method and learner settings (section 4): every field a preset sets."""
+MODELAC_SETTINGS = {"method": "modelac", "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
+                    "temperature_from": 0.0}
+"""modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
+gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. Every
+table "at the defaults" in docs/learning.md sections 1-23 was measured with these."""
+PRESETS = {"default": {}, "paper": PAPER_SETTINGS, "modelac": MODELAC_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
 
 
@@ -224,16 +235,14 @@ def check_config(config: TrainConfig) -> None:
     checks.choice("--share", config.share, SHARES)
     checks.number("--temperature-end", config.temperature_end, low=0)
     checks.number("--temperature-from", config.temperature_from, low=0, below=1)
-    if config.temperature_from and not config.temperature_end:
-        raise InputError("--temperature-from says when cooling begins: it needs --temperature-end")
-    if config.temperature_end and config.method == "rnd-dp":
+    if config.method == "rnd-dp" and config.temperature_end != train_config(config.preset).temperature_end:
         raise InputError("--temperature-end is for the actor-critic methods; rnd-dp has no actor")
     for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
     checks.number("--speed-reward", config.speed_reward, low=0)
-    if config.speed_reward and config.method == "rnd-dp":
+    if config.method == "rnd-dp" and config.speed_reward != train_config(config.preset).speed_reward:
         raise InputError("--speed-reward is for the actor-critic methods; rnd-dp plans in the model's raw rewards")
     checks.integer("--flip-trials", config.flip_trials, low=0)
     if 0 < config.flip_trials < 4:

@@ -72,7 +72,7 @@ class TrainRun:
         """Settings that follow the run's progress, set before each step's action (online and
         in replay alike) and once more before the final snapshot: the actor's temperature under
         --temperature-end."""
-        if self.config.temperature_end:
+        if self.config.temperature_end and self.config.method != "rnd-dp":  # rnd-dp has no actor
             self.learner.set_temperature(temperature_at(self.config, self.step, self.curve.robot_time))
 
     def record(self, reward: float, duration_s: float, episode: int) -> None:

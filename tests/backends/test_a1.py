@@ -121,8 +121,9 @@ def test_the_a1_repeats_itself_bit_for_bit_and_a_resumed_train_run_equals_a_stra
             runs.append(np.array([r.execute(TARGETS[a]).obs for a in actions]))
     np.testing.assert_array_equal(runs[0], runs[1])
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 120, "--seed", 2, "--out", straight).returncode == 0
-    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 60, "--seed", 2, "--out", resumed).returncode == 0
+    # constant temperature: a cooling schedule spans the budget, which the extension changes
+    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 120, "--seed", 2, "--temperature-end", 0, "--out", straight).returncode == 0
+    assert run_modelac("--quiet", "train", "--robot", "a1", "--steps", 60, "--seed", 2, "--temperature-end", 0, "--out", resumed).returncode == 0
     more = run_modelac("--quiet", "train", "--resume", "--out", resumed, "--steps", 120)
     assert more.returncode == 0, more.stderr
     same_run(resumed, straight)

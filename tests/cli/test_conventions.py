@@ -89,13 +89,15 @@ def same_run(a, b):
 @pytest.fixture(scope="module")
 def straight_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("conv") / "straight"
-    assert run_modelac("--quiet", "train", "--steps", 300, "--seed", 4, "--out", out).returncode == 0
+    # a cooling schedule spans the run's budget, so a run extended with --steps cools differently
+    # from a straight one: these runs keep a constant temperature
+    assert run_modelac("--quiet", "train", "--steps", 300, "--seed", 4, "--temperature-end", 0, "--out", out).returncode == 0
     return out
 
 
 def test_resume_with_more_steps_extends_a_finished_run_exactly(straight_run, tmp_path):
     run = tmp_path / "extended"
-    assert run_modelac("--quiet", "train", "--steps", 150, "--seed", 4, "--out", run).returncode == 0
+    assert run_modelac("--quiet", "train", "--steps", 150, "--seed", 4, "--temperature-end", 0, "--out", run).returncode == 0
     more = run_modelac("--quiet", "train", "--resume", "--out", run, "--steps", 300, "--json")
     assert more.returncode == 0, more.stderr
     assert json.loads(more.stdout)["steps"] == 300
@@ -116,7 +118,7 @@ def test_config_rerun_reproduces_a_run(straight_run, tmp_path):
     assert result.returncode == 0, result.stderr
     same_run(rerun, straight_run)
     toml = tmp_path / "settings.toml"
-    toml.write_text('[train]\nseed = 4\nsteps = 300\nmethod = "modelac"\n')
+    toml.write_text('[train]\nseed = 4\nsteps = 300\nmethod = "ac"\ntemperature_end = 0.0\n')
     from_toml = tmp_path / "from-toml"
     assert run_modelac("--quiet", "train", "--config", toml, "--out", from_toml).returncode == 0
     same_run(from_toml, straight_run)

@@ -192,7 +192,7 @@ def test_online_growth_only_appends_states(tmp_path):
 
 def test_replay_with_the_runs_method_and_seed_reproduces_its_snapshot(model13, tmp_path):
     run = tmp_path / "run"
-    train(TrainConfig(model=str(model13), steps=200, seed=4, out=str(run), checkpoint_every=100))
+    train(TrainConfig(model=str(model13), method="modelac", steps=200, seed=4, out=str(run), checkpoint_every=100))
     again = tmp_path / "again"
     result = run_modelac("train", "--replay", run / "log.h5", "--out", again, "--json")
     assert result.returncode == 0, result.stderr
@@ -218,7 +218,8 @@ def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
     theta_plan = read_snapshot(plan_path).groups["policy"]["theta"]
     run = tmp_path / "run"
     alpha, gamma = 0.02, 0.9
-    train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma, gamma_per_s=0.0))
+    train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma, gamma_per_s=0.0,
+                      method="modelac", speed_reward=0.0))
     theta = read_snapshot(run / "snapshot.h5").groups["policy"]["theta"]
     # the one step: s0 -a0-> s1 with reward r0, on the frozen 13-state representation
     snap = read_snapshot(model13)
@@ -248,9 +249,18 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     # a config stored before presets existed ran the paper's actor, whatever today's defaults are
     legacy = config_from_dict({"method": "ac", "seed": 3, "alpha": 0.01})
     assert legacy.preset == "paper" and legacy.alpha == 0.01 and legacy.td_scale == PAPER_SETTINGS["td_scale"]
-    assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3)
     # a setting added after a run was stored reads as what that run ran with, whatever today's default
-    from modelac_cli.pipeline.train_config import LATER_FIELDS
+    from modelac_cli.pipeline.train_config import LATER_FIELDS, MODELAC_SETTINGS
+
+    assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3, **LATER_FIELDS)
+    # the defaults before docs/learning.md section 24 are one option away too
+    before = train_config("modelac")
+    assert (before.method, before.alpha, before.gamma, before.gamma_per_s, before.episode_steps, before.reset_warmup) == ("modelac", 0.002, 0.9, 0.0, 0, 0)
+    assert (before.speed_reward, before.temperature_end, before.temperature_from) == (0.0, 0.0, 0.0)
+    assert all(getattr(before, k) == v for k, v in MODELAC_SETTINGS.items())
+    default = TrainConfig()
+    assert (default.method, default.speed_reward, default.episode_steps, default.reset_warmup) == ("ac", 0.05, 1000, 5)
+    assert (default.temperature_end, default.temperature_from) == (0.3, 0.75)
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
     assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
@@ -266,14 +276,14 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
 def test_the_temperature_anneals_geometrically_over_the_budget():
     from modelac_cli.pipeline.train_config import temperature_at
 
-    timed = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5)
+    timed = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5, temperature_from=0.0)
     assert temperature_at(timed, 0, 0.0) == 2.0
     assert temperature_at(timed, 7, 300.0) == pytest.approx(1.0)  # half the robot time: sqrt(2 * 0.5)
     assert temperature_at(timed, 9, 600.0) == pytest.approx(0.5)
     assert temperature_at(timed, 9, 900.0) == pytest.approx(0.5)  # past the budget it stays at the end
-    counted = TrainConfig(steps=200, temperature=1.0, temperature_end=0.25)
+    counted = TrainConfig(steps=200, temperature=1.0, temperature_end=0.25, temperature_from=0.0)
     assert temperature_at(counted, 100, 55.0) == pytest.approx(0.5)  # no time budget: steps count
-    assert temperature_at(TrainConfig(temperature=0.7), 100, 55.0) == 0.7  # no schedule: constant
+    assert temperature_at(TrainConfig(temperature=0.7, temperature_end=0.0), 100, 55.0) == 0.7  # no schedule: constant
     late = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5, temperature_from=0.6)
     assert temperature_at(late, 5, 0.0) == temperature_at(late, 7, 360.0) == 2.0  # the first 60%: no cooling
     assert temperature_at(late, 9, 480.0) == pytest.approx(1.0)  # half the cooling stretch
