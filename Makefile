@@ -66,7 +66,7 @@ $(DEMO)/plan.h5: $(DEMO)/model.h5
 
 $(DEMO)/train/snapshot.h5: $(DEMO)/model.h5
 	rm -rf $(DEMO)/train
-	$(MODELAC) train --robot crawler --method modelac --model $< --minutes 5 --steps 100000 --seed 0 --out $(DEMO)/train
+	$(MODELAC) train --robot crawler --model $< --minutes 5 --steps 100000 --seed 0 --out $(DEMO)/train
 
 $(DEMO)/eval-random.json: $(STAMP) | $(DEMO)/.dir
 	$(MODELAC) evaluate random $(EVAL) > $@
