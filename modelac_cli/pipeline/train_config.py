@@ -23,9 +23,10 @@ class TrainConfig:
 
     preset: str = "default"
     """Which settings the fields not given explicitly came from: default (the project's measured
-    best, docs/learning.md) or paper (the paper's: method modelac, gamma 0.9, alpha 0.02, lambda
-    1, temperature 1, one episode, no actor options). Recorded in config.json and every
-    snapshot."""
+    best, docs/learning.md section 24), modelac (modelac at its measured best, the defaults
+    before section 24: MODELAC_SETTINGS) or paper (the paper's: method modelac, gamma 0.9, alpha
+    0.02, lambda 1, temperature 1, one episode, no actor options). Recorded in config.json and
+    every snapshot."""
     robot: str = "crawler"
     """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
     poses: str | None = None
@@ -34,7 +35,7 @@ class TrainConfig:
     """Learner: ac (TD(0) critic), modelac (DP critic in the learned model, the paper's method),
     rnd-dp (random behaviour, then value iteration). ac is the default because with the default
     settings below it learns faster gaits than modelac (docs/learning.md section 24): once the
-    learner values time, the DP critic adds nothing on the crawler."""
+    learner values time, the DP critic costs on the crawler."""
     steps: int = 3000
     """Decision steps to run (the run also stops when `minutes` of robot time are used)."""
     minutes: float | None = None
@@ -171,8 +172,8 @@ PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha"
 MODELAC_SETTINGS = {"method": "modelac", "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
                     "temperature_from": 0.0}
 """modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
-gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. Every
-table "at the defaults" in docs/learning.md sections 1-23 was measured with these."""
+gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. The rows
+of docs/learning.md sections 12-23 ran at these (with the settings each row names)."""
 PRESETS = {"default": {}, "paper": PAPER_SETTINGS, "modelac": MODELAC_SETTINGS}
 """Preset name -> TrainConfig fields it sets; "default" keeps TrainConfig's own defaults."""
 
