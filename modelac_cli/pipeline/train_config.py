@@ -185,6 +185,13 @@ def train_config(preset: str = "default", **given) -> TrainConfig:
     return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
 
 
+def given_beyond_preset(config: TrainConfig, names) -> list[str]:
+    """The fields among `names` whose value differs from the config's preset: the settings a user
+    asked for (a method that does not use one refuses it only then, not at its default)."""
+    preset = train_config(config.preset)
+    return [name for name in names if getattr(config, name) != getattr(preset, name)]
+
+
 def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float:
     """The actor's temperature at this point of the run: `temperature`, or with temperature_end
     the geometric mean of the two weighted by the share of the cooling stretch used: the budget
@@ -236,14 +243,14 @@ def check_config(config: TrainConfig) -> None:
     checks.choice("--share", config.share, SHARES)
     checks.number("--temperature-end", config.temperature_end, low=0)
     checks.number("--temperature-from", config.temperature_from, low=0, below=1)
-    if config.method == "rnd-dp" and config.temperature_end != train_config(config.preset).temperature_end:
+    if config.method == "rnd-dp" and given_beyond_preset(config, ("temperature_end",)):
         raise InputError("--temperature-end is for the actor-critic methods; rnd-dp has no actor")
     for name in ("entropy", "model_actor", "count_bonus"):
         checks.number(f"--{name.replace('_', '-')}", getattr(config, name), low=0)
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
     checks.number("--speed-reward", config.speed_reward, low=0)
-    if config.method == "rnd-dp" and config.speed_reward != train_config(config.preset).speed_reward:
+    if config.method == "rnd-dp" and given_beyond_preset(config, ("speed_reward",)):
         raise InputError("--speed-reward is for the actor-critic methods; rnd-dp plans in the model's raw rewards")
     checks.integer("--flip-trials", config.flip_trials, low=0)
     if 0 < config.flip_trials < 4:

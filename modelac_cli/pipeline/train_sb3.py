@@ -37,7 +37,7 @@ from modelac_cli.pipeline.representation import new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log
 from modelac_cli.pipeline.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
-from modelac_cli.pipeline.train_config import train_config
+from modelac_cli.pipeline.train_config import given_beyond_preset
 from modelac_cli.pipeline.train_run import finish_run, prepare_folder
 from modelac_cli.store.atomic import write_text_atomic
 
@@ -150,10 +150,9 @@ def check_sb3_config(config, resume: bool) -> None:
         raise InputError(f"--resume is not available for --method {config.method}: SB3 keeps optimiser and rollout state a log cannot rebuild; start a new run")
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
-    preset = train_config(config.preset)  # modelac-only settings count as given when they differ from the preset's
-    for name in ("gamma_per_s", "policies", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials"):
-        if getattr(config, name) != getattr(preset, name):
-            raise InputError(f"--{name.replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
+    given = given_beyond_preset(config, ("gamma_per_s", "policies", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials"))
+    if given:
+        raise InputError(f"--{given[0].replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
 
 
 def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False) -> dict:
