@@ -28,12 +28,13 @@ from modelac_cli.pipeline.train import TrainConfig, train, train_config
 METHODS = ("modelac", "ac", "rnd-dp")
 
 
-def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler") -> Path:
-    """The shared representation: random data at data_seed, fit-model --states N. Where no
-    threshold gives exactly N states on that data (24 on seed 1000: the count jumps from 23 to 25),
-    the next data set is used (data_seed + 10000 j, j = 1..4), as `modelac experiment` does."""
+def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler", adjust: int = 0) -> Path:
+    """The shared representation: random data at data_seed, fit-model --states N [--adjust K].
+    Where no threshold gives exactly N states on that data (24 on seed 1000: the count jumps from
+    23 to 25), the next data set is used (data_seed + 10000 j, j = 1..4), as `modelac experiment`
+    does."""
     folder.mkdir(parents=True, exist_ok=True)
-    model = folder / f"model-{states}.h5"
+    model = folder / (f"model-{states}.h5" if adjust == 0 else f"model-{states}-adj{adjust}.h5")
     if model.exists():
         return model
     for j in range(5):
@@ -41,7 +42,7 @@ def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 
         if not log.exists():
             collect(CollectConfig(robot=robot, policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log)))
         try:
-            fit_model(FitConfig(logs=(str(log),), out=str(model), states=states))
+            fit_model(FitConfig(logs=(str(log),), out=str(model), states=states, adjust=adjust))
             return model
         except InputError:
             continue
@@ -168,6 +169,7 @@ def main() -> None:
     p.add_argument("--preset", default="default", help="train preset the --set values start from: default, modelac (the defaults before docs/learning.md section 24) or paper")
     p.add_argument("--own-data", action="store_true", help="the README's pipeline: every seed k collects its own random log "
                    "(seed 2000 + k), fits --states on it, and trains with states allowed to grow (no --freeze-states)")
+    p.add_argument("--adjust", type=int, default=0, help="fit-model --adjust K for the representation(s): K rounds of Adj")
     p.add_argument("--out", default="bench/out/learning")
     args = p.parse_args()
     folder = Path(args.out)
@@ -175,9 +177,9 @@ def main() -> None:
     overrides = {k: set_value(k, v) for k, v in (item.split("=", 1) for item in args.set)}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if args.own_data:
-        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot) for s in seeds}
+        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot, adjust=args.adjust) for s in seeds}
     else:
-        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot))
+        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot, adjust=args.adjust))
     jobs = [
         {"method": m, "seed": s, "minutes": args.minutes, "model": str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
          "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot}
@@ -192,7 +194,8 @@ def main() -> None:
         print(json.dumps(r))
     print()
     data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
-    print(f"{load_robot(args.robot).name}, {args.states} {data} (fit from {args.random_steps} random steps), preset {args.preset}, {args.minutes:g} min of robot time per run, "
+    adj = f", Adj {args.adjust} rounds" if args.adjust else ""
+    print(f"{load_robot(args.robot).name}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results, args.states, args.robot))
 
