@@ -23,7 +23,7 @@ class TrainConfig:
 
     preset: str = "default"
     """Which settings the fields not given explicitly came from: default (the project's measured
-    best, docs/learning.md section 24), modelac (modelac at its measured best, the defaults
+    best, docs/learning.md sections 24-25), modelac (modelac at its measured best, the defaults
     before section 24: MODELAC_SETTINGS) or paper (the paper's: method modelac, gamma 0.9, alpha
     0.02, lambda 1, temperature 1, one episode, no actor options). Recorded in config.json and
     every snapshot."""
@@ -69,9 +69,10 @@ class TrainConfig:
     (a 0.83 s horizon, about one gait cycle) is the best measured on the learning benchmark's
     shared representation, not on fresh data (docs/learning.md section 10).
     0: discount per decision step with gamma (the paper's)."""
-    alpha: float = 0.002
+    alpha: float = 0.004
     """Actor learning rate (the paper's 0.02 makes the policy nearly deterministic within a
-    minute of robot time; 0.002 is the measured best, docs/learning.md section 3)."""
+    minute of robot time; 0.002 was the measured best in one episode, docs/learning.md section 3;
+    with resets and late cooling 0.004 is, section 25)."""
     lam: float = 1.0
     """Actor trace decay lambda."""
     temperature: float = 1.0
@@ -169,7 +170,7 @@ PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha"
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
                   "speed_reward": 0.0, "flip_trials": 0, "temperature_from": 0.0, "episode_steps": 0, "reset_warmup": 0}
 """The paper's method and learner settings (section 4): every field a preset sets."""
-MODELAC_SETTINGS = {"method": "modelac", "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
+MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
                     "temperature_from": 0.0}
 """modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
 gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. The rows

@@ -260,7 +260,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     assert all(getattr(before, k) == v for k, v in MODELAC_SETTINGS.items())
     default = TrainConfig()
     assert (default.method, default.speed_reward, default.episode_steps, default.reset_warmup) == ("ac", 0.05, 1000, 5)
-    assert (default.temperature_end, default.temperature_from) == (0.3, 0.75)
+    assert (default.temperature_end, default.temperature_from, default.alpha) == (0.3, 0.75, 0.004)
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
     assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
