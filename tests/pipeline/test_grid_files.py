@@ -1,0 +1,32 @@
+"""The grid files shipped in grids/ are valid experiments, and the ones that keep earlier defaults
+one command away resolve to those defaults."""
+
+from pathlib import Path
+
+import pytest
+
+from modelac_cli.pipeline.experiment import ExperimentConfig, resolve_grid
+from modelac_cli.pipeline.train_config import train_config
+
+GRIDS = sorted((Path(__file__).resolve().parents[2] / "grids").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", GRIDS, ids=lambda p: p.name)
+def test_every_shipped_grid_resolves(path):
+    grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(path)))
+    assert grid.name == path.stem and grid.methods and grid.states
+
+
+def trial_config(name: str, method: str):
+    grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(Path(GRIDS[0]).parent / name)))
+    settings = dict(grid.train)
+    return train_config(settings.pop("preset", "default"), method=method, **settings)
+
+
+def test_the_grids_of_earlier_defaults_give_those_defaults_not_todays():
+    today = train_config()
+    section24 = trial_config("section-24-defaults.toml", "ac")
+    assert section24.alpha == 0.002 != today.alpha  # section 25 doubled the step size
+    assert (section24.speed_reward, section24.episode_steps, section24.temperature_end) == (today.speed_reward, today.episode_steps, today.temperature_end)
+    before = trial_config("previous-defaults.toml", "modelac")
+    assert (before.alpha, before.episode_steps, before.speed_reward, before.temperature_end) == (0.002, 0, 0.0, 0.0)
