@@ -8,7 +8,8 @@ import pytest
 from modelac_cli.pipeline.experiment import ExperimentConfig, resolve_grid
 from modelac_cli.pipeline.train_config import train_config
 
-GRIDS = sorted((Path(__file__).resolve().parents[2] / "grids").glob("*.toml"))
+GRID_DIR = Path(__file__).resolve().parents[2] / "grids"
+GRIDS = sorted(GRID_DIR.glob("*.toml"))
 
 
 @pytest.mark.parametrize("path", GRIDS, ids=lambda p: p.name)
@@ -18,7 +19,7 @@ def test_every_shipped_grid_resolves(path):
 
 
 def trial_config(name: str, method: str):
-    grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(Path(GRIDS[0]).parent / name)))
+    grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(GRID_DIR / name)))
     settings = dict(grid.train)
     return train_config(settings.pop("preset", "default"), method=method, **settings)
 
