@@ -32,7 +32,7 @@ from modelac_cli import checks
 from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
-from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, train_config
+from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, config_from_table
 from modelac_cli.store.atomic import write_text_atomic
 
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
@@ -188,12 +188,10 @@ def check_grid(grid: Grid) -> None:
     bad = sorted(set(grid.train) - (known - reserved))
     if bad:
         raise InputError(f"grid [train] key {bad[0]!r}: not a train setting an experiment may override")
-    settings = dict(grid.train)
-    preset = settings.pop("preset", "default")
     for method in grid.methods:  # each trial's config as train_trial builds it
         try:
-            check_train_config(train_config(preset, robot=grid.robot, method=method, seed=grid.trials - 1, minutes=grid.minutes,
-                                            model="model.h5", freeze_states=True, **settings))
+            check_train_config(config_from_table(grid.train, robot=grid.robot, method=method, seed=grid.trials - 1, minutes=grid.minutes,
+                                                 model="model.h5", freeze_states=True))
         except InputError as exc:
             raise InputError(f"grid [train]: {exc}") from None
 

@@ -119,15 +119,15 @@ def curve_checkpoints(rows: list[dict], budget_s: float, points: int) -> list[tu
 
 def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     from modelac_cli.pipeline.curve import read_curve
-    from modelac_cli.pipeline.train import train, train_config
+    from modelac_cli.pipeline.train import train
+    from modelac_cli.pipeline.train_config import config_from_table
 
     model, _, data_seed = shared_representation(payload, payload["states"], folder / "representation.h5", folder, cache)
     every = checkpoint_interval(payload["minutes"], payload["curve_points"])
     run = folder / "train"
-    settings = dict(payload.get("train", {}))
-    config = train_config(settings.pop("preset", "default"), robot=payload["robot"], method=payload["method"],
-                          seed=payload["seed"], steps=10**8, minutes=payload["minutes"], out=str(run), model=str(model),
-                          freeze_states=True, checkpoint_every=every, curve_every=every, **settings)
+    config = config_from_table(payload.get("train", {}), robot=payload["robot"], method=payload["method"],
+                               seed=payload["seed"], steps=10**8, minutes=payload["minutes"], out=str(run), model=str(model),
+                               freeze_states=True, checkpoint_every=every, curve_every=every)
     summary = train(config)
     rows = read_curve(run / "curve.csv")
     first_eval = eval_seed(TRAIN_EVAL_SEED, payload["seed"])

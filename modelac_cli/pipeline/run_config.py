@@ -17,7 +17,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, train_config
+from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config
 from modelac_cli.store.atomic import write_text_atomic
 
 RUN_SPECIFIC = ("out", "gui", "port")
@@ -79,10 +79,10 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
     if stored_run:
         base = config_from_dict(data)
     else:
-        file_preset = data.pop("preset", "default")
+        file_preset = data.get("preset", "default")
         if file_preset not in PRESETS:
             raise InputError(f"{path}: preset must be one of {', '.join(PRESETS)}, got {file_preset!r}")
-        base = train_config(file_preset, **data)
+        base = config_from_table(data)
     if preset is not None:  # every field a preset sets, from the one named
         fresh = train_config(preset)
         base = replace(base, preset=preset, **{k: getattr(fresh, k) for k in set().union(*PRESETS.values())})

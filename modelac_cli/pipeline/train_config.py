@@ -186,6 +186,13 @@ def train_config(preset: str = "default", **given) -> TrainConfig:
     return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
 
 
+def config_from_table(table: dict, **given) -> TrainConfig:
+    """A TrainConfig from a table of train settings (a grid's [train], a TOML file), whose
+    optional "preset" key names the preset the rest and `given` start from."""
+    settings = dict(table)
+    return train_config(settings.pop("preset", "default"), **given, **settings)
+
+
 def given_beyond_preset(config: TrainConfig, names) -> list[str]:
     """The fields among `names` whose value differs from the config's preset: the settings a user
     asked for (a method that does not use one refuses it only then, not at its default)."""

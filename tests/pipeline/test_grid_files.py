@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from modelac_cli.pipeline.experiment import ExperimentConfig, resolve_grid
-from modelac_cli.pipeline.train_config import train_config
+from modelac_cli.pipeline.train_config import config_from_table, train_config
 
 GRID_DIR = Path(__file__).resolve().parents[2] / "grids"
 GRIDS = sorted(GRID_DIR.glob("*.toml"))
@@ -20,8 +20,7 @@ def test_every_shipped_grid_resolves(path):
 
 def trial_config(name: str, method: str):
     grid = resolve_grid(ExperimentConfig(preset=None, grid_file=str(GRID_DIR / name)))
-    settings = dict(grid.train)
-    return train_config(settings.pop("preset", "default"), method=method, **settings)
+    return config_from_table(grid.train, method=method)
 
 
 def test_the_grids_of_earlier_defaults_give_those_defaults_not_todays():
