@@ -110,6 +110,14 @@ class TrainConfig:
     best-scored policy is chosen for good and alone acts and learns for the rest of the run, so
     the population is a selection among starts and the winner gets the remaining budget (0:
     the policies take turns to the end)."""
+    draws: int = 1
+    """Independent starts: the run's first draws x draw_fraction of its budget goes to this many
+    fresh learners in turn (same start, each its own actor and critic, one shared model); each
+    is scored by the reward per second of the last fifth of its draw, and the best one continues
+    alone for the rest of the run (docs/learning.md section 26). 1: one learner (the paper's)."""
+    draw_fraction: float = 0.33
+    """With draws: the fraction of the budget (robot time with `minutes`, else steps) each draw
+    lasts; draws x draw_fraction must leave some of it for the chosen one."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -166,11 +174,11 @@ class TrainConfig:
 FLIP_TRIAL_MODES = ("learn", "polish")
 
 PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
-                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1, "draws": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
                   "speed_reward": 0.0, "flip_trials": 0, "temperature_from": 0.0, "episode_steps": 0, "reset_warmup": 0}
 """The paper's method and learner settings (section 4): every field a preset sets."""
-MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
+MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "draws": 1, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
                     "temperature_from": 0.0}
 """modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
 gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. The rows
@@ -200,6 +208,14 @@ def given_beyond_preset(config: TrainConfig, names) -> list[str]:
     return [name for name in names if getattr(config, name) != getattr(preset, name)]
 
 
+def draw_span(config: TrainConfig) -> dict:
+    """The length of one draw (with draws > 1) as the learner counts it: {"draw_s": seconds of
+    robot time} under a `minutes` budget, else {"draw_steps": decision steps}."""
+    if config.minutes is not None:
+        return {"draw_s": config.draw_fraction * config.minutes * 60.0}
+    return {"draw_steps": max(1, round(config.draw_fraction * config.steps))}
+
+
 def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float:
     """The actor's temperature at this point of the run: `temperature`, or with temperature_end
     the geometric mean of the two weighted by the share of the cooling stretch used: the budget
@@ -214,7 +230,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
                "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
-               "cull_after": 0.0, "temperature_from": 0.0}
+               "cull_after": 0.0, "temperature_from": 0.0, "draws": 1}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 
@@ -276,6 +292,16 @@ def check_config(config: TrainConfig) -> None:
     checks.number("--cull-after", config.cull_after, low=0)
     if config.cull_after and config.policies < 2:
         raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
+    checks.integer("--draws", config.draws, low=1)
+    checks.number("--draw-fraction", config.draw_fraction, above=0, below=1)
+    if config.draws > 1:
+        if config.method == "rnd-dp" and given_beyond_preset(config, ("draws",)):
+            raise InputError("--draws restarts an actor-critic; rnd-dp has no actor")
+        if config.policies > 1 or config.flip_trials:
+            raise InputError("--draws restarts one actor: not with --policies or --flip-trials (give --draws 1)")
+        if config.draws * config.draw_fraction >= 1.0:
+            raise InputError(f"--draws {config.draws} x --draw-fraction {config.draw_fraction:g} leaves nothing of the budget for the chosen draw: "
+                             "make their product below 1")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":

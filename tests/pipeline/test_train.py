@@ -264,7 +264,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
     assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
-                                                                "cull_after": 0.0, "temperature_from": 0.0}
+                                                                "cull_after": 0.0, "temperature_from": 0.0, "draws": 1}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
@@ -337,6 +337,36 @@ def test_a_run_paid_for_time_resumes_and_replays_exactly(tmp_path):
     learner = read_snapshot(whole / "snapshot.h5").groups["learner"]
     assert learner["speed_sum"].shape == (int(learner["n_states"]) * A,) and int(learner["n_states"]) > A
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=100, log_steps=130)
+
+
+def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
+    """--draws 2 --draw-fraction 0.3 on the crawler (a 200-step budget: draws of 60 steps), killed
+    in the second draw with its checkpoint in the first: the resumed run equals the whole one,
+    and so does an offline replay; the snapshot's policy is the chosen draw's."""
+    settings = dict(steps=200, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_fraction=0.3)
+    whole = tmp_path / "whole"
+    train(TrainConfig(out=str(whole), **settings))
+    snap = read_snapshot(whole / "snapshot.h5")
+    learner = snap.groups["learner"]
+    chosen = int(learner["chosen"])
+    assert int(learner["draw_steps"]) == 60 and chosen in (0, 1) and chosen == int(np.argmax(learner["scores"]))
+    np.testing.assert_array_equal(snap.groups["policy"]["theta"], learner[f"d{chosen}_theta"])
+    assert not np.array_equal(learner["d0_theta"], learner["d1_theta"])
+    assert_resumes_and_replays(whole, tmp_path, checkpoint_step=50, log_steps=90)
+
+
+def test_draws_leave_the_chosen_one_some_of_the_budget():
+    from modelac_cli.pipeline.train_config import check_config, draw_span
+
+    assert draw_span(TrainConfig(minutes=15, draws=2)) == {"draw_s": pytest.approx(0.33 * 900.0)}
+    assert draw_span(TrainConfig(steps=1000, draws=3, draw_fraction=0.2)) == {"draw_steps": 200}
+    check_config(TrainConfig(draws=3, draw_fraction=0.3))
+    with pytest.raises(InputError, match="leaves nothing"):
+        check_config(TrainConfig(draws=3, draw_fraction=0.34))
+    with pytest.raises(InputError, match="rnd-dp has no actor"):
+        check_config(TrainConfig(method="rnd-dp", draws=2))
+    with pytest.raises(InputError, match="--policies"):
+        check_config(TrainConfig(method="modelac", draws=2, policies=2))
 
 
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):

@@ -1,0 +1,167 @@
+"""Several independent starts of one learner in turn, the best one continued (restarts).
+
+A run of the actor-critic settles in whichever gait it meets first (docs/learning.md section 5),
+and which one that is looks like a coin toss: about half the runs on the crawler end in a slow
+gait, half in a fast one. `Draws` spends the first part of a run on K such tosses instead of one:
+
+  * K members, each built like a single learner from the same start (same theta, same options),
+    sharing one `TransitionModel`; they act in turn, member k for one draw of `draw_s` seconds
+    of robot time (or `draw_steps` decision steps), learning only from its own draw;
+  * a draw is scored by the reward per second of its last `score_share` (of its length): where
+    the run has settled, not the random drift it started with;
+  * after the K-th draw the best-scored member is chosen for good and alone acts and learns for
+    the rest of the run, resuming from where its draw ended (traces cleared);
+  * each member starts its draw with clean traces; a model-based member (modelac) first gets
+    its critic from the shared model as it stands, so the model learned in earlier draws is
+    kept while actor and critic start over.
+
+`act`, `greedy_action`, `policy`, `actor` and `V` are the current member's: the draw under way,
+then the chosen one (what a snapshot stores). K = 1 is the plain learner (the factory does not
+wrap it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .learners import LEARNERS, _model_from_state, _model_state, _text
+
+_OWN = ("draws", "draw_s", "draw_steps", "score_share", "current", "chosen", "draw_time", "score_r", "score_t")
+
+
+class Draws:
+    """K starts of one learner in turn, the best-scored one continued (module docstring)."""
+
+    def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2):
+        if len(members) < 2:
+            raise ValueError(f"draws need at least 2 members, got {len(members)}")
+        if (draw_s > 0.0) == (draw_steps > 0):
+            raise ValueError("a draw is a span of robot time (draw_s > 0) or of decision steps (draw_steps > 0), one of them")
+        if not 0.0 < score_share <= 1.0:
+            raise ValueError(f"score_share must be in (0, 1], got {score_share}")
+        model = members[0].model
+        if any(m.model is not model for m in members):
+            raise ValueError("the members of draws share one model")
+        self.members = list(members)
+        self.draws = len(members)
+        self.draw_s, self.draw_steps, self.score_share = float(draw_s), int(draw_steps), float(score_share)
+        self.current = 0  # the member acting
+        self.chosen = -1  # the member chosen for good, -1 while drawing
+        self.draw_time = 0.0  # of the draw under way, seconds or steps
+        self.score_r, self.score_t = 0.0, 0.0  # reward and seconds in the scored part of the draw
+        self.scores = np.zeros(self.draws)  # reward per second of each finished draw (members < current while drawing)
+
+    @classmethod
+    def build(cls, method: str, n_states: int, n_actions: int, draws: int, *, draw_s: float = 0.0, draw_steps: int = 0,
+              score_share: float = 0.2, **kwargs) -> "Draws":
+        """`draws` learners of `method` made with the same keyword arguments, the first one's
+        model shared by all."""
+        first = LEARNERS[method](n_states, n_actions, **kwargs)
+        kwargs["model"] = first.model
+        members = [first] + [LEARNERS[method](n_states, n_actions, **kwargs) for _ in range(int(draws) - 1)]
+        return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share)
+
+    @property
+    def method(self) -> str:
+        return self.members[0].method
+
+    @property
+    def model(self):
+        return self.members[0].model
+
+    @property
+    def n_states(self) -> int:
+        return self.model.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self.model.n_actions
+
+    @property
+    def acting(self):
+        return self.members[self.current]
+
+    @property
+    def actor(self):
+        return self.acting.actor
+
+    @property
+    def V(self):
+        return self.acting.V
+
+    def act(self, s: int, rng, allowed=None) -> int:
+        return self.acting.act(s, rng, allowed)
+
+    def greedy_action(self, s: int) -> int:
+        return self.acting.greedy_action(s)
+
+    def policy(self):
+        return self.acting.policy()
+
+    def set_temperature(self, tau: float) -> None:
+        for member in self.members:
+            member.set_temperature(tau)
+
+    def end_episode(self) -> None:
+        self.acting.end_episode()
+
+    def update(self, s, a, r, s2, duration, allowed=None) -> dict:
+        info = self.acting.update(s, a, r, s2, duration, allowed)  # counts the step in the shared model
+        for member in self.members:
+            if member is not self.acting:
+                member.record_speed(s, a, r, duration)  # their speed sums count every step the model counts
+        if self.chosen < 0:
+            self.draw_time += float(duration) if self.draw_s else 1.0
+            length = self.draw_s or self.draw_steps
+            if self.draw_time > (1.0 - self.score_share) * length:
+                self.score_r += float(r)
+                self.score_t += float(duration)
+            if self.draw_time >= length:
+                self._end_draw()
+        return {**info, "draw": self.current}
+
+    def _end_draw(self) -> None:
+        self.scores[self.current] = self.score_r / self.score_t if self.score_t > 0 else 0.0
+        self.draw_time, self.score_r, self.score_t = 0.0, 0.0, 0.0
+        if self.current + 1 < self.draws:
+            self.current += 1
+        else:
+            self.chosen = self.current = int(np.argmax(self.scores))
+        member = self.acting
+        member.end_episode()
+        if hasattr(member, "evaluate"):  # a model-based critic: V of the model as it stands now
+            member.V, _ = member.evaluate()
+
+    def grow(self, n_states: int) -> None:
+        if int(n_states) < self.n_states:
+            raise ValueError("cannot shrink a learner")
+        self.model.grow(n_states)
+        for member in self.members:
+            member.grow_policy(n_states)
+
+    def state_dict(self) -> dict:
+        d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
+        d.update({k: getattr(self, k) for k in _OWN})
+        d["scores"] = self.scores.copy()
+        shared = _model_state(self.model)
+        d.update(shared)
+        for k, member in enumerate(self.members):
+            d.update({f"d{k}_{key}": value for key, value in member.state_dict().items() if key not in shared})
+        return d
+
+    @classmethod
+    def from_state_dict(cls, d) -> "Draws":
+        method = _text(d["method"])
+        model = _model_from_state(d)
+        shared = {key: d[key] for key in _model_state(model)}
+        members = []
+        for k in range(int(d["draws"])):
+            prefix = f"d{k}_"
+            member = LEARNERS[method].from_state_dict({**{key[len(prefix):]: v for key, v in d.items() if key.startswith(prefix)}, **shared})
+            member.model = model
+            members.append(member)
+        self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]))
+        self.current, self.chosen = int(d["current"]), int(d["chosen"])
+        self.draw_time, self.score_r, self.score_t = float(d["draw_time"]), float(d["score_r"]), float(d["score_t"])
+        self.scores = np.array(d["scores"], dtype=np.float64)
+        return self
