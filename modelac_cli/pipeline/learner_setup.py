@@ -10,7 +10,7 @@ from modelac_cli.core import make_learner, theta_from_q
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.pipeline.train_config import TrainConfig, draw_span
+from modelac_cli.pipeline.train_config import TrainConfig, draw_count
 
 RND_DP_GREEDY_PROB = 0.9
 """rnd-dp's stored policy: softmax(theta) gives the greedy action of Q this probability in each state."""
@@ -26,8 +26,9 @@ def learner_kwargs(config: TrainConfig) -> dict:
           "speed_reward": config.speed_reward,
           "flip_trials": config.flip_trials, "flip_trials_after_s": 60.0 * config.flip_trials_after,
           "flip_trials_polish": config.flip_trials_mode == "polish"}
-    if config.draws > 1:  # (train_sb3 and rnd-dp's branch above never get here)
-        kw.update(draws=config.draws, **draw_span(config))
+    draws = draw_count(config)  # (SB3's methods and rnd-dp's branch above never get here)
+    if draws > 1:
+        kw.update(draws=draws, draw_s=60.0 * config.draw_minutes)
     if config.method == "ac":
         kw["beta"] = config.beta
     else:

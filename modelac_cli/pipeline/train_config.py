@@ -110,14 +110,17 @@ class TrainConfig:
     best-scored policy is chosen for good and alone acts and learns for the rest of the run, so
     the population is a selection among starts and the winner gets the remaining budget (0:
     the policies take turns to the end)."""
-    draws: int = 1
-    """Independent starts: the run's first draws x draw_fraction of its budget goes to this many
+    draws: int = 0
+    """Independent starts: the run's first draws x draw_minutes of robot time go to this many
     fresh learners in turn (same start, each its own actor and critic, one shared model); each
     is scored by the reward per second of the last fifth of its draw, and the best one continues
-    alone for the rest of the run (docs/learning.md section 26). 1: one learner (the paper's)."""
-    draw_fraction: float = 0.33
-    """With draws: the fraction of the budget (robot time with `minutes`, else steps) each draw
-    lasts; draws x draw_fraction must leave some of it for the chosen one."""
+    alone for the rest of the run, so a run whose first learner settled in a slow gait gets
+    another toss (docs/learning.md section 26). 0, the default: as many draws as leave at least
+    a third of the `minutes` budget to the chosen one (2 in 15 minutes, 1 = no draws below 15;
+    1 without `minutes`); 1: one learner (the paper's)."""
+    draw_minutes: float = 5.0
+    """With draws: the robot-minutes of each draw, about what a learner at the default alpha
+    needs to leave the random drift and show which gait it settles in (section 26)."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -208,12 +211,20 @@ def given_beyond_preset(config: TrainConfig, names) -> list[str]:
     return [name for name in names if getattr(config, name) != getattr(preset, name)]
 
 
-def draw_span(config: TrainConfig) -> dict:
-    """The length of one draw (with draws > 1) as the learner counts it: {"draw_s": seconds of
-    robot time} under a `minutes` budget, else {"draw_steps": decision steps}."""
-    if config.minutes is not None:
-        return {"draw_s": config.draw_fraction * config.minutes * 60.0}
-    return {"draw_steps": max(1, round(config.draw_fraction * config.steps))}
+DRAW_KEEP = 1.0 / 3.0
+"""The share of the budget automatic draws (draws 0) leave at least to the chosen learner."""
+
+
+def draw_count(config: TrainConfig) -> int:
+    """How many draws the run makes: `draws`, or for 0 (automatic) the most draws of
+    draw_minutes that leave DRAW_KEEP of the `minutes` budget, at least 1; 1 for the methods
+    and options draws do not apply to (rnd-dp, SB3's, --policies, --flip-trials) and runs
+    without a time budget."""
+    if config.draws:
+        return config.draws
+    if config.method not in ("ac", "modelac") or config.policies > 1 or config.flip_trials or config.minutes is None:
+        return 1
+    return max(1, int((1.0 - DRAW_KEEP) * config.minutes / config.draw_minutes + 1e-9))
 
 
 def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float:
@@ -292,16 +303,16 @@ def check_config(config: TrainConfig) -> None:
     checks.number("--cull-after", config.cull_after, low=0)
     if config.cull_after and config.policies < 2:
         raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
-    checks.integer("--draws", config.draws, low=1)
-    checks.number("--draw-fraction", config.draw_fraction, above=0, below=1)
+    checks.integer("--draws", config.draws, low=0)
+    checks.number("--draw-minutes", config.draw_minutes, above=0)
     if config.draws > 1:
         if config.method == "rnd-dp" and given_beyond_preset(config, ("draws",)):
             raise InputError("--draws restarts an actor-critic; rnd-dp has no actor")
         if config.policies > 1 or config.flip_trials:
             raise InputError("--draws restarts one actor: not with --policies or --flip-trials (give --draws 1)")
-        if config.draws * config.draw_fraction >= 1.0:
-            raise InputError(f"--draws {config.draws} x --draw-fraction {config.draw_fraction:g} leaves nothing of the budget for the chosen draw: "
-                             "make their product below 1")
+        if config.method in ("ac", "modelac") and (config.minutes is None or config.draws * config.draw_minutes >= config.minutes):
+            raise InputError(f"--draws {config.draws} x --draw-minutes {config.draw_minutes:g} needs a --minutes budget beyond them, "
+                             "for the chosen draw to go on (--draws 0 picks as many as fit, --draws 1 none)")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":

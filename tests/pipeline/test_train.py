@@ -340,33 +340,41 @@ def test_a_run_paid_for_time_resumes_and_replays_exactly(tmp_path):
 
 
 def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
-    """--draws 2 --draw-fraction 0.3 on the crawler (a 200-step budget: draws of 60 steps), killed
-    in the second draw with its checkpoint in the first: the resumed run equals the whole one,
-    and so does an offline replay; the snapshot's policy is the chosen draw's."""
-    settings = dict(steps=200, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_fraction=0.3)
+    """--draws 2 --draw-minutes 0.05 on the crawler (3 s of robot time each, in a 12 s budget),
+    killed in the second draw with its checkpoint in the first: the resumed run equals the
+    whole one, and so does an offline replay; the snapshot's policy is the chosen draw's."""
+    settings = dict(steps=10_000, minutes=0.2, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_minutes=0.05)
     whole = tmp_path / "whole"
     train(TrainConfig(out=str(whole), **settings))
     snap = read_snapshot(whole / "snapshot.h5")
     learner = snap.groups["learner"]
     chosen = int(learner["chosen"])
-    assert int(learner["draw_steps"]) == 60 and chosen in (0, 1) and chosen == int(np.argmax(learner["scores"]))
+    assert float(learner["draw_s"]) == pytest.approx(3.0) and chosen in (0, 1) and chosen == int(np.argmax(learner["scores"]))
     np.testing.assert_array_equal(snap.groups["policy"]["theta"], learner[f"d{chosen}_theta"])
     assert not np.array_equal(learner["d0_theta"], learner["d1_theta"])
+    n = read_log(whole / "log.h5").n_steps
+    assert n > 150  # the draws (about 60 steps each) and the chosen one's continuation
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=50, log_steps=90)
 
 
-def test_draws_leave_the_chosen_one_some_of_the_budget():
-    from modelac_cli.pipeline.train_config import check_config, draw_span
+def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
+    from modelac_cli.pipeline.train_config import check_config, draw_count
 
-    assert draw_span(TrainConfig(minutes=15, draws=2)) == {"draw_s": pytest.approx(0.33 * 900.0)}
-    assert draw_span(TrainConfig(steps=1000, draws=3, draw_fraction=0.2)) == {"draw_steps": 200}
-    check_config(TrainConfig(draws=3, draw_fraction=0.3))
-    with pytest.raises(InputError, match="leaves nothing"):
-        check_config(TrainConfig(draws=3, draw_fraction=0.34))
+    assert [draw_count(TrainConfig(minutes=m)) for m in (5, 10, 15, 22.4, 22.5, 30)] == [1, 1, 2, 2, 3, 4]
+    assert draw_count(TrainConfig(minutes=15, draw_minutes=2.5)) == 4
+    assert draw_count(TrainConfig(steps=5000)) == 1  # no time budget: one learner
+    assert draw_count(TrainConfig(minutes=15, method="rnd-dp")) == draw_count(TrainConfig(minutes=15, flip_trials=20)) == 1
+    assert draw_count(TrainConfig(minutes=15, method="modelac", policies=2)) == 1
+    assert draw_count(TrainConfig(minutes=15, draws=1)) == 1 and draw_count(TrainConfig(minutes=5, draws=3, draw_minutes=1)) == 3
+    check_config(TrainConfig(minutes=15, draws=2))
+    with pytest.raises(InputError, match="needs a --minutes budget beyond them"):
+        check_config(TrainConfig(minutes=10, draws=2))
+    with pytest.raises(InputError, match="needs a --minutes budget"):
+        check_config(TrainConfig(draws=2))
     with pytest.raises(InputError, match="rnd-dp has no actor"):
-        check_config(TrainConfig(method="rnd-dp", draws=2))
+        check_config(TrainConfig(method="rnd-dp", minutes=15, draws=2))
     with pytest.raises(InputError, match="--policies"):
-        check_config(TrainConfig(method="modelac", draws=2, policies=2))
+        check_config(TrainConfig(method="modelac", minutes=15, draws=2, policies=2))
 
 
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):
