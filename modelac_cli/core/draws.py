@@ -7,8 +7,11 @@ gait, half in a fast one. `Draws` spends the first part of a run on K such tosse
   * K members, each built like a single learner from the same start (same theta, same options),
     sharing one `TransitionModel`; they act in turn, member k for one draw of `draw_s` seconds
     of robot time (or `draw_steps` decision steps), learning only from its own draw;
-  * a draw is scored by the reward per second of its last `score_share` (of its length): where
-    the run has settled, not the random drift it started with;
+  * with `at_episode_end`, a draw ends at the first episode boundary (`end_episode`) once its
+    span is used, so every draw after the first starts from a reset, as the run's first did;
+    else at the step that uses it;
+  * a draw is scored by the reward per second from (1 - score_share) of its span to its end:
+    where the run has settled, not the random drift it started with;
   * after the K-th draw the best-scored member is chosen for good and alone acts and learns for
     the rest of the run, resuming from where its draw ended (traces cleared);
   * each member starts its draw with clean traces; a model-based member (modelac) first gets
@@ -26,13 +29,14 @@ import numpy as np
 
 from .learners import LEARNERS, _model_from_state, _model_state, _text
 
-_OWN = ("draws", "draw_s", "draw_steps", "score_share", "current", "chosen", "draw_time", "score_r", "score_t")
+_OWN = ("draws", "draw_s", "draw_steps", "score_share", "at_episode_end", "current", "chosen", "draw_time", "score_r", "score_t")
 
 
 class Draws:
     """K starts of one learner in turn, the best-scored one continued (module docstring)."""
 
-    def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2):
+    def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2,
+                 at_episode_end: bool = False):
         if len(members) < 2:
             raise ValueError(f"draws need at least 2 members, got {len(members)}")
         if (draw_s > 0.0) == (draw_steps > 0):
@@ -45,6 +49,7 @@ class Draws:
         self.members = list(members)
         self.draws = len(members)
         self.draw_s, self.draw_steps, self.score_share = float(draw_s), int(draw_steps), float(score_share)
+        self.at_episode_end = bool(at_episode_end)
         self.current = 0  # the member acting
         self.chosen = -1  # the member chosen for good, -1 while drawing
         self.draw_time = 0.0  # of the draw under way, seconds or steps
@@ -53,13 +58,13 @@ class Draws:
 
     @classmethod
     def build(cls, method: str, n_states: int, n_actions: int, draws: int, *, draw_s: float = 0.0, draw_steps: int = 0,
-              score_share: float = 0.2, **kwargs) -> "Draws":
+              score_share: float = 0.2, at_episode_end: bool = False, **kwargs) -> "Draws":
         """`draws` learners of `method` made with the same keyword arguments, the first one's
         model shared by all."""
         first = LEARNERS[method](n_states, n_actions, **kwargs)
         kwargs["model"] = first.model
         members = [first] + [LEARNERS[method](n_states, n_actions, **kwargs) for _ in range(int(draws) - 1)]
-        return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share)
+        return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share, at_episode_end=at_episode_end)
 
     @property
     def method(self) -> str:
@@ -104,6 +109,12 @@ class Draws:
 
     def end_episode(self) -> None:
         self.acting.end_episode()
+        if self.at_episode_end and self._used():
+            self._end_draw()
+
+    def _used(self) -> bool:
+        """True while drawing once the draw under way has used its span."""
+        return self.chosen < 0 and self.draw_time >= (self.draw_s or self.draw_steps)
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         info = self.acting.update(s, a, r, s2, duration, allowed)  # counts the step in the shared model
@@ -116,7 +127,7 @@ class Draws:
             if self.draw_time > (1.0 - self.score_share) * length:
                 self.score_r += float(r)
                 self.score_t += float(duration)
-            if self.draw_time >= length:
+            if not self.at_episode_end and self._used():
                 self._end_draw()
         return {**info, "draw": self.current}
 
@@ -160,7 +171,8 @@ class Draws:
             member = LEARNERS[method].from_state_dict({**{key[len(prefix):]: v for key, v in d.items() if key.startswith(prefix)}, **shared})
             member.model = model
             members.append(member)
-        self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]))
+        self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]),
+                   at_episode_end=bool(d["at_episode_end"]))
         self.current, self.chosen = int(d["current"]), int(d["chosen"])
         self.draw_time, self.score_r, self.score_t = float(d["draw_time"]), float(d["score_r"]), float(d["score_t"])
         self.scores = np.array(d["scores"], dtype=np.float64)

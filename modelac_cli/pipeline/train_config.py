@@ -112,7 +112,8 @@ class TrainConfig:
     the policies take turns to the end)."""
     draws: int = 0
     """Independent starts: the run's first draws x draw_minutes of robot time go to this many
-    fresh learners in turn (same start, each its own actor and critic, one shared model); each
+    fresh learners in turn (same start, each its own actor and critic, one shared model; with
+    episode_steps a draw runs on to the end of its episode, so each starts from a reset); each
     is scored by the reward per second of the last fifth of its draw, and the best one continues
     alone for the rest of the run, so a run whose first learner settled in a slow gait gets
     another toss (docs/learning.md section 26). 0, the default: as many draws as leave at least

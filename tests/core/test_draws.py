@@ -100,3 +100,26 @@ def test_draws_refuse_what_they_cannot_do():
     with pytest.raises(ValueError, match="one actor-critic"):
         make_learner("modelac", 5, 2, draws=2, draw_steps=10, policies=2)
     assert not isinstance(make_learner("ac", 5, 2, draws=1, draw_steps=10), Draws)  # one draw: the plain learner
+
+
+def test_with_episodes_a_draw_runs_on_to_the_end_of_its_episode():
+    """at_episode_end: the draw that used its 40 steps at step 40 goes on until the episode
+    boundary at step 50 (episodes of 25 steps), so the next draw starts with an episode."""
+    learner = make_learner("ac", 5, 2, alpha=0.1, draws=2, draw_steps=40, at_episode_end=True)
+    rng = np.random.default_rng(2)
+    s, acting, rewards = 0, [], []
+    for t in range(150):
+        if t and t % 25 == 0:
+            learner.end_episode()
+        acting.append(learner.current)
+        a = learner.act(s, rng)
+        s2, r, d = CHAIN.step(s, a, rng)
+        learner.update(s, a, r, s2, d)
+        rewards.append(r)
+        s = s2
+    assert acting[:50] == [0] * 50 and acting[50:100] == [1] * 50  # draws of 50 steps: 40 rounded up to the episode
+    assert learner.chosen >= 0 and set(acting[100:]) == {learner.chosen}
+    # scored from step 33 of the draw (past four fifths of its 40) to its end, 0.1 s per step
+    assert learner.scores[1] == pytest.approx(sum(rewards[82:100]) / (18 * 0.1))
+    b = assert_resumes_exactly(lambda: make_learner("ac", 5, 2, alpha=0.1, draws=2, draw_steps=40, at_episode_end=True), CHAIN, 45, seed=3)
+    assert b.at_episode_end

@@ -340,10 +340,11 @@ def test_a_run_paid_for_time_resumes_and_replays_exactly(tmp_path):
 
 
 def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
-    """--draws 2 --draw-minutes 0.05 on the crawler (3 s of robot time each, in a 12 s budget),
-    killed in the second draw with its checkpoint in the first: the resumed run equals the
-    whole one, and so does an offline replay; the snapshot's policy is the chosen draw's."""
-    settings = dict(steps=10_000, minutes=0.2, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_minutes=0.05)
+    """--draws 2 --draw-minutes 0.05 on the crawler (3 s of robot time each, in a 12 s budget,
+    episodes of 40 steps), killed in the second draw with its checkpoint in the first: the
+    resumed run equals the whole one, and so does an offline replay; each draw ended with an
+    episode, so the second began from a reset; the snapshot's policy is the chosen draw's."""
+    settings = dict(steps=10_000, minutes=0.2, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_minutes=0.05, episode_steps=40)
     whole = tmp_path / "whole"
     train(TrainConfig(out=str(whole), **settings))
     snap = read_snapshot(whole / "snapshot.h5")
@@ -352,8 +353,12 @@ def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
     assert float(learner["draw_s"]) == pytest.approx(3.0) and chosen in (0, 1) and chosen == int(np.argmax(learner["scores"]))
     np.testing.assert_array_equal(snap.groups["policy"]["theta"], learner[f"d{chosen}_theta"])
     assert not np.array_equal(learner["d0_theta"], learner["d1_theta"])
-    n = read_log(whole / "log.h5").n_steps
-    assert n > 150  # the draws (about 60 steps each) and the chosen one's continuation
+    log = read_log(whole / "log.h5")
+    assert log.n_steps > 150 and bool(learner["at_episode_end"])  # the draws (60-80 steps each) and the chosen one's continuation
+    episodes = log.steps["episode"]
+    robot_time = np.cumsum(log.steps["duration_s"])
+    first_draw_end = int(np.argmax(robot_time >= 3.0))  # the step that used the first draw's 3 s
+    assert episodes[first_draw_end] == episodes[first_draw_end - 1]  # the draw ran on to its episode's end
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=50, log_steps=90)
 
 
