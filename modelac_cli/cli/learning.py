@@ -112,6 +112,7 @@ def train(
     cull_after: Annotated[Optional[float], typer.Option("--cull-after", help="With --policies: after this many robot-minutes (at the end of the turn under way) keep the best-scored policy for good; it alone acts and learns for the rest of the run (0 = the policies take turns to the end).")] = None,
     draws: Annotated[Optional[int], typer.Option("--draws", help="Independent starts: spend the first draws x --draw-minutes of robot time on this many fresh learners in turn (each its own actor and critic, one shared model), score each by the reward per second of the last fifth of its draw, and continue the best one for the rest of the run: a run's gait is largely a coin toss, this gives it several (docs/learning.md section 26). 0 = as many as leave a third of --minutes to the chosen one (2 in 15 minutes, none below 15); 1 = one learner, the paper's [default: 0].")] = None,
     draw_minutes: Annotated[Optional[float], typer.Option("--draw-minutes", help="Robot-minutes of each draw with --draws [default: 5].")] = None,
+    draw_resets: Annotated[bool, typer.Option("--draw-resets", help="With --draws: each draw runs on to the end of its episode, so the next starts from a reset (default: a draw ends mid-episode at the step that uses its minutes).")] = False,
     count_bonus: Annotated[Optional[float], typer.Option("--count-bonus", help="Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)), so rarely tried poses keep being tried (0 = none).")] = None,
     rate_baseline: Annotated[Optional[float], typer.Option("--rate-baseline", help="Time costs reward: the learner sees each reward minus rho x the step's duration, rho the reward per second so far (a running average forgetting this fraction per step, never below 0), so a per-step learner maximises speed; level with the defaults on fresh data (docs/learning.md sections 15, 17) (0 = off).")] = None,
     speed_reward: Annotated[Optional[float], typer.Option("--speed-reward", help="Time beyond D seconds costs reward: the learner is paid reward x D / max(duration, D), so a step up to D long earns its reward and a longer one what D seconds at its speed would earn, and a per-step learner no longer prefers long slow steps; 0.05 is about the crawler's mean step (docs/learning.md sections 23, 24) (0 = off, the paper's) [default: 0.05].")] = None,
@@ -156,7 +157,7 @@ def train(
         "flip_trials": flip_trials, "flip_trials_after": flip_trials_after, "flip_trials_mode": flip_trials_mode,
     }
     given = {k: v for k, v in given.items() if v is not None}
-    flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model}
+    flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model, "draw_resets": draw_resets}
     given.update({k: v for k, v in flags.items() if v})
     if resume or replay is not None:
         from modelac_cli.cli.train_options import check_resume_replay

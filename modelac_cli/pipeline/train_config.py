@@ -112,8 +112,7 @@ class TrainConfig:
     the policies take turns to the end)."""
     draws: int = 0
     """Independent starts: the run's first draws x draw_minutes of robot time go to this many
-    fresh learners in turn (same start, each its own actor and critic, one shared model; with
-    episode_steps a draw runs on to the end of its episode, so each starts from a reset); each
+    fresh learners in turn (same start, each its own actor and critic, one shared model); each
     is scored by the reward per second of the last fifth of its draw, and the best one continues
     alone for the rest of the run, so a run whose first learner settled in a slow gait gets
     another toss (docs/learning.md section 26). 0, the default: as many draws as leave at least
@@ -122,6 +121,10 @@ class TrainConfig:
     draw_minutes: float = 5.0
     """With draws: the robot-minutes of each draw, about what a learner at the default alpha
     needs to leave the random drift and show which gait it settles in (section 26)."""
+    draw_resets: bool = False
+    """With draws and episode_steps: a draw runs on to the end of the episode under way, so the
+    next one starts from a reset as the run's first did (False: a draw ends at the step that
+    uses its minutes, mid-episode; measured level or worse, section 26)."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -306,6 +309,8 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
     checks.integer("--draws", config.draws, low=0)
     checks.number("--draw-minutes", config.draw_minutes, above=0)
+    if config.draw_resets and not config.episode_steps:
+        raise InputError("--draw-resets ends each draw with its episode: it needs --episode-steps above 0")
     if config.draws > 1:
         if config.method == "rnd-dp" and given_beyond_preset(config, ("draws",)):
             raise InputError("--draws restarts an actor-critic; rnd-dp has no actor")

@@ -340,11 +340,11 @@ def test_a_run_paid_for_time_resumes_and_replays_exactly(tmp_path):
 
 
 def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
-    """--draws 2 --draw-minutes 0.05 on the crawler (3 s of robot time each, in a 12 s budget,
-    episodes of 40 steps), killed in the second draw with its checkpoint in the first: the
+    """--draws 2 --draw-minutes 0.05 --draw-resets on the crawler (3 s of robot time each, in a
+    12 s budget, episodes of 40 steps), killed in the second draw with its checkpoint in the first: the
     resumed run equals the whole one, and so does an offline replay; each draw ended with an
     episode, so the second began from a reset; the snapshot's policy is the chosen draw's."""
-    settings = dict(steps=10_000, minutes=0.2, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_minutes=0.05, episode_steps=40)
+    settings = dict(steps=10_000, minutes=0.2, seed=6, checkpoint_every=50, threshold=1.5, draws=2, draw_minutes=0.05, episode_steps=40, draw_resets=True)
     whole = tmp_path / "whole"
     train(TrainConfig(out=str(whole), **settings))
     snap = read_snapshot(whole / "snapshot.h5")
@@ -380,6 +380,23 @@ def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
         check_config(TrainConfig(method="rnd-dp", minutes=15, draws=2))
     with pytest.raises(InputError, match="--policies"):
         check_config(TrainConfig(method="modelac", minutes=15, draws=2, policies=2))
+    with pytest.raises(InputError, match="--draw-resets"):
+        check_config(TrainConfig(minutes=15, draws=2, draw_resets=True, episode_steps=0))
+
+
+def test_draws_end_mid_episode_by_default(tmp_path):
+    """Without --draw-resets the first draw ends at the step that uses its 3 s, inside an
+    episode (of 1000 steps), and the second member acts from the next step on."""
+    settings = dict(steps=10_000, minutes=0.15, seed=2, threshold=1.5, draws=2, draw_minutes=0.05)
+    train(TrainConfig(out=str(tmp_path / "run"), **settings))
+    learner = read_snapshot(tmp_path / "run" / "snapshot.h5").groups["learner"]
+    log = read_log(tmp_path / "run" / "log.h5")
+    assert not bool(learner["at_episode_end"]) and set(log.steps["episode"]) == {0}
+    first = int(np.argmax(np.cumsum(log.steps["duration_s"]) >= 3.0)) + 1  # steps of the first draw
+    second = int(np.argmax(np.cumsum(log.steps["duration_s"][first:]) >= 3.0)) + 1
+    assert int(learner["d0_steps"]) + int(learner["d1_steps"]) == log.n_steps
+    left = 1 - int(learner["chosen"])  # the member not chosen learned over its draw alone
+    assert int(learner[f"d{left}_steps"]) == (first, second)[left]
 
 
 def test_warm_up_resets_start_each_later_episode_from_a_random_posture(tmp_path):
