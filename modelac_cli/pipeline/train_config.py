@@ -110,17 +110,20 @@ class TrainConfig:
     best-scored policy is chosen for good and alone acts and learns for the rest of the run, so
     the population is a selection among starts and the winner gets the remaining budget (0:
     the policies take turns to the end)."""
-    draws: int = 0
+    draws: int = 1
     """Independent starts: the run's first draws x draw_minutes of robot time go to this many
     fresh learners in turn (same start, each its own actor and critic, one shared model); each
     is scored by the reward per second of the last fifth of its draw, and the best one continues
     alone for the rest of the run, so a run whose first learner settled in a slow gait gets
-    another toss (docs/learning.md section 26). 0, the default: as many draws as leave at least
-    a third of the `minutes` budget to the chosen one (2 in 15 minutes, 1 = no draws below 15;
-    1 without `minutes`); 1: one learner (the paper's)."""
+    another toss. Better on the benchmark's shared 13 states, level on fresh data, worse at 24
+    states and far worse at 46, where 5 minutes do not show a gait (docs/learning.md section
+    26). 1, the default: one learner (the paper's); 0: as many draws as leave at least a third
+    of the `minutes` budget to the chosen one (2 in 15 minutes, 1 below 15 and without
+    `minutes`)."""
     draw_minutes: float = 5.0
     """With draws: the robot-minutes of each draw, about what a learner at the default alpha
-    needs to leave the random drift and show which gait it settles in (section 26)."""
+    needs on the crawler's 13 states to leave the random drift and show which gait it settles
+    in (section 26)."""
     draw_resets: bool = False
     """With draws and episode_steps: a draw runs on to the end of the episode under way, so the
     next one starts from a reset as the run's first did (False: a draw ends at the step that
@@ -181,11 +184,11 @@ class TrainConfig:
 FLIP_TRIAL_MODES = ("learn", "polish")
 
 PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
-                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1, "draws": 1,
+                  "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
                   "speed_reward": 0.0, "flip_trials": 0, "temperature_from": 0.0, "episode_steps": 0, "reset_warmup": 0}
 """The paper's method and learner settings (section 4): every field a preset sets."""
-MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "draws": 1, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
+MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
                     "temperature_from": 0.0}
 """modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
 gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. The rows
@@ -245,7 +248,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
 
 LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
                "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
-               "cull_after": 0.0, "temperature_from": 0.0, "draws": 1}
+               "cull_after": 0.0, "temperature_from": 0.0}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
 

@@ -264,7 +264,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
     assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
-                                                                "cull_after": 0.0, "temperature_from": 0.0, "draws": 1}
+                                                                "cull_after": 0.0, "temperature_from": 0.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
         train_config("fast")
@@ -365,12 +365,13 @@ def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
 def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
     from modelac_cli.pipeline.train_config import check_config, draw_count
 
-    assert [draw_count(TrainConfig(minutes=m)) for m in (5, 10, 15, 22.4, 22.5, 30)] == [1, 1, 2, 2, 3, 4]
-    assert draw_count(TrainConfig(minutes=15, draw_minutes=2.5)) == 4
-    assert draw_count(TrainConfig(steps=5000)) == 1  # no time budget: one learner
-    assert draw_count(TrainConfig(minutes=15, method="rnd-dp")) == draw_count(TrainConfig(minutes=15, flip_trials=20)) == 1
-    assert draw_count(TrainConfig(minutes=15, method="modelac", policies=2)) == 1
-    assert draw_count(TrainConfig(minutes=15, draws=1)) == 1 and draw_count(TrainConfig(minutes=5, draws=3, draw_minutes=1)) == 3
+    assert draw_count(TrainConfig(minutes=15)) == 1  # the default: one learner
+    assert [draw_count(TrainConfig(minutes=m, draws=0)) for m in (5, 10, 15, 22.4, 22.5, 30)] == [1, 1, 2, 2, 3, 4]
+    assert draw_count(TrainConfig(minutes=15, draws=0, draw_minutes=2.5)) == 4
+    assert draw_count(TrainConfig(steps=5000, draws=0)) == 1  # no time budget: one learner
+    assert draw_count(TrainConfig(minutes=15, draws=0, method="rnd-dp")) == draw_count(TrainConfig(minutes=15, draws=0, flip_trials=20)) == 1
+    assert draw_count(TrainConfig(minutes=15, draws=0, method="modelac", policies=2)) == 1
+    assert draw_count(TrainConfig(minutes=5, draws=3, draw_minutes=1)) == 3
     check_config(TrainConfig(minutes=15, draws=2))
     with pytest.raises(InputError, match="needs a --minutes budget beyond them"):
         check_config(TrainConfig(minutes=10, draws=2))
