@@ -27,12 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .learners import LEARNERS, _model_from_state, _model_state, _text
+from .learners import LEARNERS, _Members, _members_from_state, _members_state, _text
 
 _OWN = ("draws", "draw_s", "draw_steps", "score_share", "at_episode_end", "current", "chosen", "draw_time", "score_r", "score_t")
 
 
-class Draws:
+class Draws(_Members):
     """K starts of one learner in turn, the best-scored one continued (module docstring)."""
 
     def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2,
@@ -73,14 +73,6 @@ class Draws:
     @property
     def model(self):
         return self.members[0].model
-
-    @property
-    def n_states(self) -> int:
-        return self.model.n_states
-
-    @property
-    def n_actions(self) -> int:
-        return self.model.n_actions
 
     @property
     def acting(self):
@@ -143,34 +135,16 @@ class Draws:
         if hasattr(member, "evaluate"):  # a model-based critic: V of the model as it stands now
             member.V, _ = member.evaluate()
 
-    def grow(self, n_states: int) -> None:
-        if int(n_states) < self.n_states:
-            raise ValueError("cannot shrink a learner")
-        self.model.grow(n_states)
-        for member in self.members:
-            member.grow_policy(n_states)
-
     def state_dict(self) -> dict:
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
         d.update({k: getattr(self, k) for k in _OWN})
         d["scores"] = self.scores.copy()
-        shared = _model_state(self.model)
-        d.update(shared)
-        for k, member in enumerate(self.members):
-            d.update({f"d{k}_{key}": value for key, value in member.state_dict().items() if key not in shared})
+        d.update(_members_state(self.model, self.members, "d"))
         return d
 
     @classmethod
     def from_state_dict(cls, d) -> "Draws":
-        method = _text(d["method"])
-        model = _model_from_state(d)
-        shared = {key: d[key] for key in _model_state(model)}
-        members = []
-        for k in range(int(d["draws"])):
-            prefix = f"d{k}_"
-            member = LEARNERS[method].from_state_dict({**{key[len(prefix):]: v for key, v in d.items() if key.startswith(prefix)}, **shared})
-            member.model = model
-            members.append(member)
+        _, members = _members_from_state(d, LEARNERS[_text(d["method"])], int(d["draws"]), "d")
         self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]),
                    at_episode_end=bool(d["at_episode_end"]))
         self.current, self.chosen = int(d["current"]), int(d["chosen"])

@@ -55,6 +55,49 @@ def _model_from_state(d):
         optimistic_reward=None if np.isnan(opt) else opt)
 
 
+class _Members:
+    """What a learner made of several `members` sharing one `model` has in common (a population,
+    draws): sizes from the model, and growing the model once and every member's policy."""
+
+    @property
+    def n_states(self) -> int:
+        return self.model.n_states
+
+    @property
+    def n_actions(self) -> int:
+        return self.model.n_actions
+
+    def grow(self, n_states: int) -> None:
+        if int(n_states) < self.n_states:
+            raise ValueError("cannot shrink a learner")
+        self.model.grow(n_states)
+        for member in self.members:
+            member.grow_policy(n_states)
+
+
+def _members_state(model, members, prefix: str) -> dict:
+    """State-dict entries of learners sharing `model`: the model once, then member k's own
+    entries under `prefix`k_ (a population's, or draws')."""
+    shared = _model_state(model)
+    d = dict(shared)
+    for k, member in enumerate(members):
+        d.update({f"{prefix}{k}_{key}": value for key, value in member.state_dict().items() if key not in shared})
+    return d
+
+
+def _members_from_state(d, cls, count: int, prefix: str):
+    """(the shared model, the `count` members of class `cls`) that `_members_state` wrote."""
+    model = _model_from_state(d)
+    shared = {key: d[key] for key in _model_state(model)}
+    members = []
+    for k in range(count):
+        own = f"{prefix}{k}_"
+        member = cls.from_state_dict({**{key[len(own):]: v for key, v in d.items() if key.startswith(own)}, **shared})
+        member.model = model
+        members.append(member)
+    return model, members
+
+
 def _given_or_new_model(model, n_states, n_actions, untried, optimistic_reward, prior_count):
     if model is None:
         return TransitionModel(n_states, n_actions, untried=untried,

@@ -32,14 +32,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .learners import ModelAC, _check_step, _model_from_state, _model_state, _text
+from .learners import ModelAC, _check_step, _Members, _members_from_state, _members_state, _text
 
 SHARES = ("is", "own")
 _OWN = ("policies", "segment_steps", "init_noise", "share", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps",
         "cull_after_s", "robot_time", "culled")
 
 
-class ModelACPopulation:
+class ModelACPopulation(_Members):
     """K model-based actor-critics sharing one model; the best one is kept (module docstring)."""
 
     method = "modelac"
@@ -72,14 +72,6 @@ class ModelACPopulation:
         self.steps = 0
         self.cull_after_s, self.robot_time = float(cull_after_s), 0.0
         self.culled = -1  # the policy chosen for good, -1 while none
-
-    @property
-    def n_states(self) -> int:
-        return self.model.n_states
-
-    @property
-    def n_actions(self) -> int:
-        return self.model.n_actions
 
     def best(self) -> ModelAC:
         """The policy chosen for good, else the one with the highest score (the first one before
@@ -158,38 +150,20 @@ class ModelACPopulation:
         for member in self.members:
             member.end_episode()
 
-    def grow(self, n_states: int) -> None:
-        if int(n_states) < self.n_states:
-            raise ValueError("cannot shrink a learner")
-        self.model.grow(n_states)
-        for member in self.members:
-            member.grow_policy(n_states)
-
     def state_dict(self) -> dict:
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
         d.update({k: getattr(self, k) for k in _OWN})
         d["scores"], d["scored"] = self.scores.copy(), self.scored.copy()
-        shared = _model_state(self.model)
-        d.update(shared)
-        for k, member in enumerate(self.members):
-            d.update({f"p{k}_{key}": value for key, value in member.state_dict().items() if key not in shared})
+        d.update(_members_state(self.model, self.members, "p"))
         return d
 
     @classmethod
     def from_state_dict(cls, d):
         K = int(d["policies"])
-        model = _model_from_state(d)
-        shared = {key: d[key] for key in _model_state(model)}
         self = cls.__new__(cls)
         self.policies, self.segment_steps, self.init_noise = K, int(d["segment_steps"]), float(d["init_noise"])
         self.share = _text(d["share"]) if "share" in d else "is"
-        self.model = model
-        self.members = []
-        for k in range(K):
-            prefix = f"p{k}_"
-            member = ModelAC.from_state_dict({**{key[len(prefix):]: v for key, v in d.items() if key.startswith(prefix)}, **shared})
-            member.model = model
-            self.members.append(member)
+        self.model, self.members = _members_from_state(d, ModelAC, K, "p")
         self.behaviour, self.seg_steps = int(d["behaviour"]), int(d["seg_steps"])
         self.seg_reward, self.seg_time = float(d["seg_reward"]), float(d["seg_time"])
         self.scores = np.array(d["scores"], dtype=np.float64)
