@@ -127,7 +127,7 @@ class TrainConfig:
     draw_resets: bool = False
     """With draws and episode_steps: a draw runs on to the end of the episode under way, so the
     next one starts from a reset as the run's first did (False: a draw ends at the step that
-    uses its minutes, mid-episode; measured level or worse, section 26)."""
+    uses its minutes, mid-episode; the two measured level, section 26)."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -315,7 +315,7 @@ def check_config(config: TrainConfig) -> None:
     if config.draw_resets and not config.episode_steps:
         raise InputError("--draw-resets ends each draw with its episode: it needs --episode-steps above 0")
     if config.draws > 1:
-        if config.method == "rnd-dp" and given_beyond_preset(config, ("draws",)):
+        if config.method == "rnd-dp":
             raise InputError("--draws restarts an actor-critic; rnd-dp has no actor")
         if config.policies > 1 or config.flip_trials:
             raise InputError("--draws restarts one actor: not with --policies or --flip-trials (give --draws 1)")
