@@ -13,7 +13,9 @@ gait, half in a fast one. `Draws` spends the first part of a run on K such tosse
   * a draw is scored by the reward per second from (1 - score_share) of its span to its end:
     where the run has settled, not the random drift it started with;
   * after the K-th draw the best-scored member is chosen for good and alone acts and learns for
-    the rest of the run, resuming from where its draw ended (traces cleared);
+    the rest of the run, resuming from where its draw ended (traces cleared); with a `floor`,
+    already after a draw when no draw so far scored above it (a run still in its random drift
+    goes on with its first learner instead of a blind toss);
   * each member starts its draw with clean traces; a model-based member (modelac) first gets
     its critic from the shared model as it stands, so the model learned in earlier draws is
     kept while actor and critic start over.
@@ -29,14 +31,15 @@ import numpy as np
 
 from .learners import LEARNERS, _Members, _members_from_state, _members_state, _text
 
-_OWN = ("draws", "draw_s", "draw_steps", "score_share", "at_episode_end", "current", "chosen", "draw_time", "score_r", "score_t")
+_OWN = ("draws", "draw_s", "draw_steps", "score_share", "at_episode_end", "floor", "has_floor", "current", "chosen", "draw_time",
+        "score_r", "score_t")
 
 
 class Draws(_Members):
     """K starts of one learner in turn, the best-scored one continued (module docstring)."""
 
     def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2,
-                 at_episode_end: bool = False):
+                 at_episode_end: bool = False, floor: float | None = None):
         if len(members) < 2:
             raise ValueError(f"draws need at least 2 members, got {len(members)}")
         if (draw_s > 0.0) == (draw_steps > 0):
@@ -50,6 +53,7 @@ class Draws(_Members):
         self.draws = len(members)
         self.draw_s, self.draw_steps, self.score_share = float(draw_s), int(draw_steps), float(score_share)
         self.at_episode_end = bool(at_episode_end)
+        self.has_floor, self.floor = floor is not None, float(floor or 0.0)
         self.current = 0  # the member acting
         self.chosen = -1  # the member chosen for good, -1 while drawing
         self.draw_time = 0.0  # of the draw under way, seconds or steps
@@ -58,13 +62,14 @@ class Draws(_Members):
 
     @classmethod
     def build(cls, method: str, n_states: int, n_actions: int, draws: int, *, draw_s: float = 0.0, draw_steps: int = 0,
-              score_share: float = 0.2, at_episode_end: bool = False, **kwargs) -> "Draws":
+              score_share: float = 0.2, at_episode_end: bool = False, floor: float | None = None, **kwargs) -> "Draws":
         """`draws` learners of `method` made with the same keyword arguments, the first one's
         model shared by all."""
         first = LEARNERS[method](n_states, n_actions, **kwargs)
         kwargs["model"] = first.model
         members = [first] + [LEARNERS[method](n_states, n_actions, **kwargs) for _ in range(int(draws) - 1)]
-        return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share, at_episode_end=at_episode_end)
+        return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share, at_episode_end=at_episode_end,
+                   floor=floor)
 
     @property
     def method(self) -> str:
@@ -126,10 +131,11 @@ class Draws(_Members):
     def _end_draw(self) -> None:
         self.scores[self.current] = self.score_r / self.score_t if self.score_t > 0 else 0.0
         self.draw_time, self.score_r, self.score_t = 0.0, 0.0, 0.0
-        if self.current + 1 < self.draws:
+        done = self.scores[: self.current + 1]
+        if self.current + 1 < self.draws and not (self.has_floor and done.max() <= self.floor):
             self.current += 1
         else:
-            self.chosen = self.current = int(np.argmax(self.scores))
+            self.chosen = self.current = int(np.argmax(done))
         member = self.acting
         member.end_episode()
         if hasattr(member, "evaluate"):  # a model-based critic: V of the model as it stands now
@@ -146,7 +152,7 @@ class Draws(_Members):
     def from_state_dict(cls, d) -> "Draws":
         _, members = _members_from_state(d, LEARNERS[_text(d["method"])], int(d["draws"]), "d")
         self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]),
-                   at_episode_end=bool(d["at_episode_end"]))
+                   at_episode_end=bool(d["at_episode_end"]), floor=float(d["floor"]) if bool(d.get("has_floor", False)) else None)
         self.current, self.chosen = int(d["current"]), int(d["chosen"])
         self.draw_time, self.score_r, self.score_t = float(d["draw_time"]), float(d["score_r"]), float(d["score_t"])
         self.scores = np.array(d["scores"], dtype=np.float64)

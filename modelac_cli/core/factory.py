@@ -10,7 +10,7 @@ from .population import ModelACPopulation
 def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
     """Learner by name ('modelac', 'ac', 'rnd-dp'); kwargs are its hyper-parameters.  'modelac'
     with policies > 1 (and segment_steps, init_noise, share, cull_after_s) is a `population.ModelACPopulation`;
-    'modelac' or 'ac' with draws > 1 (and draw_s or draw_steps, score_share, at_episode_end) a `draws.Draws`."""
+    'modelac' or 'ac' with draws > 1 (and draw_s or draw_steps, score_share, at_episode_end, floor) a `draws.Draws`."""
     try:
         cls = LEARNERS[method]
     except KeyError:
@@ -18,7 +18,7 @@ def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
     policies = int(kwargs.pop("policies", 1))
     population = {k: kwargs.pop(k) for k in ("segment_steps", "init_noise", "share", "cull_after_s") if k in kwargs}
     draws = int(kwargs.pop("draws", 1))
-    spans = {k: kwargs.pop(k) for k in ("draw_s", "draw_steps", "score_share", "at_episode_end") if k in kwargs}
+    spans = {k: kwargs.pop(k) for k in ("draw_s", "draw_steps", "score_share", "at_episode_end", "floor") if k in kwargs}
     if draws > 1:
         if method not in ("modelac", "ac") or policies > 1:
             raise ValueError("draws (draws > 1) are for one actor-critic: method 'modelac' or 'ac', one policy")

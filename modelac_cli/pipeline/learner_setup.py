@@ -28,7 +28,7 @@ def learner_kwargs(config: TrainConfig) -> dict:
           "flip_trials_polish": config.flip_trials_mode == "polish"}
     draws = draw_count(config)  # (SB3's methods and rnd-dp's branch above never get here)
     if draws > 1:
-        kw.update(draws=draws, draw_s=60.0 * config.draw_minutes, at_episode_end=config.draw_resets)
+        kw.update(draws=draws, draw_s=60.0 * config.draw_minutes, at_episode_end=config.draw_resets, floor=config.draw_floor)
     if config.method == "ac":
         kw["beta"] = config.beta
     else:

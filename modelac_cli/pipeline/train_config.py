@@ -124,6 +124,11 @@ class TrainConfig:
     """With draws: the robot-minutes of each draw, about what a learner at the default alpha
     needs on the crawler's 13 states to leave the random drift and show which gait it settles
     in (section 26)."""
+    draw_floor: float | None = None
+    """With draws: a further draw starts only if a draw so far scored above this reward per
+    second (the robot's reward unit per second; 0: once one of them walks forward), else the
+    best so far goes on alone, so a run still in its random drift is not cut short for a blind
+    toss (section 26); None: every draw is made."""
     draw_resets: bool = False
     """With draws and episode_steps: a draw runs on to the end of the episode under way, so the
     next one starts from a reset as the run's first did (False: a draw ends at the step that
@@ -312,6 +317,8 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
     checks.integer("--draws", config.draws, low=0)
     checks.number("--draw-minutes", config.draw_minutes, above=0)
+    if config.draw_floor is not None:
+        checks.number("--draw-floor", config.draw_floor)
     if config.draw_resets and not config.episode_steps:
         raise InputError("--draw-resets ends each draw with its episode: it needs --episode-steps above 0")
     if config.draws > 1:

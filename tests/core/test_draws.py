@@ -123,3 +123,19 @@ def test_with_episodes_a_draw_runs_on_to_the_end_of_its_episode():
     assert learner.scores[1] == pytest.approx(sum(rewards[82:100]) / (18 * 0.1))
     b = assert_resumes_exactly(lambda: make_learner("ac", 5, 2, alpha=0.1, draws=2, draw_steps=40, at_episode_end=True), CHAIN, 45, seed=3)
     assert b.at_episode_end
+
+
+def test_a_floor_keeps_the_first_learner_while_no_draw_walks():
+    """floor: after a draw, a further one starts only if some draw so far scored above it. Above
+    every score the first learner goes on alone after its draw (the second never acts); below
+    them the draws run as without a floor."""
+    high = make_learner("ac", 5, 2, alpha=0.2, draws=2, draw_steps=40, floor=1e6)
+    taken = walk(high, CHAIN, 120, seed=1)
+    assert high.chosen == 0 and {t[4] for t in taken} == {0}
+    assert np.array_equal(high.members[1].actor.theta, np.zeros((5, 2)))
+    low = make_learner("ac", 5, 2, alpha=0.2, draws=2, draw_steps=40, floor=-1.0)
+    plain = make_learner("ac", 5, 2, alpha=0.2, draws=2, draw_steps=40)
+    assert [t[4] for t in walk(low, CHAIN, 120, seed=1)] == [t[4] for t in walk(plain, CHAIN, 120, seed=1)]
+    np.testing.assert_array_equal(low.actor.theta, plain.actor.theta)
+    b = assert_resumes_exactly(lambda: make_learner("ac", 5, 2, alpha=0.2, draws=2, draw_steps=40, floor=0.5), CHAIN, 30, seed=2)
+    assert b.has_floor and b.floor == 0.5
