@@ -127,6 +127,7 @@ BAD = [
     ("train --flip-trials 100 --policies 2 --out {dir}/t", "--flip-trials"),
     ("train --cull-after 5 --out {dir}/t", "--cull-after"),
     ("train --draws -1 --out {dir}/t", "--draws"),
+    ("train --draws 2 --minutes 15 --draw-floor nan --out {dir}/t", "--draw-floor"),
     ("train --draws 2 --minutes 15 --draw-resets --episode-steps 0 --out {dir}/t", "--draw-resets"),
     ("train --draws 3 --minutes 15 --out {dir}/t", "--draws"),
     ("train --draws 2 --out {dir}/t", "--draws"),

@@ -383,6 +383,11 @@ def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
         check_config(TrainConfig(method="modelac", minutes=15, draws=2, policies=2))
     with pytest.raises(InputError, match="--draw-resets"):
         check_config(TrainConfig(minutes=15, draws=2, draw_resets=True, episode_steps=0))
+    from modelac_cli.pipeline.learner_setup import learner_kwargs
+
+    kw = learner_kwargs(TrainConfig(minutes=15, draws=2, draw_floor=0.0))
+    assert (kw["draws"], kw["draw_s"], kw["floor"], kw["at_episode_end"]) == (2, 300.0, 0.0, False)
+    assert "draws" not in learner_kwargs(TrainConfig(minutes=15))  # the default: one learner, not wrapped
 
 
 def test_draws_end_mid_episode_by_default(tmp_path):
