@@ -115,9 +115,8 @@ class TrainConfig:
     fresh learners in turn (same start, each its own actor and critic, one shared model); each
     is scored by the reward per second of the last fifth of its draw, and the best one continues
     alone for the rest of the run, so a run whose first learner settled in a slow gait gets
-    another toss. Better on the benchmark's shared 13 states, level on fresh data, worse at 24
-    states and far worse at 46, where 5 minutes do not show a gait (docs/learning.md section
-    26). 1, the default: one learner (the paper's); 0: as many draws as leave at least a third
+    another toss. Level with one learner over 110 runs on 13 states, worse at 24 states and far
+    worse at 46, where 5 minutes do not show a gait (docs/learning.md section 26). 1, the default: one learner (the paper's); 0: as many draws as leave at least a third
     of the `minutes` budget to the chosen one (2 in 15 minutes, 1 below 15 and without
     `minutes`)."""
     draw_minutes: float = 5.0
