@@ -109,9 +109,14 @@ class Draws(_Members):
         if self.at_episode_end and self._used():
             self._end_draw()
 
+    @property
+    def _span(self) -> float:
+        """A draw's length in the unit `draw_time` counts: seconds, or steps."""
+        return self.draw_s or self.draw_steps
+
     def _used(self) -> bool:
         """True while drawing once the draw under way has used its span."""
-        return self.chosen < 0 and self.draw_time >= (self.draw_s or self.draw_steps)
+        return self.chosen < 0 and self.draw_time >= self._span
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         info = self.acting.update(s, a, r, s2, duration, allowed)  # counts the step in the shared model
@@ -120,8 +125,7 @@ class Draws(_Members):
                 member.record_speed(s, a, r, duration)  # their speed sums count every step the model counts
         if self.chosen < 0:
             self.draw_time += float(duration) if self.draw_s else 1.0
-            length = self.draw_s or self.draw_steps
-            if self.draw_time > (1.0 - self.score_share) * length:
+            if self.draw_time > (1.0 - self.score_share) * self._span:
                 self.score_r += float(r)
                 self.score_t += float(duration)
             if not self.at_episode_end and self._used():

@@ -14,6 +14,8 @@ from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 
 METHODS = ("modelac", "ac", "rnd-dp")
 TRAIN_METHODS = (*METHODS, *SB3_METHODS)
+ACTOR_CRITICS = ("modelac", "ac")
+"""The methods with an actor that `--draws` can restart."""
 """What --method accepts: the paper's methods, then the SB3 baselines (train_sb3)."""
 
 
@@ -116,9 +118,9 @@ class TrainConfig:
     is scored by the reward per second of the last fifth of its draw, and the best one continues
     alone for the rest of the run, so a run whose first learner settled in a slow gait gets
     another toss. Level with one learner over 110 runs on 13 states, worse at 24 states and far
-    worse at 46, where 5 minutes do not show a gait (docs/learning.md section 26). 1, the default: one learner (the paper's); 0: as many draws as leave at least a third
-    of the `minutes` budget to the chosen one (2 in 15 minutes, 1 below 15 and without
-    `minutes`)."""
+    worse at 46, where 5 minutes do not show a gait (docs/learning.md section 26). 1, the
+    default: one learner (the paper's); 0: as many draws as leave at least a third of the
+    `minutes` budget to the chosen one (2 in 15 minutes, 1 below 15 and without `minutes`)."""
     draw_minutes: float = 5.0
     """With draws: the robot-minutes of each draw, about what a learner at the default alpha
     needs on the crawler's 13 states to leave the random drift and show which gait it settles
@@ -233,7 +235,7 @@ def draw_count(config: TrainConfig) -> int:
     without a time budget."""
     if config.draws:
         return config.draws
-    if config.method not in ("ac", "modelac") or config.policies > 1 or config.flip_trials or config.minutes is None:
+    if config.method not in ACTOR_CRITICS or config.policies > 1 or config.flip_trials or config.minutes is None:
         return 1
     return max(1, int((1.0 - DRAW_KEEP) * config.minutes / config.draw_minutes + 1e-9))
 
@@ -325,7 +327,7 @@ def check_config(config: TrainConfig) -> None:
             raise InputError("--draws restarts an actor-critic; rnd-dp has no actor")
         if config.policies > 1 or config.flip_trials:
             raise InputError("--draws restarts one actor: not with --policies or --flip-trials (give --draws 1)")
-        if config.method in ("ac", "modelac") and (config.minutes is None or config.draws * config.draw_minutes >= config.minutes):
+        if config.method in ACTOR_CRITICS and (config.minutes is None or config.draws * config.draw_minutes >= config.minutes):
             raise InputError(f"--draws {config.draws} x --draw-minutes {config.draw_minutes:g} needs a --minutes budget beyond them, "
                              "for the chosen draw to go on (--draws 0 picks as many as fit, --draws 1 none)")
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
