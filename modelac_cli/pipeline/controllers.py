@@ -39,6 +39,37 @@ class StateCache:
         return s
 
 
+class PrevPose:
+    """The pose commanded last, as part of the state (train --prev-pose).
+
+    The learner's state is s * (A + 1) + p: s the representation's state of the observation, p the
+    pose commanded at the step before in this episode, or A at an episode's first step. A policy on
+    these states can follow a cycle of poses whatever the observation, and tell apart postures the
+    robot passes through mid-motion going different ways (docs/learning.md section 27)."""
+
+    def __init__(self, n_actions: int):
+        self.n_actions = int(n_actions)
+        self.last = self.n_actions
+
+    @staticmethod
+    def n_states(n_points: int, n_actions: int) -> int:
+        return int(n_points) * (int(n_actions) + 1)
+
+    def state(self, s: int, last: int | None = None) -> int:
+        """The learner's state of representation state s after pose `last` (default: the one remembered)."""
+        return s * (self.n_actions + 1) + (self.last if last is None else int(last))
+
+    def forget(self) -> None:
+        """An episode begins: no pose commanded yet."""
+        self.last = self.n_actions
+
+
+def learner_states(rep: Representation, n_actions: int) -> int:
+    """How many states a learner on `rep` has: its points, times (A + 1) with the previous pose."""
+    n = rep.quantizer.n_states
+    return PrevPose.n_states(n, n_actions) if rep.prev_pose else n
+
+
 HELD_POSE_RULES = ("exclude", "allow")
 
 
@@ -81,7 +112,9 @@ class LearningController:
         self.episode = episode
         self.rng = rng
         self.held = held
-        self.states = StateCache(rep, grow=not freeze_states, on_new_state=learner.grow)
+        self.prev = PrevPose(learner.n_actions) if rep.prev_pose else None
+        grow = learner.grow if self.prev is None else (lambda n: learner.grow(PrevPose.n_states(n, learner.n_actions)))
+        self.states = StateCache(rep, grow=not freeze_states, on_new_state=grow)
 
     @property
     def rep(self) -> Representation:
@@ -90,12 +123,20 @@ class LearningController:
     def allowed(self, obs: np.ndarray):
         return None if self.held is None else self.held.allowed(obs)
 
+    def state(self, obs: np.ndarray) -> int:
+        """The learner's state of an observation (with --prev-pose, after the pose remembered)."""
+        s = self.states.state(obs)
+        return s if self.prev is None else self.prev.state(s)
+
     def act(self, obs: np.ndarray, step: int) -> int:
-        return int(self.learner.act(self.states.state(obs), self.rng, self.allowed(obs)))
+        return int(self.learner.act(self.state(obs), self.rng, self.allowed(obs)))
 
     def learn(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, duration_s: float) -> None:
-        s = self.states.state(obs)
+        s = self.state(obs)
         s2 = self.states.state(next_obs)
+        if self.prev is not None:
+            s2 = self.prev.state(s2, action)
+            self.prev.last = int(action)
         self.learner.update(s, int(action), float(reward), s2, float(duration_s), self.allowed(obs))
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
@@ -104,6 +145,8 @@ class LearningController:
     def end_episode(self) -> None:
         """The episode ended: clear the learner's traces; the next step belongs to episode + 1."""
         self.learner.end_episode()
+        if self.prev is not None:
+            self.prev.forget()
         self.episode += 1
 
 
@@ -117,16 +160,20 @@ class PolicyController:
         self.greedy = greedy
         self.held = held
         self.states = StateCache(rep, grow=False)
+        self.prev = PrevPose(theta.shape[1]) if rep.prev_pose else None
 
     def act(self, obs: np.ndarray, step: int) -> int:
         s = self.states.state(obs)
+        if self.prev is not None:
+            s = self.prev.state(s)
         allowed = None if self.held is None else self.held.allowed(obs)
         if self.greedy:
             return self.actor.greedy(s, allowed)
         return self.actor.sample(s, self.rng, allowed)
 
     def observe(self, obs: np.ndarray, action: int, result: StepResult) -> None:
-        pass
+        if self.prev is not None:
+            self.prev.last = int(action)
 
 
 class RandomPolicy:

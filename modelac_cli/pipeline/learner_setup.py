@@ -9,6 +9,7 @@ from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.core import make_learner, theta_from_q
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
 from modelac_cli.pipeline.train_config import TrainConfig, draw_count
 
@@ -50,13 +51,19 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
         snap = snapshots.read(config.model)
         snapshots.robot_of(snap, spec)
         rep = snapshots.load_representation(snap)
+        if rep.prev_pose and not config.prev_pose:
+            raise InputError(f"{config.model}: its states carry the previous pose; train on it with --prev-pose, or give the fit-model snapshot it began from")
     else:
         rep, snap = new_representation(spec, config.init, config.threshold), None
-    S, A = rep.quantizer.n_states, spec.poses.n_actions
+    # --prev-pose on a plain representation: the counts of (point, pose) pairs cannot be told
+    # apart by the pose before, so the model starts empty (the points are kept)
+    keep_counts = snap is not None and not config.fresh_model and rep.prev_pose == config.prev_pose
+    rep.prev_pose = config.prev_pose
+    S, A = learner_states(rep, spec.poses.n_actions), spec.poses.n_actions
     kw = learner_kwargs(config)
     if config.init_policy:
         kw["theta"] = _initial_theta(config.init_policy, rep, S, A, spec)
-    if snap is not None and not config.fresh_model:
+    if keep_counts:
         kw["model"] = snapshots.load_model(snap, untried=config.untried)
     return make_learner(config.method, S, A, **kw), rep
 

@@ -21,6 +21,9 @@ class Representation:
     center: np.ndarray
     scale: np.ndarray
     init: str
+    prev_pose: bool = False
+    """The learner's state also holds the pose commanded last (train --prev-pose): the learner
+    has (A + 1) states per point, see `controllers.PrevPose`."""
 
     def scaled(self, obs: np.ndarray) -> np.ndarray:
         return scale_observations(np.atleast_2d(obs), self.center, self.scale)

@@ -30,6 +30,7 @@ def representation_group(rep: Representation, spec: RobotSpec) -> dict:
         "poses_u": spec.poses.targets_u,
         "threshold": rep.quantizer.threshold,
         "init": rep.init,
+        "prev_pose": int(rep.prev_pose),
     }
 
 
@@ -58,7 +59,15 @@ def learner_group(state: dict) -> dict:
 def load_representation(snap: Snapshot) -> Representation:
     rep = snap.groups["representation"]
     with reading(snap.path, "snapshot"):
-        return Representation(Quantizer(rep["points"], float(rep["threshold"])), rep["center"], rep["scale"], str(rep.get("init", "")))
+        return Representation(Quantizer(rep["points"], float(rep["threshold"])), rep["center"], rep["scale"], str(rep.get("init", "")),
+                              prev_pose=bool(int(rep.get("prev_pose", 0))))
+
+
+def require_plain_states(snap: Snapshot, what: str) -> None:
+    """Refuse a snapshot whose states carry the previous pose (train --prev-pose) where `what`
+    works on the representation's points alone."""
+    if int(snap.groups["representation"].get("prev_pose", 0)):
+        raise InputError(f"{snap.path}: its states carry the previous pose (train --prev-pose); {what} works on plain states only")
 
 
 def load_model(snap: Snapshot, **rule) -> TransitionModel:

@@ -78,6 +78,7 @@ def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> d
     started = time.perf_counter()
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
+    snapshots.require_plain_states(snap, "split")
     spec, logs = read_logs(config.logs, spec)
     for log in logs:
         if log.attrs.get("robot") != spec.name:

@@ -17,6 +17,7 @@ import numpy as np
 
 from modelac_cli.core import softmax_rows
 from modelac_cli.errors import InputError
+from modelac_cli.pipeline import snapshots
 from modelac_cli.store.snapshot import Snapshot
 
 EDGE_RULES = ("policy", "greedy", "observed")
@@ -74,6 +75,7 @@ def build(snap: Snapshot, spec, *, rule: str | None = None, min_prob: float = 0.
     """The graph of a snapshot (spec: its robot, for the joint coordinates)."""
     if not 0.0 < min_prob <= 1.0:
         raise InputError(f"--min-prob must be in (0, 1], got {min_prob}")
+    snapshots.require_plain_states(snap, "the state graph")
     has_policy = "policy" in snap.groups
     rule = rule or ("policy" if has_policy else "observed")
     if rule not in EDGE_RULES:

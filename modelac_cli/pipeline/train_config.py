@@ -134,6 +134,11 @@ class TrainConfig:
     """With draws and episode_steps: a draw runs on to the end of the episode under way, so the
     next one starts from a reset as the run's first did (False: a draw ends at the step that
     uses its minutes, mid-episode; the two measured level, section 26)."""
+    prev_pose: bool = False
+    """The learner's state also holds the pose commanded last: A + 1 states per point (the last
+    pose, or none at an episode's start), so a policy can follow a cycle of poses and tell apart
+    postures passed mid-motion in different directions. With a plain --model the counts start
+    empty (the points are kept). docs/learning.md section 27."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -334,5 +339,7 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
+    if config.init_policy and config.prev_pose:
+        raise InputError("--init-policy gives a policy on plain states; --prev-pose learns on states with the previous pose")
     if config.freeze_states and not config.model:
         raise InputError("--freeze-states needs --model (the representation to keep)")

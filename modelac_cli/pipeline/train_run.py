@@ -55,6 +55,8 @@ class TrainRun:
         rng = np.random.default_rng()
         rng.bit_generator.state = json.loads(progress["rng_state"])
         controller = _controller(snapshots.load_learner(snap), snapshots.load_representation(snap), rng, config, spec, episode=int(progress["episode"]))
+        if controller.prev is not None:
+            controller.prev.last = int(progress["last_pose"])
         step = int(progress["step"])
         curve = CurveRecorder.restore(config.curve_every, json.loads(progress["curve"]), json.loads(progress.get("curve_state", "null")))
         curve.step = step
@@ -91,6 +93,8 @@ class TrainRun:
             "curve": json.dumps(self.curve.rows),
             "curve_state": json.dumps(self.curve.state()),
         }
+        if self.controller.prev is not None:
+            groups["progress"]["last_pose"] = self.controller.prev.last
         return groups
 
     def save(self, path: Path) -> None:

@@ -124,6 +124,8 @@ SNAPSHOT_GROUPS = {
         "poses_u": array(2, "f", "(A, J) action targets in joint coordinates u in [0, 1]", required=True),
         "threshold": attr("positive", "distance above which a new point is created", required=True),
         "init": attr("text", "how the points started: poses, none, or a file name"),
+        "prev_pose": attr("flag", "1: the learner's states are the points times the previous pose (train --prev-pose): "
+                                  "state s * (A + 1) + p, p the pose commanded last, A before an episode's first step"),
     }, required=True),
     "model": GroupLayout("the transition model as COO triplets (s, a, s2) with their counts and sums", {
         "s": array(1, "iu", "(M,) int64 state", required=True),
@@ -158,6 +160,7 @@ SNAPSHOT_GROUPS = {
         "robot_time_s": attr("number", "robot time of the run so far, s"),
         "curve": attr("json", "JSON list of the learning-curve rows so far", required=True),
         "curve_state": attr("json", "JSON of the curve recorder's exact running totals"),
+        "last_pose": attr("step", "train --prev-pose: the pose commanded last in the episode under way (A: none yet)"),
     }),
     "history": GroupLayout("split rounds", {
         "rounds": attr("json", "JSON list, per round: states, score, log-likelihoods"),

@@ -177,8 +177,10 @@ def _check(snap: Snapshot) -> None:
     if center.shape != (points.shape[1],) or scale.shape != (points.shape[1],):
         raise InputError(f"{path}: representation dimensions disagree (points {points.shape}, center {center.shape})")
     n_states, n_actions = int(model["n_states"]), int(model["n_actions"])
-    if n_states != points.shape[0] or poses.shape[0] != n_actions:
-        raise InputError(f"{path}: model has {n_states} states x {n_actions} actions, representation {points.shape[0]} x {poses.shape[0]}")
+    per_point = poses.shape[0] + 1 if int(rep.get("prev_pose", 0)) else 1  # train --prev-pose: a state per point and previous pose
+    if n_states != points.shape[0] * per_point or poses.shape[0] != n_actions:
+        raise InputError(f"{path}: model has {n_states} states x {n_actions} actions, representation {points.shape[0]} x {poses.shape[0]}"
+                         + (" (x the previous pose)" if per_point > 1 else ""))
     coo = {k: model[k] for k in ("s", "a", "s2", "n", "reward_sum", "duration_sum")}
     if len({v.shape for v in coo.values()}) != 1:
         raise InputError(f"{path}: the model's arrays differ in length")

@@ -11,13 +11,13 @@ from modelac_cli.store import schema
 from modelac_cli.store.snapshot import read_snapshot, write_snapshot
 
 GROUPS = {
-    "representation": {"points": np.zeros((2, 12)), "center": np.zeros(12), "scale": np.ones(12), "poses_u": np.zeros((8, 8)), "threshold": 2.0, "init": "poses"},
+    "representation": {"points": np.zeros((2, 12)), "center": np.zeros(12), "scale": np.ones(12), "poses_u": np.zeros((8, 8)), "threshold": 2.0, "init": "poses", "prev_pose": 0},
     "model": {k: np.zeros(1, np.int64) for k in ("s", "a", "s2")} | {"n": np.ones(1, np.int64), "reward_sum": np.zeros(1), "duration_sum": np.ones(1),
                                                                        "n_states": 2, "n_actions": 8, "untried": "optimistic", "prior_count": 1.0, "optimistic_reward": np.nan},
     "policy": {"theta": np.zeros((2, 8)), "temperature": 1.0, "source": "plan", "greedy_default": 1},
     "values": {"V": np.zeros(2), "Q": np.zeros((2, 8)), "greedy": np.zeros(2, np.int64), "gamma": 0.9},
     "learner": {"anything": np.zeros(3), "method": "modelac"},
-    "progress": {"step": 10, "episode": 0, "rng_state": "{}", "robot_time_s": 1.5, "curve": "[]", "curve_state": "null"},
+    "progress": {"step": 10, "episode": 0, "rng_state": "{}", "robot_time_s": 1.5, "curve": "[]", "curve_state": "null", "last_pose": 8},
     "history": {"rounds": "[]", "score": "loglik", "splits_asked": 1, "splits_done": 0, "n_states_before": 2},
 }
 ATTRS = {"config": "{}", "inputs": "[]"}
