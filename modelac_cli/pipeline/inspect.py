@@ -97,6 +97,8 @@ def inspect_snapshot(path: Path) -> dict:
         "n_actions": A,
         "threshold": float(snap.groups["representation"]["threshold"]),
         "init": str(snap.groups["representation"].get("init", "")),
+        "prev_pose": bool(int(snap.groups["representation"].get("prev_pose", 0))),
+        "learner_states": int(model["n_states"]),
         "untried": str(model.get("untried", "")),
         "n_transitions": int(model["n"].sum()),
         "visits": visits.tolist(),

@@ -56,7 +56,10 @@ class TrainRun:
         rng.bit_generator.state = json.loads(progress["rng_state"])
         controller = _controller(snapshots.load_learner(snap), snapshots.load_representation(snap), rng, config, spec, episode=int(progress["episode"]))
         if controller.prev is not None:
-            controller.prev.last = int(progress["last_pose"])
+            last = int(progress.get("last_pose", -1))
+            if not 0 <= last <= controller.prev.n_actions:
+                raise InputError(f"{checkpoint}: a --prev-pose checkpoint needs progress/last_pose in [0, {controller.prev.n_actions}]")
+            controller.prev.last = last
         step = int(progress["step"])
         curve = CurveRecorder.restore(config.curve_every, json.loads(progress["curve"]), json.loads(progress.get("curve_state", "null")))
         curve.step = step

@@ -3,6 +3,7 @@ last (A + 1 states per point), on the crawler and by hand."""
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import h5py
@@ -93,6 +94,9 @@ def test_a_plain_model_gives_its_points_and_not_its_counts(model13, tmp_path):
     assert int(np.sum(snap.groups["model"]["n"])) == 50  # only the run's own steps
     result = run_modelac("evaluate", out / "snapshot.h5", "--steps", "20", "--trials", "1", "--json")
     assert result.returncode == 0, result.stderr
+    result = run_modelac("inspect", out / "snapshot.h5", "--json")
+    info = json.loads(result.stdout)
+    assert info["prev_pose"] is True and info["n_states"] == 13 and info["learner_states"] == 13 * (A + 1)
 
 
 @pytest.mark.parametrize("args, says", [
