@@ -213,3 +213,80 @@ def theta_from_q(Q, tau: float, mode: str = "bonus", greedy_prob: float = 0.7):
     rows = np.flatnonzero(informative)
     theta[rows, Q[rows].argmax(axis=1)] = bonus
     return theta
+
+
+class PrevPoseBiasActor(SoftmaxActor):
+    """A softmax actor on learner states x = s P + p (train --prev-pose-bias: s a point of the
+    representation, p the pose commanded last, P = A + 1 with p = A before an episode's first
+    step) whose preferences are the sum of two tables: theta[x] = point[x // P] + prev[x % P].
+
+    A point's preferences are learned from every visit whatever the pose before, as a plain
+    actor's are, and the (A + 1, A) previous-pose table is shared by all points: it can learn a
+    cycle of poses (after 6 prefer 7) once, for every point. The gradient of log pi(a|x) is the
+    same row for both tables, so each keeps a trace of it; the traces decay without pruning (the
+    tables are small). `theta` and `pi` are kept in sync over all S P learner states, so sampling,
+    the greedy action and a stored policy are those of the plain actor on them."""
+
+    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, floor: float = 0.0):
+        self.n_prev = int(n_actions) + 1
+        if int(n_states) % self.n_prev:
+            raise ValueError(f"{n_states} learner states are not points x {self.n_prev} previous poses")
+        super().__init__(n_states, n_actions, tau, None, floor)
+        self.point = np.zeros((int(n_states) // self.n_prev, int(n_actions)))
+        self.prev = np.zeros((self.n_prev, int(n_actions)))
+        self.point_trace = np.zeros_like(self.point)
+        self.prev_trace = np.zeros_like(self.prev)
+
+    def refresh(self) -> None:
+        """theta and pi from the two tables."""
+        self.theta = (self.point[:, None, :] + self.prev[None, :, :]).reshape(-1, self.n_actions)
+        self.pi = softmax_rows(self.theta, self.tau)
+        if self.trace.shape != self.theta.shape:  # grown: the inherited per-state trace is unused
+            self.trace = np.zeros_like(self.theta)
+            self.active = np.zeros(self.theta.shape[0], dtype=bool)
+
+    def accumulate(self, s: int, a: int, allowed=None, weight: float = 1.0) -> None:
+        g = weight * self.grad_log_pi(s, a, allowed)
+        self.point_trace[s // self.n_prev] += g
+        self.prev_trace[s % self.n_prev] += g
+
+    def step(self, delta: float, alpha: float):
+        if delta != 0.0:
+            self.point += (alpha * delta) * self.point_trace
+            self.prev += (alpha * delta) * self.prev_trace
+            self.refresh()
+        return np.arange(self.n_states)
+
+    def decay(self, factor: float, prune: float = TRACE_PRUNE) -> None:
+        self.point_trace *= factor
+        self.prev_trace *= factor
+
+    def clear_traces(self) -> None:
+        self.point_trace[:] = 0.0
+        self.prev_trace[:] = 0.0
+
+    def add_to_rows(self, rows, delta_theta) -> None:
+        raise ValueError("the previous-pose bias actor has no free rows (entropy and the model actor are for the plain actor)")
+
+    def set_row(self, s: int, values) -> None:
+        raise ValueError("the previous-pose bias actor has no free rows")
+
+    def grow(self, n_states: int) -> None:
+        extra = int(n_states) // self.n_prev - self.point.shape[0]
+        if extra < 0 or int(n_states) % self.n_prev:
+            raise ValueError(f"cannot grow to {n_states} learner states")
+        if extra:
+            self.point = np.concatenate([self.point, np.zeros((extra, self.n_actions))])
+            self.point_trace = np.concatenate([self.point_trace, np.zeros((extra, self.n_actions))])
+        self.refresh()
+
+    def tables(self) -> dict:
+        return {"bias_point": self.point.copy(), "bias_prev": self.prev.copy(),
+                "bias_point_trace": self.point_trace.copy(), "bias_prev_trace": self.prev_trace.copy()}
+
+    def load_tables(self, d) -> None:
+        self.point = np.array(d["bias_point"], dtype=np.float64)
+        self.prev = np.array(d["bias_prev"], dtype=np.float64)
+        self.point_trace = np.array(d["bias_point_trace"], dtype=np.float64)
+        self.prev_trace = np.array(d["bias_prev_trace"], dtype=np.float64)
+        self.refresh()

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .actor import TRACE_PRUNE, SoftmaxActor
+from .actor import TRACE_PRUNE, PrevPoseBiasActor, SoftmaxActor
 from .critic import (DENSE_MAX_STATES, Backup, greedy_policy, iterate_policy, solve_policy, step_discounts,
                      value_iteration)
 from .model import TransitionModel
@@ -224,7 +224,7 @@ class _PolicyGradientLearner(_ModelLearner):
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
                  count_bonus=0.0, rate_baseline=0.0, speed_reward=0.0, flip_trials=0, flip_trials_after_s=0.0,
-                 flip_trials_polish=False):
+                 flip_trials_polish=False, prev_pose_bias=False):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -251,7 +251,13 @@ class _PolicyGradientLearner(_ModelLearner):
         self.trace_prune = float(trace_prune)
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
         self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
-        self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
+        self.prev_pose_bias = bool(prev_pose_bias)
+        if self.prev_pose_bias:
+            if theta is not None or entropy:
+                raise ValueError("prev_pose_bias starts from zero tables and has no entropy pull")
+            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, floor=prob_floor)
+        else:
+            self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)
         self.trials = FlipTrials(n_states, n_actions, int(flip_trials), after_s=flip_trials_after_s,
                                  polish=flip_trials_polish) if flip_trials else None
@@ -391,6 +397,8 @@ class _PolicyGradientLearner(_ModelLearner):
         d.update(self.trials.state_dict() if self.trials is not None else {"trial_length": 0})
         if self.speed_reward:
             d["speed_sum"] = self.speed_sum.copy()
+        if self.prev_pose_bias:
+            d.update(prev_pose_bias=1, **self.actor.tables())
         return d
 
     @classmethod
@@ -402,10 +410,12 @@ class _PolicyGradientLearner(_ModelLearner):
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
                 "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0)),
                 "count_bonus": float(d.get("count_bonus", 0.0)), "rate_baseline": float(d.get("rate_baseline", 0.0)),
-                "speed_reward": float(d.get("speed_reward", 0.0))}
+                "speed_reward": float(d.get("speed_reward", 0.0)), "prev_pose_bias": bool(int(d.get("prev_pose_bias", 0)))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
-                   trace_prune=float(d["trace_prune"]), theta=d["theta"], **opts, **kw)
+                   trace_prune=float(d["trace_prune"]), theta=None if opts["prev_pose_bias"] else d["theta"], **opts, **kw)
+        if self.prev_pose_bias:
+            self.actor.load_tables(d)
         self.td_ms, self.td_n = float(d.get("td_ms", 0.0)), int(d.get("td_n", 0))
         self.rate_r, self.rate_t = float(d.get("rate_r", 0.0)), float(d.get("rate_t", 0.0))
         self.model = _model_from_state(d)
@@ -521,12 +531,20 @@ class ActorCritic(_PolicyGradientLearner):
                          model=model, **actor_options)
         self.beta = float(beta)
 
+    def critic_state(self, s: int) -> int:
+        """Where V is kept for learner state s: s itself, or with prev_pose_bias the point's
+        first state (the critic values points, whatever the pose before)."""
+        if not self.prev_pose_bias:
+            return s
+        return s - s % self.actor.n_prev
+
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
         if self.count_step(s, a, r, s2, duration):
             return {"td_error": 0.0}
         discount = self.discount(duration)
-        delta = self._td_error(s, self.seen_reward(r, duration), s2, duration, discount)
-        self.V[s] += self.beta * delta
+        vs, vs2 = self.critic_state(s), self.critic_state(s2)
+        delta = self._td_error(vs, self.seen_reward(r, duration), vs2, duration, discount)
+        self.V[vs] += self.beta * delta
         self._actor_update(s, a, delta, allowed, self.td_sigma(delta), discount)
         self.steps += 1
         return {"td_error": float(delta)}

@@ -11,7 +11,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.pipeline.train_config import TrainConfig, draw_count
+from modelac_cli.pipeline.train_config import TrainConfig, draw_count, uses_prev_pose
 
 RND_DP_GREEDY_PROB = 0.9
 """rnd-dp's stored policy: softmax(theta) gives the greedy action of Q this probability in each state."""
@@ -24,7 +24,7 @@ def learner_kwargs(config: TrainConfig) -> dict:
     kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
           "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
           "prob_floor": config.prob_floor, "count_bonus": config.count_bonus, "rate_baseline": config.rate_baseline,
-          "speed_reward": config.speed_reward,
+          "speed_reward": config.speed_reward, "prev_pose_bias": config.prev_pose_bias,
           "flip_trials": config.flip_trials, "flip_trials_after_s": 60.0 * config.flip_trials_after,
           "flip_trials_polish": config.flip_trials_mode == "polish"}
     draws = draw_count(config)  # (SB3's methods and rnd-dp's branch above never get here)
@@ -51,14 +51,14 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
         snap = snapshots.read(config.model)
         snapshots.robot_of(snap, spec)
         rep = snapshots.load_representation(snap)
-        if rep.prev_pose and not config.prev_pose:
+        if rep.prev_pose and not uses_prev_pose(config):
             raise InputError(f"{config.model}: its states carry the previous pose; train on it with --prev-pose, or give the fit-model snapshot it began from")
     else:
         rep, snap = new_representation(spec, config.init, config.threshold), None
     # --prev-pose on a plain representation: the counts of (point, pose) pairs cannot be told
     # apart by the pose before, so the model starts empty (the points are kept)
-    keep_counts = snap is not None and not config.fresh_model and rep.prev_pose == config.prev_pose
-    rep.prev_pose = config.prev_pose
+    keep_counts = snap is not None and not config.fresh_model and rep.prev_pose == uses_prev_pose(config)
+    rep.prev_pose = uses_prev_pose(config)
     S, A = learner_states(rep, spec.poses.n_actions), spec.poses.n_actions
     kw = learner_kwargs(config)
     if config.init_policy:

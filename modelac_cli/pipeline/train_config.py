@@ -139,6 +139,11 @@ class TrainConfig:
     pose, or none at an episode's start), so a policy can follow a cycle of poses and tell apart
     postures passed mid-motion in different directions. With a plain --model the counts start
     empty (the points are kept). docs/learning.md section 27."""
+    prev_pose_bias: bool = False
+    """The previous pose (as prev_pose) enters the actor as a bias: a point's preferences plus
+    one table of preferences per pose commanded last, shared by all points, and the critic
+    values the points alone; so a point learns from every visit as without the previous pose,
+    and a cycle of poses is learned once for all points (section 27)."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -275,6 +280,11 @@ def config_from_dict(data: dict) -> TrainConfig:
     return TrainConfig(**{**LATER_FIELDS, **stored})
 
 
+def uses_prev_pose(config: TrainConfig) -> bool:
+    """Whether the learner's states carry the pose commanded last (--prev-pose or --prev-pose-bias)."""
+    return config.prev_pose or config.prev_pose_bias
+
+
 def check_config(config: TrainConfig) -> None:
     checks.choice("--method", config.method, TRAIN_METHODS)
     checks.choice("--preset", config.preset, PRESETS)
@@ -339,7 +349,9 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
-    if config.init_policy and config.prev_pose:
+    if config.init_policy and uses_prev_pose(config):
         raise InputError("--init-policy gives a policy on plain states; --prev-pose learns on states with the previous pose")
+    if config.prev_pose_bias and (config.method == "rnd-dp" or config.entropy or config.model_actor):
+        raise InputError("--prev-pose-bias is an actor's: not with --method rnd-dp, --entropy or --model-actor")
     if config.freeze_states and not config.model:
         raise InputError("--freeze-states needs --model (the representation to keep)")

@@ -151,7 +151,7 @@ def check_sb3_config(config, resume: bool) -> None:
         raise InputError(f"--resume is not available for --method {config.method}: SB3 keeps optimiser and rollout state a log cannot rebuild; start a new run")
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
-    given = given_beyond_preset(config, ("gamma_per_s", "policies", "draws", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials", "prev_pose"))
+    given = given_beyond_preset(config, ("gamma_per_s", "policies", "draws", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials", "prev_pose", "prev_pose_bias"))
     if given:
         raise InputError(f"--{given[0].replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
 

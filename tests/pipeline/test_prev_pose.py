@@ -123,3 +123,23 @@ def test_a_snapshot_whose_flag_disagrees_with_its_model_is_refused(prev_run, tmp
         f["representation"].attrs["prev_pose"] = 0
     result = run_modelac("evaluate", bad, "--steps", "5", "--trials", "1")
     assert result.returncode == 2 and "model has" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_a_run_with_the_previous_pose_bias_resumes_and_replays_exactly(tmp_path):
+    """--prev-pose-bias on the crawler, states growing: the snapshot's policy is the sum of the
+    learner's two tables, and a run killed mid-episode resumes and replays to the same snapshot."""
+    whole = tmp_path / "whole"
+    train(TrainConfig(steps=240, seed=6, out=str(whole), checkpoint_every=50, episode_steps=60, threshold=1.5, prev_pose_bias=True))
+    snap = read_snapshot(whole / "snapshot.h5")
+    learner, theta = snap.groups["learner"], snap.groups["policy"]["theta"]
+    points = snap.groups["representation"]["points"].shape[0]
+    assert int(snap.groups["representation"]["prev_pose"]) == 1 and learner["bias_point"].shape == (points, A)
+    np.testing.assert_allclose(theta, (learner["bias_point"][:, None, :] + learner["bias_prev"][None, :, :]).reshape(-1, A))
+    assert_resumes_and_replays(whole, tmp_path, checkpoint_step=150, log_steps=187)
+
+
+@pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1")])
+def test_the_previous_pose_bias_refuses_what_it_cannot_do(tmp_path, extra):
+    result = run_modelac("train", "--prev-pose-bias", *extra, "--steps", "5", "--out", tmp_path / "t")
+    assert result.returncode == 2 and "--prev-pose-bias is an actor's" in result.stderr
+    assert not any(tmp_path.iterdir())
