@@ -351,7 +351,7 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
     if config.init_policy and uses_prev_pose(config):
         raise InputError("--init-policy gives a policy on plain states; --prev-pose learns on states with the previous pose")
-    if config.prev_pose_bias and (config.method == "rnd-dp" or config.entropy or config.model_actor):
-        raise InputError("--prev-pose-bias is an actor's: not with --method rnd-dp, --entropy or --model-actor")
+    if config.prev_pose_bias and (config.method == "rnd-dp" or config.entropy or config.model_actor or config.flip_trials):
+        raise InputError("--prev-pose-bias is an actor's: not with --method rnd-dp, --entropy, --model-actor or --flip-trials")
     if config.freeze_states and not config.model:
         raise InputError("--freeze-states needs --model (the representation to keep)")

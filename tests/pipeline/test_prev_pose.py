@@ -138,7 +138,7 @@ def test_a_run_with_the_previous_pose_bias_resumes_and_replays_exactly(tmp_path)
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=150, log_steps=187)
 
 
-@pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1")])
+@pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1"), ("--flip-trials", "20")])
 def test_the_previous_pose_bias_refuses_what_it_cannot_do(tmp_path, extra):
     result = run_modelac("train", "--prev-pose-bias", *extra, "--steps", "5", "--out", tmp_path / "t")
     assert result.returncode == 2 and "--prev-pose-bias is an actor's" in result.stderr
