@@ -6,6 +6,7 @@ import pytest
 from modelac_cli.core import make_learner
 from modelac_cli.core.trials import FlipTrials
 
+from tests.conftest import load_bench
 from tests.core.test_actor_options import TwoPaces, assert_resumes_exactly
 from tests.core.test_learners import SparseWorld
 
@@ -156,13 +157,7 @@ def test_polish_freezes_the_actor_and_acts_greedily_once_the_trials_begin(method
 
 def test_bench_segments_scores_a_segment_as_the_trials_do():
     """bench/segments.py's segment_rates, on the steps of a run, gives the learner's own baseline."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "bench" / "segments.py"
-    spec = importlib.util.spec_from_file_location("bench_segments", path)
-    segments = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(segments)
+    segments = load_bench("segments")
     learner = make_learner("modelac", 6, 3, alpha=0.05, flip_trials=12)
     world, rng, s = SparseWorld(6, 3, seed=2), np.random.default_rng(1), 0
     rewards, durations = [], []

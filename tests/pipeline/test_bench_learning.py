@@ -1,23 +1,15 @@
 """bench/learning.py keeps a finished run rather than overwrite it with a run of other settings."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-
-def load_bench():
-    path = Path(__file__).resolve().parents[2] / "bench" / "learning.py"
-    spec = importlib.util.spec_from_file_location("bench_learning", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.conftest import load_bench
 
 
 def test_a_finished_run_of_other_settings_is_refused_not_overwritten(tmp_path):
-    bench = load_bench()
+    bench = load_bench("learning")
     job = {"method": "modelac", "seed": 3, "minutes": 15.0, "model": "model-13.h5", "folder": str(tmp_path),
            "eval_steps": 500, "overrides": {}, "preset": "default", "freeze": True, "robot": "crawler"}
     bench.check_folders([job])  # nothing stored yet
@@ -36,7 +28,7 @@ def test_an_adjusted_representation_is_fitted_with_adj_and_kept_apart(tmp_path):
     Adj never reuses the plain representation of the same folder (or the other way round)."""
     from modelac_cli.pipeline import snapshots
 
-    bench = load_bench()
+    bench = load_bench("learning")
     plain = bench.shared_model(tmp_path, 300, 10, data_seed=7)
     adjusted = bench.shared_model(tmp_path, 300, 10, data_seed=7, adjust=2)
     assert plain != adjusted and plain.exists() and adjusted.exists()

@@ -1,9 +1,7 @@
 """bench/mirror_hold.py: the left-right mirror of observations and poses, and when the heading
 hold switches to the mirror image (docs/learning.md section 27)."""
 
-import importlib.util
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -11,17 +9,9 @@ import pytest
 
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import load_robot
+from tests.conftest import load_bench
 
-
-def load_bench():
-    path = Path(__file__).resolve().parents[2] / "bench" / "mirror_hold.py"
-    spec = importlib.util.spec_from_file_location("bench_mirror_hold", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-BENCH = load_bench()
+BENCH = load_bench("mirror_hold")
 
 
 @pytest.mark.parametrize("robot", ["crawler", "a1"])
