@@ -115,7 +115,7 @@ def train(
     draw_floor: Annotated[Optional[float], typer.Option("--draw-floor", help="With --draws: start a further draw only if a draw so far scored above this reward per second (0 = once one walks forward), else the best so far goes on alone [default: none, every draw is made].")] = None,
     draw_resets: Annotated[bool, typer.Option("--draw-resets", help="With --draws: each draw runs on to the end of its episode, so the next starts from a reset (default: a draw ends mid-episode at the step that uses its minutes).")] = False,
     prev_pose: Annotated[bool, typer.Option("--prev-pose", help="The state also holds the pose commanded last (A + 1 states per point: that pose, or none at an episode's start), so the policy can follow a cycle of poses and tell apart postures passed mid-motion in different directions; with a plain --model the counts start empty (docs/learning.md section 27).")] = False,
-    prev_pose_bias: Annotated[bool, typer.Option("--prev-pose-bias", help="The pose commanded last enters the actor as a bias: each point's preferences plus a table of preferences per previous pose shared by all points, and the critic values the points alone, so points learn as fast as without it and a cycle of poses is learned once (implies the previous pose in the state; --method ac or modelac) (docs/learning.md section 27).")] = False,
+    prev_pose_bias: Annotated[Optional[bool], typer.Option("--prev-pose-bias/--no-prev-pose-bias", help="The pose commanded last enters the actor as a bias: each point's preferences plus a table of preferences per previous pose shared by all points, and the critic values the points alone, so points learn as fast as without it and a cycle of poses is learned once (the learner's states carry the previous pose, as with --prev-pose); on by default for ac and modelac, off for the runs it does not apply to (rnd-dp, the SB3 methods, --prev-pose, --entropy, --model-actor, --flip-trials, --policies above 1); --no-prev-pose-bias gives the defaults before it (docs/learning.md sections 27, 28) [default: on].")] = None,
     count_bonus: Annotated[Optional[float], typer.Option("--count-bonus", help="Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)), so rarely tried poses keep being tried (0 = none).")] = None,
     rate_baseline: Annotated[Optional[float], typer.Option("--rate-baseline", help="Time costs reward: the learner sees each reward minus rho x the step's duration, rho the reward per second so far (a running average forgetting this fraction per step, never below 0), so a per-step learner maximises speed; level with the defaults on fresh data (docs/learning.md sections 15, 17) (0 = off).")] = None,
     speed_reward: Annotated[Optional[float], typer.Option("--speed-reward", help="Time beyond D seconds costs reward: the learner is paid reward x D / max(duration, D), so a step up to D long earns its reward and a longer one what D seconds at its speed would earn, and a per-step learner no longer prefers long slow steps; 0.05 is about the crawler's mean step (docs/learning.md sections 23, 24) (0 = off, the paper's) [default: 0.05].")] = None,
@@ -160,8 +160,10 @@ def train(
         "flip_trials": flip_trials, "flip_trials_after": flip_trials_after, "flip_trials_mode": flip_trials_mode,
     }
     given = {k: v for k, v in given.items() if v is not None}
-    flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model, "draw_resets": draw_resets, "prev_pose": prev_pose, "prev_pose_bias": prev_pose_bias}
+    flags = {"robot": robot, "freeze_states": freeze_states, "fresh_model": fresh_model, "draw_resets": draw_resets, "prev_pose": prev_pose}
     given.update({k: v for k, v in flags.items() if v})
+    if prev_pose_bias is not None:
+        given["prev_pose_bias"] = prev_pose_bias
     if resume or replay is not None:
         from modelac_cli.cli.train_options import check_resume_replay
 

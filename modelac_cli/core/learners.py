@@ -252,10 +252,10 @@ class _PolicyGradientLearner(_ModelLearner):
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
         self.td_ms, self.td_n = 0.0, 0  # running mean of delta^2 (uncorrected) and its count
         self.prev_pose_bias = bool(prev_pose_bias)
-        if self.prev_pose_bias:
-            if theta is not None or entropy:
-                raise ValueError("prev_pose_bias starts from zero tables and has no entropy pull")
-            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, floor=prob_floor)
+        if self.prev_pose_bias:  # theta, when given, is the points' table (PrevPoseBiasActor)
+            if entropy:
+                raise ValueError("prev_pose_bias has no entropy pull")
+            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, floor=prob_floor, point=theta)
         else:
             self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)

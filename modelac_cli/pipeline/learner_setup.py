@@ -52,7 +52,7 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
         snapshots.robot_of(snap, spec)
         rep = snapshots.load_representation(snap)
         if rep.prev_pose and not uses_prev_pose(config):
-            raise InputError(f"{config.model}: its states carry the previous pose; train on it with --prev-pose, or give the fit-model snapshot it began from")
+            raise InputError(f"{config.model}: its states carry the previous pose; train on it with --prev-pose or --prev-pose-bias (ac, modelac), or give the fit-model snapshot it began from")
     else:
         rep, snap = new_representation(spec, config.init, config.threshold), None
     # --prev-pose on a plain representation: the counts of (point, pose) pairs cannot be told
@@ -62,25 +62,35 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
     S, A = learner_states(rep, spec.poses.n_actions), spec.poses.n_actions
     kw = learner_kwargs(config)
     if config.init_policy:
-        kw["theta"] = _initial_theta(config.init_policy, rep, S, A, spec)
+        kw["theta"] = _initial_theta(config.init_policy, rep, A, spec, config)
     if keep_counts:
         kw["model"] = snapshots.load_model(snap, untried=config.untried)
     return make_learner(config.method, S, A, **kw), rep
 
 
-def _initial_theta(path: str, rep: Representation, S: int, A: int, spec: RobotSpec) -> np.ndarray:
-    """(S, A) theta: the snapshot's policy on its states, zeros on the states the training
-    representation has beyond them."""
+def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, config: TrainConfig) -> np.ndarray:
+    """The actor's start from a snapshot's policy, zeros on the points the training representation
+    has beyond it: (S, A) theta; with --prev-pose-bias the points' table (the previous-pose table
+    starts at zero), so it takes a policy on plain states (a plan of the fit-model snapshot); a
+    plain policy starts --prev-pose with each point's row after every previous pose."""
     policy_snap = snapshots.read(path)
     snapshots.robot_of(policy_snap, spec)
     if "policy" not in policy_snap.groups:
         raise InputError(f"{path}: snapshot has no policy (run plan or train first)")
     theta = policy_snap.groups["policy"]["theta"]
     points = policy_snap.groups["representation"]["points"]
-    if theta.shape[0] > S or not np.array_equal(points, rep.quantizer.points[: theta.shape[0]]):
+    on_prev = bool(int(policy_snap.groups["representation"].get("prev_pose", 0)))
+    if on_prev and not config.prev_pose:
+        wanted = "the previous-pose bias starts from a policy on plain states (plan the fit-model snapshot)" if config.prev_pose_bias else "train on it with --prev-pose"
+        raise InputError(f"{path}: its policy is on states with the previous pose; {wanted}")
+    per_point = A + 1 if on_prev else 1
+    n_points = rep.quantizer.n_states
+    if theta.shape[0] > n_points * per_point or not np.array_equal(points, rep.quantizer.points[: points.shape[0]]):
         raise InputError(f"{path}: its representation differs from the training representation (plan from the same --model)")
-    full = np.zeros((S, A))
+    full = np.zeros((n_points * per_point, A))
     full[: theta.shape[0]] = theta
+    if config.prev_pose and not on_prev:
+        full = np.repeat(full, A + 1, axis=0)
     return full
 
 

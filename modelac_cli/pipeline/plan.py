@@ -65,11 +65,12 @@ def check_config(config: PlanConfig) -> None:
 
 
 def plan(config: PlanConfig, *, command_line: str = "") -> dict:
+    """Value iteration in the snapshot's model, on its states: the points, or for a snapshot of
+    train --prev-pose(-bias) the points times the previous pose (evaluate follows such a plan)."""
     check_config(config)
     out = check_output_path(config.out, overwrite=True, inputs=(config.model,))
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
-    snapshots.require_plain_states(snap, "plan")
     if config.greedy_prob < 1.0 / snap.n_actions:
         raise InputError(f"--greedy-prob must be at least 1/{snap.n_actions} (uniform over the {snap.n_actions} poses), got {config.greedy_prob:g}")
     model = snapshots.load_model(snap, untried=config.untried)

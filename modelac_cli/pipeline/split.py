@@ -6,7 +6,8 @@ snapshot's points (no growth), splits greedily one state per round (`core.refine
 re-quantises again and counts a fresh model from the logs. Writes a snapshot of stage "split"
 with the refined representation, the rebuilt model and group `history` (attribute `rounds`: the
 JSON list of round records). Policy and values of the input are not carried over (their state
-count no longer fits): run `plan` on the result.
+count no longer fits): run `plan` on the result. A train snapshot whose states carry the previous
+pose (train's default, --prev-pose-bias) gives its points; the result's states are plain.
 """
 
 from __future__ import annotations
@@ -78,7 +79,6 @@ def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> d
     started = time.perf_counter()
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
-    snapshots.require_plain_states(snap, "split")
     spec, logs = read_logs(config.logs, spec)
     for log in logs:
         if log.attrs.get("robot") != spec.name:
@@ -107,7 +107,9 @@ def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> d
         splits=config.splits, score=config.score, folds=folds, min_visits=config.min_visits,
         smoothing=config.smoothing, rng=rng, restarts=config.restarts, min_gain=config.min_gain, on_round=report,
     )
-    new_rep = replace(rep, quantizer=Quantizer(result.points, rep.quantizer.threshold))
+    # the split snapshot's states are the new points alone (a train snapshot's previous pose is not
+    # kept: train --prev-pose-bias on it starts its counts empty, as on any plain --model)
+    new_rep = replace(rep, quantizer=Quantizer(result.points, rep.quantizer.threshold), prev_pose=False)
     s, s2 = result.labels[i_obs], result.labels[i_next]
     model = TransitionModel(new_rep.quantizer.n_states, spec.poses.n_actions, **rule)
     model.add_batch(s, action, s2, steps["reward"], steps["duration_s"])

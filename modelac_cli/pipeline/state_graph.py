@@ -7,6 +7,10 @@ Edge probabilities, by `edges`:
 - `greedy`: P(s'|s, a*) for the policy's most likely action a*(s) (none when a* is untried in s);
 - `observed` (default without a policy): n(s, s') / n(s), the counts over every action.
 Only edges with probability >= min_prob are kept; a self-loop is reported on its node.
+
+A snapshot whose states carry the previous pose (train's default) is drawn per point: a point's
+edges, policy and visits are those of its learner states (point, pose before), weighted by how
+often each was visited.
 """
 
 from __future__ import annotations
@@ -75,7 +79,6 @@ def build(snap: Snapshot, spec, *, rule: str | None = None, min_prob: float = 0.
     """The graph of a snapshot (spec: its robot, for the joint coordinates)."""
     if not 0.0 < min_prob <= 1.0:
         raise InputError(f"--min-prob must be in (0, 1], got {min_prob}")
-    snapshots.require_plain_states(snap, "the state graph")
     has_policy = "policy" in snap.groups
     rule = rule or ("policy" if has_policy else "observed")
     if rule not in EDGE_RULES:
@@ -88,19 +91,29 @@ def build(snap: Snapshot, spec, *, rule: str | None = None, min_prob: float = 0.
     J = spec.n_joints
     u = np.clip(spec.angle_to_u(raw[:, :J]), 0.0, 1.0)
     touch = np.clip(np.round(raw[:, J:]), 0, 1).astype(np.int64)
-    counts = np.zeros((S, A, S))
+    L = int(m["n_states"])  # the learner's states: S, or S (A + 1) with the previous pose
+    counts = np.zeros((L, A, L))
     np.add.at(counts, (m["s"], m["a"], m["s2"]), m["n"])
-    if has_policy:
-        pol = snap.groups["policy"]
-        pi = softmax_rows(pol["theta"][:S], float(pol.get("temperature", 1.0)))
+    pi = softmax_rows(snap.groups["policy"]["theta"][:L], float(snap.groups["policy"].get("temperature", 1.0))) if has_policy else None
+    probs = transition_probs(counts, pi, rule)
+    visits = counts.sum(axis=(1, 2))
+    if L != S:  # per point: its learner states weighted by their visits (uniform where none)
+        per = L // S
+        weight = visits.reshape(S, per)
+        weight = np.where(weight.sum(axis=1, keepdims=True) > 0, weight, 1.0)
+        weight = (weight / weight.sum(axis=1, keepdims=True)).reshape(L)
+        probs = (weight[:, None] * probs.reshape(L, S, per).sum(axis=2)).reshape(S, per, S).sum(axis=1)
+        pi = None if pi is None else (weight[:, None] * pi).reshape(S, per, A).sum(axis=1)
+        visits = visits.reshape(S, per).sum(axis=1)
+    if pi is not None:
         best = pi.argmax(axis=1)
         best_prob = pi[np.arange(S), best]
     else:
-        pi, best, best_prob = None, np.full(S, -1), np.zeros(S)
-    probs = transition_probs(counts, pi, rule)
+        best, best_prob = np.full(S, -1), np.zeros(S)
     edges = [(int(s), int(t), float(probs[s, t])) for s, t in zip(*np.nonzero(probs >= min_prob)) if s != t]
-    title = f"{snap.path.name if snap.path else 'snapshot'}: {S} states, stage {snap.attrs.get('stage')}, edges: {rule} >= {min_prob:g}"
-    return StateGraph(u=u, touch=touch, visits=counts.sum(axis=(1, 2)).astype(np.int64), best_action=np.asarray(best, dtype=np.int64),
+    states = f"{S} states" if L == S else f"{S} points x previous pose ({L} states, shown per point)"
+    title = f"{snap.path.name if snap.path else 'snapshot'}: {states}, stage {snap.attrs.get('stage')}, edges: {rule} >= {min_prob:g}"
+    return StateGraph(u=u, touch=touch, visits=visits.astype(np.int64), best_action=np.asarray(best, dtype=np.int64),
                       best_prob=best_prob, self_prob=np.diag(probs).copy(), edges=edges, patterns=spec.poses.patterns(),
                       rule=rule, min_prob=min_prob, title=title)
 

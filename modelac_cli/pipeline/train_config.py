@@ -139,11 +139,14 @@ class TrainConfig:
     pose, or none at an episode's start), so a policy can follow a cycle of poses and tell apart
     postures passed mid-motion in different directions. With a plain --model the counts start
     empty (the points are kept). docs/learning.md section 27."""
-    prev_pose_bias: bool = False
+    prev_pose_bias: bool = True
     """The previous pose (as prev_pose) enters the actor as a bias: a point's preferences plus
     one table of preferences per pose commanded last, shared by all points, and the critic
     values the points alone; so a point learns from every visit as without the previous pose,
-    and a cycle of poses is learned once for all points (section 27)."""
+    and a cycle of poses is learned once for all points (docs/learning.md sections 27, 28). The
+    default for one actor-critic (ac, modelac); a run it does not apply to (bias_conflicts:
+    rnd-dp, the SB3 methods, prev_pose, entropy, model_actor, flip_trials, policies above 1)
+    runs on plain states. False: the defaults of section 25."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -196,15 +199,28 @@ class TrainConfig:
     port: str | None = None
     """Serial link of a real robot."""
 
+    def __post_init__(self):
+        if self.prev_pose_bias and bias_conflicts(self):  # the default where it applies only
+            object.__setattr__(self, "prev_pose_bias", False)
+
+
+def bias_conflicts(config: TrainConfig) -> list[str]:
+    """The settings of `config` the previous-pose bias actor does not run with (as options)."""
+    conflicts = [] if config.method in ACTOR_CRITICS else [f"--method {config.method}"]
+    conflicts += [option for option, on in (("--prev-pose", config.prev_pose), ("--entropy", config.entropy),
+                                            ("--model-actor", config.model_actor), ("--flip-trials", config.flip_trials),
+                                            ("--policies", config.policies > 1)) if on]
+    return conflicts
+
 
 FLIP_TRIAL_MODES = ("learn", "polish")
 
-PAPER_SETTINGS = {"method": "modelac", "gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
+PAPER_SETTINGS = {"method": "modelac", "prev_pose_bias": False, "gamma": 0.9, "gamma_per_s": 0.0, "alpha": 0.02, "lam": 1.0, "temperature": 1.0, "temperature_end": 0.0, "beta": 0.4,
                   "td_scale": "none", "entropy": 0.0, "model_actor": 0.0, "policies": 1,
                   "prob_floor": 0.0, "count_bonus": 0.0, "rate_baseline": 0.0,
                   "speed_reward": 0.0, "flip_trials": 0, "temperature_from": 0.0, "episode_steps": 0, "reset_warmup": 0}
 """The paper's method and learner settings (section 4): every field a preset sets."""
-MODELAC_SETTINGS = {"method": "modelac", "alpha": 0.002, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
+MODELAC_SETTINGS = {"method": "modelac", "prev_pose_bias": False, "alpha": 0.002, "speed_reward": 0.0, "episode_steps": 0, "reset_warmup": 0, "temperature_end": 0.0,
                     "temperature_from": 0.0}
 """modelac at its measured best, the defaults before docs/learning.md section 24: the DP critic,
 gamma 0.9 per step, alpha 0.002, one episode, a constant temperature, no speed reward. The rows
@@ -214,10 +230,22 @@ PRESETS = {"default": {}, "paper": PAPER_SETTINGS, "modelac": MODELAC_SETTINGS}
 
 
 def train_config(preset: str = "default", **given) -> TrainConfig:
-    """A TrainConfig from a preset, with the fields in `given` (explicit options) winning."""
+    """A TrainConfig from a preset, with the fields in `given` (explicit options) winning. The
+    previous-pose bias, on by default, is off where it does not apply, and refused there when
+    `given` asks for it."""
     if preset not in PRESETS:
         raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
-    return replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+    config = replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+    check_bias_asked(config, given)
+    return config
+
+
+def check_bias_asked(config: TrainConfig, given: dict) -> None:
+    """Refuse a config whose options (`given`) ask for the previous-pose bias where it does not
+    apply (left at its default there, it is off: TrainConfig.__post_init__)."""
+    conflicts = bias_conflicts(config)
+    if given.get("prev_pose_bias") and conflicts:
+        raise InputError(f"--prev-pose-bias is for one actor-critic learning on points: not with {', '.join(conflicts)}")
 
 
 def config_from_table(table: dict, **given) -> TrainConfig:
@@ -230,7 +258,7 @@ def config_from_table(table: dict, **given) -> TrainConfig:
 def given_beyond_preset(config: TrainConfig, names) -> list[str]:
     """The fields among `names` whose value differs from the config's preset: the settings a user
     asked for (a method that does not use one refuses it only then, not at its default)."""
-    preset = train_config(config.preset)
+    preset = train_config(config.preset, method=config.method)
     return [name for name in names if getattr(config, name) != getattr(preset, name)]
 
 
@@ -262,7 +290,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
+LATER_FIELDS = {"prev_pose": False, "prev_pose_bias": False, "gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0,
                "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
                "cull_after": 0.0, "temperature_from": 0.0}
 """Settings added after runs were first stored, with the value every run that does not name them
@@ -349,9 +377,5 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--checkpoint-every and --curve-every must be positive")
     if config.init_policy and config.method == "rnd-dp":
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
-    if config.init_policy and uses_prev_pose(config):
-        raise InputError("--init-policy gives a policy on plain states; --prev-pose learns on states with the previous pose")
-    if config.prev_pose_bias and (config.method == "rnd-dp" or config.entropy or config.model_actor or config.flip_trials):
-        raise InputError("--prev-pose-bias is an actor's: not with --method rnd-dp, --entropy, --model-actor or --flip-trials")
     if config.freeze_states and not config.model:
         raise InputError("--freeze-states needs --model (the representation to keep)")

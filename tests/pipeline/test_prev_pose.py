@@ -100,10 +100,9 @@ def test_a_plain_model_gives_its_points_and_not_its_counts(model13, tmp_path):
 
 
 @pytest.mark.parametrize("args, says", [
-    (("plan", "{snap}", "--out", "{tmp}/p.h5"), "plan works on plain states only"),
-    (("show", "{snap}", "--out", "{tmp}/g.dot"), "the state graph works on plain states only"),
-    (("train", "--model", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose"),
-    (("train", "--prev-pose", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "--init-policy gives a policy on plain states"),
+    (("train", "--no-prev-pose-bias", "--model", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose or --prev-pose-bias"),
+    (("train", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "the previous-pose bias starts from a policy on plain states"),
+    (("train", "--no-prev-pose-bias", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose"),
     (("train", "--method", "ppo", "--prev-pose", "--steps", "5", "--out", "{tmp}/t"), "--prev-pose is an option of modelac's learners"),
 ])
 def test_what_works_on_plain_states_refuses_a_previous_pose_snapshot(prev_run, tmp_path, args, says):
@@ -112,6 +111,90 @@ def test_what_works_on_plain_states_refuses_a_previous_pose_snapshot(prev_run, t
     assert result.returncode == 2, result.stderr
     assert says in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not any(tmp_path.iterdir())
+
+
+def test_plan_plans_on_the_states_with_the_previous_pose_and_evaluate_follows_it(prev_run, tmp_path):
+    """plan on a --prev-pose snapshot: value iteration on its learner states (A + 1 per point),
+    each state's greedy pose the argmax of its Q; evaluate runs the plan, remembering the pose."""
+    out = tmp_path / "plan.h5"
+    result = run_modelac("plan", prev_run / "snapshot.h5", "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    plan = read_snapshot(out)
+    points = plan.groups["representation"]["points"].shape[0]
+    assert int(plan.groups["representation"]["prev_pose"]) == 1
+    Q = plan.groups["values"]["Q"]
+    assert Q.shape == (points * (A + 1), A) and plan.groups["policy"]["theta"].shape == Q.shape
+    np.testing.assert_array_equal(plan.groups["values"]["greedy"], Q.argmax(axis=1))
+    assert json.loads(result.stdout)["n_states"] == points * (A + 1)
+    result = run_modelac("evaluate", out, "--steps", "20", "--trials", "1", "--json")
+    assert result.returncode == 0, result.stderr
+
+
+def test_the_state_graph_draws_a_previous_pose_snapshot_per_point(prev_run):
+    """show on a --prev-pose snapshot: one node per point; its visits are those of its A + 1
+    learner states, its policy their policies weighted by those visits, and its edges (observed)
+    the counts of its learner states' steps into each point, worked out here by hand."""
+    from modelac_cli.core import softmax_rows
+    from modelac_cli.pipeline.state_graph import build
+
+    snap = read_snapshot(prev_run / "snapshot.h5")
+    points = snap.groups["representation"]["points"].shape[0]
+    m, pol = snap.groups["model"], snap.groups["policy"]
+    counts = np.zeros((points, A + 1, points))
+    np.add.at(counts, (m["s"] // (A + 1), m["s"] % (A + 1), m["s2"] // (A + 1)), m["n"])
+    visits = counts.sum(axis=2)  # (point, previous pose)
+    graph = build(snap, SPEC, rule="policy", min_prob=0.05)
+    assert graph.n_states == points and "previous pose" in graph.title
+    np.testing.assert_array_equal(graph.visits, visits.sum(axis=1))
+    pi = softmax_rows(pol["theta"], float(pol["temperature"])).reshape(points, A + 1, A)
+    visited = visits.sum(axis=1) > 0
+    mixed = np.einsum("sp,spa->sa", visits[visited], pi[visited]) / visits[visited].sum(axis=1, keepdims=True)
+    np.testing.assert_array_equal(graph.best_action[visited], mixed.argmax(axis=1))
+    np.testing.assert_allclose(graph.best_prob[visited], mixed.max(axis=1))
+    observed = build(snap, SPEC, rule="observed", min_prob=0.05)
+    by_hand = counts.sum(axis=1)[visited] / visits.sum(axis=1)[visited, None]
+    edges = {(s, t): p for s, t, p in observed.edges}
+    for i, s in enumerate(np.flatnonzero(visited)):
+        for t in range(points):
+            if t != s and by_hand[i, t] >= 0.05:
+                assert edges[(s, t)] == pytest.approx(by_hand[i, t])
+    assert len(edges) == sum(1 for i, s in enumerate(np.flatnonzero(visited)) for t in range(points) if t != s and by_hand[i, t] >= 0.05)
+    result = run_modelac("show", prev_run / "snapshot.h5", "--out", prev_run.parent / "graph.dot")
+    assert result.returncode == 0, result.stderr
+
+
+def test_split_refines_the_points_of_a_previous_pose_snapshot_into_plain_states(prev_run, tmp_path):
+    """split on a --prev-pose snapshot: its points are split on the log's data, and the result's
+    states are the new points (no previous pose): its model counts every step of the log once."""
+    out = tmp_path / "split.h5"
+    result = run_modelac("split", prev_run / "snapshot.h5", prev_run / "log.h5", "--splits", "1", "--min-visits", "5", "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    snap = read_snapshot(out)
+    before = read_snapshot(prev_run / "snapshot.h5").groups["representation"]["points"]
+    points = snap.groups["representation"]["points"]
+    assert int(snap.groups["representation"]["prev_pose"]) == 0
+    assert int(snap.groups["model"]["n_states"]) == points.shape[0] >= before.shape[0]
+    assert int(np.sum(snap.groups["model"]["n"])) == read_log(prev_run / "log.h5").n_steps
+
+
+def test_a_plan_on_plain_states_starts_the_point_table_or_every_previous_pose(model13, tmp_path):
+    """--init-policy from a plan of a plain model: with the previous-pose bias (the default) the
+    points' table is the plan's theta and the previous-pose table zero, so each learner state
+    (point, pose before) starts at its point's planned row; with --prev-pose every one of them does."""
+    from modelac_cli.pipeline.learner_setup import new_learner
+    from modelac_cli.pipeline.train_config import train_config
+
+    plan = tmp_path / "plan.h5"
+    assert run_modelac("plan", model13, "--out", plan).returncode == 0
+    planned = read_snapshot(plan).groups["policy"]["theta"]
+    learner, rep = new_learner(train_config(model=str(model13), init_policy=str(plan)), SPEC)
+    assert learner.prev_pose_bias and rep.prev_pose
+    np.testing.assert_array_equal(learner.actor.point, planned)
+    assert not learner.actor.prev.any()
+    np.testing.assert_array_equal(learner.actor.theta, np.repeat(planned, A + 1, axis=0))
+    learner, _ = new_learner(train_config(model=str(model13), init_policy=str(plan), prev_pose=True), SPEC)
+    assert not learner.prev_pose_bias
+    np.testing.assert_array_equal(learner.actor.theta, np.repeat(planned, A + 1, axis=0))
 
 
 def test_a_snapshot_whose_flag_disagrees_with_its_model_is_refused(prev_run, tmp_path):
@@ -138,8 +221,33 @@ def test_a_run_with_the_previous_pose_bias_resumes_and_replays_exactly(tmp_path)
     assert_resumes_and_replays(whole, tmp_path, checkpoint_step=150, log_steps=187)
 
 
-@pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1"), ("--flip-trials", "20")])
+@pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1"), ("--flip-trials", "20"), ("--prev-pose",),
+                                   ("--policies", "2", "--method", "modelac")])
 def test_the_previous_pose_bias_refuses_what_it_cannot_do(tmp_path, extra):
     result = run_modelac("train", "--prev-pose-bias", *extra, "--steps", "5", "--out", tmp_path / "t")
-    assert result.returncode == 2 and "--prev-pose-bias is an actor's" in result.stderr
+    assert result.returncode == 2 and "--prev-pose-bias is for one actor-critic learning on points: not with" in result.stderr
+    assert extra[0] in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not any(tmp_path.iterdir())
+
+
+def test_the_previous_pose_bias_is_the_default_where_it_applies():
+    """On for one actor-critic (ac, modelac); off, not refused, where it does not apply when it is
+    not asked for; off in the paper's and modelac's presets, with --no-prev-pose-bias, and in runs
+    stored before it existed (they ran on plain states)."""
+    from modelac_cli.pipeline.train_config import config_from_dict, train_config
+
+    assert train_config().prev_pose_bias and train_config(method="modelac").prev_pose_bias
+    for given in ({"method": "rnd-dp"}, {"method": "ppo"}, {"entropy": 0.1}, {"prev_pose": True}, {"flip_trials": 20},
+                  {"method": "modelac", "policies": 2}, {"method": "modelac", "model_actor": 0.1}):
+        assert not train_config(**given).prev_pose_bias, given
+    assert not train_config("paper").prev_pose_bias and not train_config("modelac").prev_pose_bias
+    assert not train_config(prev_pose_bias=False).prev_pose_bias
+    assert not config_from_dict({"preset": "default", "method": "ac"}).prev_pose_bias
+    assert config_from_dict({"preset": "default", "method": "ac", "prev_pose_bias": True}).prev_pose_bias
+
+
+def test_a_population_runs_on_plain_states_at_the_defaults(tmp_path):
+    """--policies 2 (modelac) leaves the bias off: the run trains on plain states."""
+    result = run_modelac("train", "--method", "modelac", "--policies", "2", "--segment-steps", "20", "--steps", "60", "--out", tmp_path / "t")
+    assert result.returncode == 0, result.stderr
+    assert int(read_snapshot(tmp_path / "t" / "snapshot.h5").groups["representation"]["prev_pose"]) == 0

@@ -159,7 +159,7 @@ def test_resume_refuses_a_log_the_learner_did_not_write(tmp_path):
 def test_online_growth_only_appends_states(tmp_path):
     run = tmp_path / "run"
     threshold = 1.2
-    train(TrainConfig(steps=200, seed=1, out=str(run), checkpoint_every=50, threshold=threshold))
+    train(TrainConfig(steps=200, seed=1, out=str(run), checkpoint_every=50, threshold=threshold, prev_pose_bias=False))
     early = read_snapshot(run / "checkpoints" / "step-0000050.h5")
     final = read_snapshot(run / "snapshot.h5")
     p_early, p_final = early.groups["representation"]["points"], final.groups["representation"]["points"]
@@ -219,7 +219,7 @@ def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
     run = tmp_path / "run"
     alpha, gamma = 0.02, 0.9
     train(TrainConfig(model=str(model13), init_policy=str(plan_path), freeze_states=True, steps=1, seed=0, out=str(run), alpha=alpha, gamma=gamma, gamma_per_s=0.0,
-                      method="modelac", speed_reward=0.0))
+                      method="modelac", speed_reward=0.0, prev_pose_bias=False))
     theta = read_snapshot(run / "snapshot.h5").groups["policy"]["theta"]
     # the one step: s0 -a0-> s1 with reward r0, on the frozen 13-state representation
     snap = read_snapshot(model13)
@@ -260,10 +260,10 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     assert all(getattr(before, k) == v for k, v in MODELAC_SETTINGS.items())
     default = TrainConfig()
     assert (default.method, default.speed_reward, default.episode_steps, default.reset_warmup) == ("ac", 0.05, 1000, 5)
-    assert (default.temperature_end, default.temperature_from, default.alpha) == (0.3, 0.75, 0.004)
+    assert (default.temperature_end, default.temperature_from, default.alpha, default.prev_pose_bias) == (0.3, 0.75, 0.004, True)
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"prev_pose": False, "prev_pose_bias": False, "gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
                                                                 "cull_after": 0.0, "temperature_from": 0.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
