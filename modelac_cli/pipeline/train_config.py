@@ -25,7 +25,7 @@ class TrainConfig:
 
     preset: str = "default"
     """Which settings the fields not given explicitly came from: default (the project's measured
-    best, docs/learning.md sections 24-25), modelac (modelac at its measured best, the defaults
+    best, docs/learning.md sections 24-28), modelac (modelac at its measured best, the defaults
     before section 24: MODELAC_SETTINGS) or paper (the paper's: method modelac, gamma 0.9, alpha
     0.02, lambda 1, temperature 1, one episode, no actor options). Recorded in config.json and
     every snapshot."""
