@@ -13,7 +13,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.rollout import ProgressFn
 from modelac_cli.pipeline.sb3_policy import SB3_METHODS
-from modelac_cli.pipeline.train_config import TrainConfig, check_config, config_from_dict
+from modelac_cli.pipeline.train_config import TrainConfig, check_bias_asked, check_config, config_from_dict
 from modelac_cli.pipeline.train_run import TrainRun, prepare_folder, write_config
 from modelac_cli.store.episode_log import read_log
 
@@ -58,7 +58,9 @@ def replay_config(log_path: str, overrides: dict) -> ReplayConfig:
     base = TrainConfig()
     if str(log.attrs.get("policy", "")).startswith("train:"):
         base = config_from_dict(json.loads(log.attrs.get("config", "{}")))
-    return ReplayConfig(log=str(log_path), train=replace(base, **overrides))
+    train = replace(base, **overrides)
+    check_bias_asked(train, overrides)
+    return ReplayConfig(log=str(log_path), train=train)
 
 
 def replay(config: ReplayConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:

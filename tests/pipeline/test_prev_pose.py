@@ -230,6 +230,12 @@ def test_the_previous_pose_bias_refuses_what_it_cannot_do(tmp_path, extra):
     assert not any(tmp_path.iterdir())
 
 
+def test_a_replay_that_asks_for_the_bias_where_it_does_not_apply_is_refused(prev_run, tmp_path):
+    result = run_modelac("train", "--replay", prev_run / "log.h5", "--method", "rnd-dp", "--prev-pose-bias", "--out", tmp_path / "r")
+    assert result.returncode == 2 and "not with --method rnd-dp" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not any(tmp_path.iterdir())
+
+
 def test_the_previous_pose_bias_is_the_default_where_it_applies():
     """On for one actor-critic (ac, modelac); off, not refused, where it does not apply when it is
     not asked for; off in the paper's and modelac's presets, with --no-prev-pose-bias, and in runs
