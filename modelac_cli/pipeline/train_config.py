@@ -143,10 +143,10 @@ class TrainConfig:
     """The previous pose (as prev_pose) enters the actor as a bias: a point's preferences plus
     one table of preferences per pose commanded last, shared by all points, and the critic
     values the points alone; so a point learns from every visit as without the previous pose,
-    and a cycle of poses is learned once for all points (docs/learning.md sections 27, 28). The
-    default for one actor-critic (ac, modelac); a run it does not apply to (bias_conflicts:
-    rnd-dp, the SB3 methods, prev_pose, entropy, model_actor, flip_trials, policies above 1)
-    runs on plain states. False: the defaults of section 25."""
+    and a cycle of poses is learned once for all points (docs/learning.md sections 27, 28). On
+    by default for ac (train_config: modelac only when asked, BIAS_METHODS); a run it does not
+    apply to (bias_conflicts: rnd-dp, the SB3 methods, prev_pose, entropy, model_actor,
+    flip_trials, policies above 1) runs on plain states. False: the defaults of section 25."""
     count_bonus: float = 0.0
     """Exploration bonus c (reward unit): the actor steps on the TD error plus c / sqrt(N(s, a)),
     N the pair's count so far (0: none, the paper's)."""
@@ -231,13 +231,27 @@ PRESETS = {"default": {}, "paper": PAPER_SETTINGS, "modelac": MODELAC_SETTINGS}
 
 def train_config(preset: str = "default", **given) -> TrainConfig:
     """A TrainConfig from a preset, with the fields in `given` (explicit options) winning. The
-    previous-pose bias, on by default, is off where it does not apply, and refused there when
-    `given` asks for it."""
+    previous-pose bias, on by default for ac, is off for modelac unless `given` asks for it, off
+    where it does not apply, and refused there when `given` asks for it."""
     if preset not in PRESETS:
         raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
-    config = replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given})
+    config = default_bias(replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given}), given)
     check_bias_asked(config, given)
     return config
+
+
+BIAS_METHODS = ("ac",)
+"""The methods the previous-pose bias is on for when not asked about: `ac` gains from it, modelac
+loses (its DP critic values nine times the states, their counts starting empty; docs/learning.md
+section 28), so modelac runs on plain states unless --prev-pose-bias is given."""
+
+
+def default_bias(config: TrainConfig, asked: dict) -> TrainConfig:
+    """`config` with the previous-pose bias at its default for the config's method (BIAS_METHODS),
+    unless the options `asked` name it."""
+    if "prev_pose_bias" in asked or not config.prev_pose_bias or config.method in BIAS_METHODS:
+        return config
+    return replace(config, prev_pose_bias=False)
 
 
 def check_bias_asked(config: TrainConfig, given: dict) -> None:

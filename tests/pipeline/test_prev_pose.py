@@ -237,19 +237,41 @@ def test_a_replay_that_asks_for_the_bias_where_it_does_not_apply_is_refused(prev
 
 
 def test_the_previous_pose_bias_is_the_default_where_it_applies():
-    """On for one actor-critic (ac, modelac); off, not refused, where it does not apply when it is
+    """On for ac; for modelac only when asked; off, not refused, where it does not apply when it is
     not asked for; off in the paper's and modelac's presets, with --no-prev-pose-bias, and in runs
     stored before it existed (they ran on plain states)."""
     from modelac_cli.pipeline.train_config import config_from_dict, train_config
 
-    assert train_config().prev_pose_bias and train_config(method="modelac").prev_pose_bias
-    for given in ({"method": "rnd-dp"}, {"method": "ppo"}, {"entropy": 0.1}, {"prev_pose": True}, {"flip_trials": 20},
+    assert train_config().prev_pose_bias and train_config(method="modelac", prev_pose_bias=True).prev_pose_bias
+    for given in ({"method": "modelac"}, {"method": "rnd-dp"}, {"method": "ppo"}, {"entropy": 0.1}, {"prev_pose": True}, {"flip_trials": 20},
                   {"method": "modelac", "policies": 2}, {"method": "modelac", "model_actor": 0.1}):
         assert not train_config(**given).prev_pose_bias, given
     assert not train_config("paper").prev_pose_bias and not train_config("modelac").prev_pose_bias
     assert not train_config(prev_pose_bias=False).prev_pose_bias
     assert not config_from_dict({"preset": "default", "method": "ac"}).prev_pose_bias
     assert config_from_dict({"preset": "default", "method": "ac", "prev_pose_bias": True}).prev_pose_bias
+
+
+def test_the_bias_follows_a_method_given_to_a_replay_or_a_config_file(prev_run, tmp_path):
+    """A method given on the command line sets the bias's default for it: a replay of an `ac` log
+    (on by default) with --method modelac runs modelac on plain states, and with --prev-pose-bias
+    on the previous pose; a TOML file naming modelac runs on plain states unless it names the bias."""
+    from modelac_cli.pipeline.replay import replay_config
+    from modelac_cli.pipeline.run_config import load_train_config
+
+    log = tmp_path / "ac" / "log.h5"
+    train(TrainConfig(steps=30, seed=2, out=str(log.parent)))
+    assert TrainConfig().prev_pose_bias
+    assert not replay_config(str(log), {"method": "modelac"}).train.prev_pose_bias
+    assert replay_config(str(log), {"method": "modelac", "prev_pose_bias": True}).train.prev_pose_bias
+    assert replay_config(str(log), {}).train.prev_pose_bias  # the run as it ran
+    toml = tmp_path / "m.toml"
+    toml.write_text('method = "modelac"\n')
+    assert not load_train_config(toml).prev_pose_bias
+    toml.write_text('method = "modelac"\nprev_pose_bias = true\n')
+    assert load_train_config(toml).prev_pose_bias
+    toml.write_text('alpha = 0.004\n')
+    assert load_train_config(toml).prev_pose_bias and not load_train_config(toml, method="modelac").prev_pose_bias
 
 
 def test_a_population_runs_on_plain_states_at_the_defaults(tmp_path):
