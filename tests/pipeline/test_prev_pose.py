@@ -247,6 +247,11 @@ def test_the_previous_pose_bias_is_the_default_where_it_applies():
                   {"method": "modelac", "policies": 2}, {"method": "modelac", "model_actor": 0.1}):
         assert not train_config(**given).prev_pose_bias, given
     assert not train_config("paper").prev_pose_bias and not train_config("modelac").prev_pose_bias
+    from modelac_cli.pipeline.train_config import config_from_table  # an experiment's trials
+
+    assert config_from_table({"preset": "default"}, method="ac").prev_pose_bias
+    assert not config_from_table({"preset": "default"}, method="modelac").prev_pose_bias
+    assert config_from_table({"preset": "default", "prev_pose_bias": True}, method="modelac").prev_pose_bias
     assert not train_config(prev_pose_bias=False).prev_pose_bias
     assert not config_from_dict({"preset": "default", "method": "ac"}).prev_pose_bias
     assert config_from_dict({"preset": "default", "method": "ac", "prev_pose_bias": True}).prev_pose_bias
