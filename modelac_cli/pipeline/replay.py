@@ -13,7 +13,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.rollout import ProgressFn
 from modelac_cli.pipeline.sb3_policy import SB3_METHODS
-from modelac_cli.pipeline.train_config import TrainConfig, check_bias_asked, check_config, config_from_dict, default_bias
+from modelac_cli.pipeline.train_config import TrainConfig, check_config, config_from_dict, with_options
 from modelac_cli.pipeline.train_run import TrainRun, prepare_folder, write_config
 from modelac_cli.store.episode_log import read_log
 
@@ -58,11 +58,7 @@ def replay_config(log_path: str, overrides: dict) -> ReplayConfig:
     base = TrainConfig()
     if str(log.attrs.get("policy", "")).startswith("train:"):
         base = config_from_dict(json.loads(log.attrs.get("config", "{}")))
-    train = replace(base, **overrides)
-    if "method" in overrides:  # another method: the bias at that method's default unless asked
-        train = default_bias(train, overrides)
-    check_bias_asked(train, overrides)
-    return ReplayConfig(log=str(log_path), train=train)
+    return ReplayConfig(log=str(log_path), train=with_options(base, overrides, asked=overrides))
 
 
 def replay(config: ReplayConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:

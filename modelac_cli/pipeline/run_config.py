@@ -17,7 +17,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, check_bias_asked, config_from_dict, config_from_table, default_bias, train_config
+from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config, with_options
 from modelac_cli.store.atomic import write_text_atomic
 
 RUN_SPECIFIC = ("out", "gui", "port")
@@ -86,12 +86,7 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
     if preset is not None:  # every field a preset sets, from the one named
         fresh = train_config(preset)
         base = replace(base, preset=preset, **{k: getattr(fresh, k) for k in set().union(*PRESETS.values())})
-    config = replace(base, **given)
-    asked = given if stored_run else {**data, **given}  # a stored run's settings were not asked for
-    if "method" in given:  # the bias's default follows the method given here
-        config = default_bias(config, asked)
-    check_bias_asked(config, asked)
-    return config
+    return with_options(base, given, asked=given if stored_run else {**data, **given})  # a stored run's settings were not asked for
 
 
 def extended_config(folder: Path, stored: TrainConfig, steps: int | None, done: int, robot_time_s: float) -> TrainConfig:

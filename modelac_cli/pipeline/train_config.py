@@ -235,8 +235,18 @@ def train_config(preset: str = "default", **given) -> TrainConfig:
     where it does not apply, and refused there when `given` asks for it."""
     if preset not in PRESETS:
         raise InputError(f"--preset must be one of {', '.join(PRESETS)}, got {preset!r}")
-    config = default_bias(replace(TrainConfig(preset=preset), **{**PRESETS[preset], **given}), given)
-    check_bias_asked(config, given)
+    return with_options(TrainConfig(preset=preset), {**PRESETS[preset], **given}, asked=given)
+
+
+def with_options(base: TrainConfig, options: dict, *, asked: dict) -> TrainConfig:
+    """`base` with `options` applied; where they name a method, the previous-pose bias then at
+    that method's default unless `asked` (the options a user gave) names it (default_bias), and
+    refused where `asked` wants it and it does not apply (check_bias_asked). Every way a config is
+    made from options (train_config, --config files, --replay) goes through here."""
+    config = replace(base, **options)
+    if "method" in options:
+        config = default_bias(config, asked)
+    check_bias_asked(config, asked)
     return config
 
 
