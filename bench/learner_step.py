@@ -28,9 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from modelac_cli.backends.spec import load_robot  # noqa: E402
 from modelac_cli.pipeline.collect import CollectConfig, collect  # noqa: E402
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model  # noqa: E402
-from modelac_cli.pipeline.replay import replay_steps  # noqa: E402
-from modelac_cli.pipeline.train_config import train_config  # noqa: E402
-from modelac_cli.pipeline.train_run import TrainRun  # noqa: E402
+from modelac_cli.pipeline.train.replay import replay_steps  # noqa: E402
+from modelac_cli.pipeline.train.config import train_config  # noqa: E402
+from modelac_cli.pipeline.train.run import TrainRun  # noqa: E402
 from modelac_cli.store.episode_log import read_log  # noqa: E402
 
 

@@ -23,7 +23,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
-from modelac_cli.pipeline.train import TrainConfig, train, train_config
+from modelac_cli.pipeline.train.loop import TrainConfig, train, train_config
 
 METHODS = ("modelac", "ac", "rnd-dp")
 

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
-from modelac_cli.pipeline.video import VideoSettings, parse_size
+from modelac_cli.pipeline.pictures.video import VideoSettings, parse_size
 
 
 def timed(config: EvaluateConfig) -> tuple[float, dict]:

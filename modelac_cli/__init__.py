@@ -8,9 +8,9 @@ def _install_gym_registration() -> None:
 
     Importing gymnasium here would load numpy before the command line sets its BLAS thread count,
     and cost every command the import; instead a one-shot finder wraps gymnasium's loader so that
-    `modelac_cli.pipeline.gym_registration.register_envs` runs right after gymnasium has loaded."""
+    `modelac_cli.pipeline.interop.gym_registration.register_envs` runs right after gymnasium has loaded."""
     if "gymnasium" in _sys.modules:
-        from modelac_cli.pipeline.gym_registration import register_envs
+        from modelac_cli.pipeline.interop.gym_registration import register_envs
 
         register_envs()
         return
@@ -28,7 +28,7 @@ def _install_gym_registration() -> None:
 
             def exec_module(module):
                 load(module)
-                from modelac_cli.pipeline.gym_registration import register_envs
+                from modelac_cli.pipeline.interop.gym_registration import register_envs
 
                 register_envs()
 

@@ -73,7 +73,7 @@ def test_the_finder_sees_a_cycle_through_a_function_level_import():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert cycles({"a": {"b"}, "b": set()}) == []
     modules = package_modules()
-    assert "modelac_cli.pipeline.sb3_policy" in imported_modules(modules["modelac_cli.pipeline.controllers"], modules)
+    assert "modelac_cli.pipeline.interop.sb3_policy" in imported_modules(modules["modelac_cli.pipeline.controllers"], modules)
 
 
 def test_the_package_has_no_import_cycles():

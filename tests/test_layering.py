@@ -93,3 +93,39 @@ def test_pybullet_is_imported_by_the_world_object_only():
         if any(name == "pybullet" or name.startswith("pybullet.") for name in imports_of(path))
     )
     assert importers == ["backends/pybullet_world.py"], importers
+
+
+PIPELINE = PACKAGE / "pipeline"
+PARTS = ("train", "experiment", "interop", "pictures")
+"""pipeline/'s subpackages by role; its flat modules are the stages every part shares (collect,
+fit-model, plan, evaluate, the decision loop, snapshots)."""
+IMPORTED_BY = {"train": {"experiment"}, "experiment": set()}
+"""Which other parts may import a part: train sits below experiment only; experiment is the top
+(a grid of train runs), imported by no other part but for the exception below."""
+PART_EXCEPT = {("pictures/plot_runs.py", "modelac_cli.pipeline.experiment.report")}
+"""plot draws run folders with the aggregation experiment's report uses."""
+
+
+def _part_of(module: str) -> str:
+    head = module[len("modelac_cli.pipeline."):].split(".")[0]
+    return head if head in PARTS else "stages"
+
+
+@pytest.mark.parametrize("part", sorted(IMPORTED_BY))
+def test_pipeline_parts_import_downward(part):
+    bad = []
+    for path in sorted(PIPELINE.rglob("*.py")):
+        rel = path.relative_to(PIPELINE)
+        own = rel.parts[0] if len(rel.parts) > 1 else "stages"
+        for name in imports_of(path):
+            if name.startswith("modelac_cli.pipeline.") and _part_of(name) == part and own != part \
+                    and own not in IMPORTED_BY[part] and (rel.as_posix(), name) not in PART_EXCEPT:
+                bad.append(f"pipeline/{rel.as_posix()} imports {name}")
+    assert not bad, bad
+
+
+def test_pipeline_is_in_parts():
+    """No more than the shared stages lie flat in pipeline/: a new module goes into its part."""
+    flat = sorted(p.stem for p in PIPELINE.glob("*.py") if p.stem != "__init__")
+    assert {p.name for p in PIPELINE.iterdir() if p.is_dir() and p.name != "__pycache__"} == set(PARTS)
+    assert len(flat) <= 12, flat

@@ -14,7 +14,10 @@ import pytest
 from modelac_cli import checks
 from modelac_cli.pipeline.emulate import EmulatorConfig
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline import collect, evaluate, experiment, fit_model, plan, split, train, video
+from modelac_cli.pipeline import collect, evaluate, fit_model, plan, split
+from modelac_cli.pipeline.experiment import grid as experiment
+from modelac_cli.pipeline.pictures import video
+from modelac_cli.pipeline.train import loop as train
 
 CONFIGS = [
     (train.TrainConfig(), train.check_config),

@@ -65,7 +65,7 @@ def experiment(
         modelac experiment --grid my-grid.toml --out runs/custom
     """
     from modelac_cli.errors import InputError
-    from modelac_cli.pipeline.experiment import ExperimentConfig, run_experiment
+    from modelac_cli.pipeline.experiment.grid import ExperimentConfig, run_experiment
 
     if (preset is None) == (grid is None):
         raise InputError("give a preset (paper, defaults, fig4, fig5, fig6, fig7) or --grid FILE.toml, not both")

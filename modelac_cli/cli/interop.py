@@ -42,7 +42,7 @@ def export_minari(
 
     Example: modelac export minari data/random-s0.h5 --dataset-id modelac/crawler/random-v0
     """
-    from modelac_cli.pipeline.minari_io import ExportConfig, export_minari as run
+    from modelac_cli.pipeline.interop.minari_io import ExportConfig, export_minari as run
 
     config = ExportConfig(logs=tuple(str(p) for p in logs), dataset_id=dataset_id, force=force, author=author)
     _show(run(config, command_line=command_line()), json_out, f"exported -> {dataset_id}")
@@ -60,7 +60,7 @@ def import_minari(
 
     Example: modelac import minari modelac/crawler/random-v0 --out data/from-minari.h5
     """
-    from modelac_cli.pipeline.minari_io import ImportConfig, import_minari as run
+    from modelac_cli.pipeline.interop.minari_io import ImportConfig, import_minari as run
 
     config = ImportConfig(dataset_id=dataset_id, out=str(out), robot=robot)
     _show(run(config, command_line=command_line()), json_out, f"imported {dataset_id} -> {out}")

@@ -144,8 +144,8 @@ def train(
         modelac train --resume --out runs/train-s0
         modelac train --replay runs/train-s0/log.h5 --method ac --out runs/replay-ac
     """
-    from modelac_cli.pipeline.replay import replay as run_replay, replay_config
-    from modelac_cli.pipeline.train import train as run_train, train_config
+    from modelac_cli.pipeline.train.replay import replay as run_replay, replay_config
+    from modelac_cli.pipeline.train.loop import train as run_train, train_config
 
     given = {
         "method": method, "steps": steps, "minutes": minutes, "seed": seed,
@@ -175,7 +175,7 @@ def train(
         _show(summary, json_out, f"replayed {replay} -> {out}")
         return
     if config_file is not None:
-        from modelac_cli.pipeline.run_config import load_train_config
+        from modelac_cli.pipeline.train.run_config import load_train_config
 
         config = load_train_config(config_file, preset=preset, out=str(out), gui=gui, port=port, **given)
     else:

@@ -86,7 +86,7 @@ def video_settings(video: Optional[Path], size: str, fps: float, every: Optional
     """The pipeline's VideoSettings of the --video options, or None without --video."""
     if video is None:
         return None
-    from modelac_cli.pipeline.video import VideoSettings, parse_size
+    from modelac_cli.pipeline.pictures.video import VideoSettings, parse_size
 
     width, height = parse_size(size)
     return VideoSettings(path=str(video), width=width, height=height, fps=fps, every=every)

@@ -9,7 +9,7 @@ import typer
 
 from modelac_cli.cli.app import app
 from modelac_cli.cli.options import JsonOpt, one_of
-from modelac_cli.pipeline.run_curves import CURVE_KINDS
+from modelac_cli.pipeline.pictures.run_curves import CURVE_KINDS
 
 CurveKind = one_of(CURVE_KINDS)
 
@@ -35,7 +35,7 @@ def plot(
         modelac plot runs/train-s0 runs/train-s1 runs/train-s2 --out curves.png
     """
     from modelac_cli.cli.render import key_value_table, out_console, print_json
-    from modelac_cli.pipeline.plot_runs import PlotConfig, plot as run
+    from modelac_cli.pipeline.pictures.plot_runs import PlotConfig, plot as run
 
     summary = run(PlotConfig(sources=tuple(str(s) for s in sources), out=str(out), curve=curve, best_gait=best, title=title))
     if json_out:

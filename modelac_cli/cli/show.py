@@ -9,8 +9,8 @@ import typer
 
 from modelac_cli.cli.app import app
 from modelac_cli.cli.options import JsonOpt, one_of
-from modelac_cli.pipeline.show import FORMATS
-from modelac_cli.pipeline.state_graph import EDGE_RULES
+from modelac_cli.pipeline.pictures.show import FORMATS
+from modelac_cli.pipeline.pictures.state_graph import EDGE_RULES
 
 Format = one_of(FORMATS)
 EdgeRule = one_of(EDGE_RULES)
@@ -35,7 +35,7 @@ def show(
     Example: modelac show runs/train-s0/snapshot.h5 --out docs/state-graph.png
     """
     from modelac_cli.cli.render import key_value_table, out_console, print_json
-    from modelac_cli.pipeline.show import ShowConfig, show as run
+    from modelac_cli.pipeline.pictures.show import ShowConfig, show as run
 
     summary = run(ShowConfig(snapshot=str(snapshot), out=str(out), format=fmt, edges=edges, min_prob=min_prob))
     if json_out:

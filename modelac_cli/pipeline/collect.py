@@ -14,7 +14,7 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import make_policy
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
-from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
+from modelac_cli.pipeline.pictures.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_output_path
 

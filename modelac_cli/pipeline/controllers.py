@@ -244,7 +244,7 @@ def policy_of(snap: Snapshot, greedy: bool | None) -> tuple[np.ndarray | None, f
 
 def make_snapshot_policy(snap: Snapshot, rng: np.random.Generator, greedy: bool | None, spec: RobotSpec, held_pose: str = "exclude"):
     if "sb3" in snap.groups:
-        from modelac_cli.pipeline.sb3_policy import make_sb3_controller
+        from modelac_cli.pipeline.interop.sb3_policy import make_sb3_controller
 
         return make_sb3_controller(snap, rng, greedy, HeldPose.of(spec, held_pose))
     theta, tau, use_greedy = policy_of(snap, greedy)

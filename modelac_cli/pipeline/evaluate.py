@@ -14,7 +14,7 @@ from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES, RandomPolicy, make_snapshot_policy, policy_of
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
-from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
+from modelac_cli.pipeline.pictures.video import VideoSettings, check_robot, check_settings, recorded_rollout
 
 
 @dataclass(frozen=True)

@@ -38,14 +38,14 @@ def test_choice_tuples_match_the_pipeline():
     from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
     from modelac_cli.core.refine import SCORES
     from modelac_cli.pipeline.controllers import HELD_POSE_RULES
-    from modelac_cli.pipeline.experiment import PRESETS
-    from modelac_cli.pipeline.train import METHODS, PRESETS as TRAIN_PRESETS, TRAIN_METHODS
+    from modelac_cli.pipeline.experiment.grid import PRESETS
+    from modelac_cli.pipeline.train.loop import METHODS, PRESETS as TRAIN_PRESETS, TRAIN_METHODS
 
     assert options.METHODS == METHODS and options.TRAIN_METHODS == TRAIN_METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
     assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
     assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS) and options.TD_SCALES == TD_SCALES
     assert options.SHARES == SHARES
-    from modelac_cli.pipeline.train_config import FLIP_TRIAL_MODES
+    from modelac_cli.pipeline.train.config import FLIP_TRIAL_MODES
 
     assert options.FLIP_TRIAL_MODES == FLIP_TRIAL_MODES
     assert options._robot_names() == tuple(available_robots())
@@ -136,8 +136,8 @@ def test_config_reads_every_train_config_field():
     """Generic over TrainConfig: each field's default written to a file comes back unchanged."""
     from dataclasses import asdict, fields
 
-    from modelac_cli.pipeline.run_config import load_train_config
-    from modelac_cli.pipeline.train import TrainConfig
+    from modelac_cli.pipeline.train.run_config import load_train_config
+    from modelac_cli.pipeline.train.loop import TrainConfig
 
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
@@ -179,8 +179,8 @@ def test_help_sentences_are_not_broken_mid_line():
 
 
 def test_config_file_and_presets(tmp_path):
-    from modelac_cli.pipeline.run_config import load_train_config
-    from modelac_cli.pipeline.train import PAPER_SETTINGS, TrainConfig
+    from modelac_cli.pipeline.train.run_config import load_train_config
+    from modelac_cli.pipeline.train.loop import PAPER_SETTINGS, TrainConfig
 
     legacy = tmp_path / "legacy.json"  # a run stored before presets: read like --resume reads it
     legacy.write_text(json.dumps({"config": {"seed": 1, "steps": 50}}))

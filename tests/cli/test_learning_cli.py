@@ -11,7 +11,7 @@ import pytest
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.plan import PlanConfig, plan
-from modelac_cli.pipeline.train import TrainConfig, train
+from modelac_cli.pipeline.train.loop import TrainConfig, train
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.snapshot import read_snapshot
 from tests.conftest import assert_one_line_error

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.experiment import ExperimentConfig, expand, resolve_grid, run_experiment
+from modelac_cli.pipeline.experiment.grid import ExperimentConfig, expand, resolve_grid, run_experiment
 from tests.conftest import run_modelac
 
 TINY = """
@@ -141,7 +141,7 @@ def test_grid_refusals(tmp_path):
 def test_a_data_set_without_exactly_n_states_falls_back_to_the_next(tmp_path):
     """Trial seed 0's 300 random steps (seed 1000) hold no threshold giving exactly 26 states;
     the trial takes the seed's next data set (seed 11000) instead of failing."""
-    from modelac_cli.pipeline.experiment_trial import run_trial
+    from modelac_cli.pipeline.experiment.trial import run_trial
 
     grid = tmp_path / "grid.toml"
     grid.write_text(TINY.replace("states = [13]", "states = [26]").replace('methods = ["modelac", "rnd-dp"]', 'methods = ["rnd-dp"]'))

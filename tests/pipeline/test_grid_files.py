@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from modelac_cli.pipeline.experiment import ExperimentConfig, resolve_grid
-from modelac_cli.pipeline.train_config import config_from_table, train_config
+from modelac_cli.pipeline.experiment.grid import ExperimentConfig, resolve_grid
+from modelac_cli.pipeline.train.config import config_from_table, train_config
 
 GRID_DIR = Path(__file__).resolve().parents[2] / "grids"
 GRIDS = sorted(GRID_DIR.glob("*.toml"))

@@ -12,8 +12,8 @@ from gymnasium.utils.env_checker import check_env
 
 import modelac_cli  # noqa: F401  (registers the ids)
 from modelac_cli.pipeline.collect import CollectConfig, collect
-from modelac_cli.pipeline.gym_env import ModelacEnv
-from modelac_cli.pipeline.gym_registration import env_id
+from modelac_cli.pipeline.interop.gym_env import ModelacEnv
+from modelac_cli.pipeline.interop.gym_registration import env_id
 from modelac_cli.store.episode_log import read_log
 from tests.conftest import REPO
 
@@ -144,7 +144,8 @@ def test_a_fall_terminates_the_episode_as_collect_resets_it(tmp_path, monkeypatc
 
     from modelac_cli.backends.base import FALLEN
     from modelac_cli.backends.spec import load_robot
-    from modelac_cli.pipeline import collect as collect_module, gym_env
+    from modelac_cli.pipeline import collect as collect_module
+    from modelac_cli.pipeline.interop import gym_env
 
     spec = load_robot("crawler")
     touchy = dataclasses.replace(spec, step=dataclasses.replace(spec.step, fallen_tilt_deg=1e-6))

@@ -130,7 +130,7 @@ def test_an_episode_that_ended_in_a_fall_is_terminated_not_truncated(minari_root
     import dataclasses
 
     from modelac_cli.pipeline import collect as collect_module
-    from modelac_cli.pipeline.minari_io import ExportConfig, export_minari
+    from modelac_cli.pipeline.interop.minari_io import ExportConfig, export_minari
 
     spec = load_robot("crawler")
     touchy = dataclasses.replace(spec, step=dataclasses.replace(spec.step, fallen_tilt_deg=1e-6))

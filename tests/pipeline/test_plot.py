@@ -8,8 +8,8 @@ import pytest
 from PIL import Image
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.plot_runs import PlotConfig, plot
-from modelac_cli.pipeline.run_curves import load
+from modelac_cli.pipeline.pictures.plot_runs import PlotConfig, plot
+from modelac_cli.pipeline.pictures.run_curves import load
 from tests.conftest import assert_one_line_error, run_modelac
 
 

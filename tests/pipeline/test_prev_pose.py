@@ -13,7 +13,7 @@ import pytest
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.pipeline.controllers import PolicyController, PrevPose
 from modelac_cli.pipeline.representation import new_representation
-from modelac_cli.pipeline.train import TrainConfig, train
+from modelac_cli.pipeline.train.loop import TrainConfig, train
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.snapshot import read_snapshot
 from tests.conftest import run_modelac
@@ -135,7 +135,7 @@ def test_the_state_graph_draws_a_previous_pose_snapshot_per_point(prev_run):
     learner states, its policy their policies weighted by those visits, and its edges (observed)
     the counts of its learner states' steps into each point, worked out here by hand."""
     from modelac_cli.core import softmax_rows
-    from modelac_cli.pipeline.state_graph import build
+    from modelac_cli.pipeline.pictures.state_graph import build
 
     snap = read_snapshot(prev_run / "snapshot.h5")
     points = snap.groups["representation"]["points"].shape[0]
@@ -181,8 +181,8 @@ def test_a_plan_on_plain_states_starts_the_point_table_or_every_previous_pose(mo
     """--init-policy from a plan of a plain model: with the previous-pose bias (the default) the
     points' table is the plan's theta and the previous-pose table zero, so each learner state
     (point, pose before) starts at its point's planned row; with --prev-pose every one of them does."""
-    from modelac_cli.pipeline.learner_setup import new_learner
-    from modelac_cli.pipeline.train_config import train_config
+    from modelac_cli.pipeline.train.learner_setup import new_learner
+    from modelac_cli.pipeline.train.config import train_config
 
     plan = tmp_path / "plan.h5"
     assert run_modelac("plan", model13, "--out", plan).returncode == 0
@@ -240,14 +240,14 @@ def test_the_previous_pose_bias_is_the_default_where_it_applies():
     """On for ac; for modelac only when asked; off, not refused, where it does not apply when it is
     not asked for; off in the paper's and modelac's presets, with --no-prev-pose-bias, and in runs
     stored before it existed (they ran on plain states)."""
-    from modelac_cli.pipeline.train_config import config_from_dict, train_config
+    from modelac_cli.pipeline.train.config import config_from_dict, train_config
 
     assert train_config().prev_pose_bias and train_config(method="modelac", prev_pose_bias=True).prev_pose_bias
     for given in ({"method": "modelac"}, {"method": "rnd-dp"}, {"method": "ppo"}, {"entropy": 0.1}, {"prev_pose": True}, {"flip_trials": 20},
                   {"method": "modelac", "policies": 2}, {"method": "modelac", "model_actor": 0.1}):
         assert not train_config(**given).prev_pose_bias, given
     assert not train_config("paper").prev_pose_bias and not train_config("modelac").prev_pose_bias
-    from modelac_cli.pipeline.train_config import config_from_table  # an experiment's trials
+    from modelac_cli.pipeline.train.config import config_from_table  # an experiment's trials
 
     assert config_from_table({"preset": "default"}, method="ac").prev_pose_bias
     assert not config_from_table({"preset": "default"}, method="modelac").prev_pose_bias
@@ -261,8 +261,8 @@ def test_the_bias_follows_a_method_given_to_a_replay_or_a_config_file(prev_run, 
     """A method given on the command line sets the bias's default for it: a replay of an `ac` log
     (on by default) with --method modelac runs modelac on plain states, and with --prev-pose-bias
     on the previous pose; a TOML file naming modelac runs on plain states unless it names the bias."""
-    from modelac_cli.pipeline.replay import replay_config
-    from modelac_cli.pipeline.run_config import load_train_config
+    from modelac_cli.pipeline.train.replay import replay_config
+    from modelac_cli.pipeline.train.run_config import load_train_config
 
     log = tmp_path / "ac" / "log.h5"
     train(TrainConfig(steps=30, seed=2, out=str(log.parent)))

@@ -20,7 +20,7 @@ from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.plan import PlanConfig, plan
 from modelac_cli.pipeline.representation import pose_points
-from modelac_cli.pipeline.train import TrainConfig, train
+from modelac_cli.pipeline.train.loop import TrainConfig, train
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.snapshot import read_snapshot
 from tests.conftest import REPO, run_modelac
@@ -240,7 +240,7 @@ def test_init_policy_starts_the_actor_from_the_plan(model13, tmp_path):
 
 
 def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_win():
-    from modelac_cli.pipeline.train import PAPER_SETTINGS, TrainConfig, config_from_dict, train_config
+    from modelac_cli.pipeline.train.loop import PAPER_SETTINGS, TrainConfig, config_from_dict, train_config
 
     paper = train_config("paper", alpha=0.05)
     assert paper.preset == "paper" and paper.alpha == 0.05
@@ -250,7 +250,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     legacy = config_from_dict({"method": "ac", "seed": 3, "alpha": 0.01})
     assert legacy.preset == "paper" and legacy.alpha == 0.01 and legacy.td_scale == PAPER_SETTINGS["td_scale"]
     # a setting added after a run was stored reads as what that run ran with, whatever today's default
-    from modelac_cli.pipeline.train_config import LATER_FIELDS, MODELAC_SETTINGS
+    from modelac_cli.pipeline.train.config import LATER_FIELDS, MODELAC_SETTINGS
 
     assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3, **LATER_FIELDS)
     # the defaults before docs/learning.md section 24 are one option away too
@@ -274,7 +274,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
 
 
 def test_the_temperature_anneals_geometrically_over_the_budget():
-    from modelac_cli.pipeline.train_config import temperature_at
+    from modelac_cli.pipeline.train.config import temperature_at
 
     timed = TrainConfig(minutes=10, temperature=2.0, temperature_end=0.5, temperature_from=0.0)
     assert temperature_at(timed, 0, 0.0) == 2.0
@@ -363,7 +363,7 @@ def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
 
 
 def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
-    from modelac_cli.pipeline.train_config import check_config, draw_count
+    from modelac_cli.pipeline.train.config import check_config, draw_count
 
     assert draw_count(TrainConfig(minutes=15)) == 1  # the default: one learner
     assert [draw_count(TrainConfig(minutes=m, draws=0)) for m in (5, 10, 15, 22.4, 22.5, 30)] == [1, 1, 2, 2, 3, 4]
@@ -383,7 +383,7 @@ def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
         check_config(TrainConfig(method="modelac", minutes=15, draws=2, policies=2))
     with pytest.raises(InputError, match="--draw-resets"):
         check_config(TrainConfig(minutes=15, draws=2, draw_resets=True, episode_steps=0))
-    from modelac_cli.pipeline.learner_setup import learner_kwargs
+    from modelac_cli.pipeline.train.learner_setup import learner_kwargs
 
     kw = learner_kwargs(TrainConfig(minutes=15, draws=2, draw_floor=0.0))
     assert (kw["draws"], kw["draw_s"], kw["floor"], kw["at_episode_end"]) == (2, 300.0, 0.0, False)

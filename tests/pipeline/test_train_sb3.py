@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.curve import read_curve
+from modelac_cli.pipeline.pictures.curve import read_curve
 from modelac_cli.store.episode_log import read_log
 from tests.conftest import REPO, assert_one_line_error, run_modelac
 
@@ -93,7 +93,7 @@ def test_dqn_and_a2c_stop_at_the_robot_time_budget(method, tmp_path):
 
 @baselines
 def test_an_experiment_trial_runs_ppo(tmp_path):
-    from modelac_cli.pipeline.experiment_trial import run_trial
+    from modelac_cli.pipeline.experiment.trial import run_trial
 
     payload = {"id": "train-n13-ppo-s0", "kind": "train", "seed": 0, "method": "ppo", "states": 13, "minutes": 0.05, "curve_points": 2,
                "train": {}, "robot": "crawler", "random_steps": 300, "data_seed": 1000, "eval_steps": 20, "eval_trials": 1}
@@ -123,7 +123,7 @@ def test_without_the_extra_the_methods_fail_with_one_line(tmp_path):
 
 
 def test_experiment_grids_accept_the_sb3_methods_and_the_paper_preset_keeps_its_own(tmp_path):
-    from modelac_cli.pipeline.experiment import ExperimentConfig, expand, resolve_grid
+    from modelac_cli.pipeline.experiment.grid import ExperimentConfig, expand, resolve_grid
 
     grid = tmp_path / "sb3.toml"
     grid.write_text('methods = ["modelac", "ppo", "dqn"]\nstates = [13]\n')

@@ -14,7 +14,7 @@ from PIL import Image
 
 from modelac_cli.backends.camera import FADE_LEVELS, PALETTE, TILE_M, GroundPainter
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
-from modelac_cli.pipeline.video import Glyphs, VideoSettings
+from modelac_cli.pipeline.pictures.video import Glyphs, VideoSettings
 from modelac_cli.store.episode_log import read_log
 from tests.conftest import REPO, assert_one_line_error, run_modelac
 

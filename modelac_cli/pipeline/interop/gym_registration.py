@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 
-ENTRY_POINT = "modelac_cli.pipeline.gym_env:ModelacEnv"
+ENTRY_POINT = "modelac_cli.pipeline.interop.gym_env:ModelacEnv"
 MAX_EPISODE_STEPS = 1000
 """Decision steps per episode before `truncated` (about a minute of crawler robot time)."""
 

@@ -22,10 +22,10 @@ from modelac_cli.backends.base import FALLEN, Robot
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.replay import replay_steps
+from modelac_cli.pipeline.train.replay import replay_steps
 from modelac_cli.pipeline.rollout import ProgressFn, RolloutStats, log_step, next_episode, open_log, start_episode
-from modelac_cli.pipeline.sb3_policy import SB3_METHODS
-from modelac_cli.pipeline.train_config import (  # noqa: F401  (train's settings, importable from here)
+from modelac_cli.pipeline.interop.sb3_policy import SB3_METHODS
+from modelac_cli.pipeline.train.config import (  # noqa: F401  (train's settings, importable from here)
     METHODS,
     PAPER_SETTINGS,
     PRESETS,
@@ -35,7 +35,7 @@ from modelac_cli.pipeline.train_config import (  # noqa: F401  (train's settings
     config_from_dict,
     train_config,
 )
-from modelac_cli.pipeline.train_run import TrainRun, latest_checkpoint, prepare_folder, read_run_config, write_config
+from modelac_cli.pipeline.train.run import TrainRun, latest_checkpoint, prepare_folder, read_run_config, write_config
 from modelac_cli.store.episode_log import ExperienceLog, read_log
 
 
@@ -49,7 +49,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         config = replace(read_run_config(folder), out=config.out, port=config.port, gui=config.gui)
     check_config(config)
     if config.method in SB3_METHODS:  # Stable-Baselines3 learners: their own loop (train_sb3)
-        from modelac_cli.pipeline.train_sb3 import train_sb3
+        from modelac_cli.pipeline.train.sb3 import train_sb3
 
         return train_sb3(config, command_line=command_line, on_progress=on_progress, resume=resume)
     spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
@@ -122,7 +122,7 @@ def _resumed(folder: Path, config: TrainConfig, spec: RobotSpec, command_line: s
     if log.n_steps:
         run.episode = run.controller.episode = int(log.steps["episode"][-1])  # the checkpoint may sit on the last logged step
     if extend_to is not None and extend_to != config.steps:
-        from modelac_cli.pipeline.run_config import extended_config, record_extension
+        from modelac_cli.pipeline.train.run_config import extended_config, record_extension
 
         run.config = extended_config(folder, config, extend_to, log.n_steps, run.curve.robot_time)
         record_extension(folder, run.config, command_line)

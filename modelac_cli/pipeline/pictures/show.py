@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline import snapshots, state_graph
+from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.pictures import state_graph
 from modelac_cli.store.h5io import check_output_path
 
 FORMATS = ("png", "svg", "dot")
@@ -45,7 +46,7 @@ def show(config: ShowConfig) -> dict:
     if fmt == "dot":
         out.write_text(state_graph.to_dot(graph))
     else:
-        from modelac_cli.pipeline.graph_figure import draw
+        from modelac_cli.pipeline.pictures.graph_figure import draw
 
         draw(graph, out)
     return {"out": str(out), "format": fmt, "n_states": graph.n_states, "n_edges": len(graph.edges), "edges": graph.rule,

@@ -41,8 +41,8 @@ from modelac_cli import __version__
 from modelac_cli.backends.base import FALLEN
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot, load_robot_of
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.gym_env import observation_space
-from modelac_cli.pipeline.gym_registration import env_id, register_envs
+from modelac_cli.pipeline.interop.gym_env import observation_space
+from modelac_cli.pipeline.interop.gym_registration import env_id, register_envs
 from modelac_cli.pipeline.rollout import open_log
 from modelac_cli.store.atomic import AtomicFile
 from modelac_cli.store.episode_log import ExperienceLog, read_log

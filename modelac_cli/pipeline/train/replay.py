@@ -12,9 +12,9 @@ from modelac_cli.backends.spec import load_robot_of
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.rollout import ProgressFn
-from modelac_cli.pipeline.sb3_policy import SB3_METHODS
-from modelac_cli.pipeline.train_config import TrainConfig, check_config, config_from_dict, with_options
-from modelac_cli.pipeline.train_run import TrainRun, prepare_folder, write_config
+from modelac_cli.pipeline.interop.sb3_policy import SB3_METHODS
+from modelac_cli.pipeline.train.config import TrainConfig, check_config, config_from_dict, with_options
+from modelac_cli.pipeline.train.run import TrainRun, prepare_folder, write_config
 from modelac_cli.store.episode_log import read_log
 
 REPLAY_REPORTS = 100

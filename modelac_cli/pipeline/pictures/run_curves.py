@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.curve import read_curve
+from modelac_cli.pipeline.pictures.curve import read_curve
 
 CURVE_KINDS = ("eval", "window")
 

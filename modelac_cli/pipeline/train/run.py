@@ -17,10 +17,10 @@ from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HeldPose, LearningController
-from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
-from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
+from modelac_cli.pipeline.pictures.curve import CurveRecorder, plot_curve
+from modelac_cli.pipeline.train.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation
-from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict, temperature_at
+from modelac_cli.pipeline.train.config import TrainConfig, config_from_dict, temperature_at
 from modelac_cli.store.atomic import write_text_atomic
 from modelac_cli.store.h5io import check_writable_folder
 

@@ -10,7 +10,7 @@ from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES
 from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
-from modelac_cli.pipeline.sb3_policy import SB3_METHODS
+from modelac_cli.pipeline.interop.sb3_policy import SB3_METHODS
 
 METHODS = ("modelac", "ac", "rnd-dp")
 TRAIN_METHODS = (*METHODS, *SB3_METHODS)

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.experiment_report import best_gait
-from modelac_cli.pipeline.run_curves import RunCurve, load
+from modelac_cli.pipeline.experiment.report import best_gait
+from modelac_cli.pipeline.pictures.run_curves import RunCurve, load
 from modelac_cli.store.h5io import check_output_path
 
 GRID_POINTS = 60

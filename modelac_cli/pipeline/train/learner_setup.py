@@ -11,7 +11,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.pipeline.train_config import TrainConfig, draw_count, uses_prev_pose
+from modelac_cli.pipeline.train.config import TrainConfig, draw_count, uses_prev_pose
 
 RND_DP_GREEDY_PROB = 0.9
 """rnd-dp's stored policy: softmax(theta) gives the greedy action of Q this probability in each state."""

@@ -31,14 +31,14 @@ from modelac_cli.core import TransitionModel
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import StateCache
-from modelac_cli.pipeline.curve import CurveRecorder
-from modelac_cli.pipeline.gym_env import ModelacEnv
+from modelac_cli.pipeline.pictures.curve import CurveRecorder
+from modelac_cli.pipeline.interop.gym_env import ModelacEnv
 from modelac_cli.pipeline.representation import new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log
-from modelac_cli.pipeline.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
+from modelac_cli.pipeline.interop.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
-from modelac_cli.pipeline.train_config import given_beyond_preset
-from modelac_cli.pipeline.train_run import finish_run, prepare_folder
+from modelac_cli.pipeline.train.config import given_beyond_preset
+from modelac_cli.pipeline.train.run import finish_run, prepare_folder
 from modelac_cli.store.atomic import write_text_atomic
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from modelac_cli.pipeline.state_graph import StateGraph, node_label
+from modelac_cli.pipeline.pictures.state_graph import StateGraph, node_label
 
 HIP_SWING_DEG = 70.0
 """Thigh angle from vertical over hip u in [0, 1] (u = 0.5 hangs straight down)."""

@@ -31,8 +31,8 @@ from typing import Callable
 from modelac_cli import checks
 from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
-from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, config_from_table
+from modelac_cli.pipeline.experiment.trial import run_trial, stage_chain
+from modelac_cli.pipeline.train.config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, config_from_table
 from modelac_cli.store.atomic import write_text_atomic
 
 SCHEDULER_CONNECT_TIMEOUT_S = 5.0
@@ -330,7 +330,7 @@ def _settle_future(future, payload: dict, settle: Callable) -> None:
 def run_experiment(config: ExperimentConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
     """Run every trial of the grid that has no result yet, then aggregate and write the report.
     Returns a summary: counts, ids run / skipped / failed (with errors), the tables and the report path."""
-    from modelac_cli.pipeline.experiment_report import write_report
+    from modelac_cli.pipeline.experiment.report import write_report
 
     checks.integer("--jobs", config.jobs, low=1)
     grid = resolve_grid(config)

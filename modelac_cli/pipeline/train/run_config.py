@@ -17,7 +17,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config, with_options
+from modelac_cli.pipeline.train.config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config, with_options
 from modelac_cli.store.atomic import write_text_atomic
 
 RUN_SPECIFIC = ("out", "gui", "port")

@@ -118,9 +118,9 @@ def curve_checkpoints(rows: list[dict], budget_s: float, points: int) -> list[tu
 
 
 def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
-    from modelac_cli.pipeline.curve import read_curve
-    from modelac_cli.pipeline.train import train
-    from modelac_cli.pipeline.train_config import config_from_table
+    from modelac_cli.pipeline.pictures.curve import read_curve
+    from modelac_cli.pipeline.train.loop import train
+    from modelac_cli.pipeline.train.config import config_from_table
 
     model, _, data_seed = shared_representation(payload, payload["states"], folder / "representation.h5", folder, cache)
     every = checkpoint_interval(payload["minutes"], payload["curve_points"])

@@ -1,0 +1,1 @@
+"""Pictures: learning curves, state graphs, run plots and gait videos."""
