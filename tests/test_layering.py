@@ -22,7 +22,7 @@ FORBIDDEN = {
 }
 
 
-EXCEPT = {"cli": {"modelac_cli.backends.spec"}}
+EXCEPT = {"cli": {"modelac_cli.backends.robot_folder"}}
 """Imports a layer keeps despite FORBIDDEN: cli lists the robot names for --robot from the robot
 descriptions, so that `--help` loads no pipeline."""
 

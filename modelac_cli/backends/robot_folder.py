@@ -25,6 +25,21 @@ from pathlib import Path
 
 from modelac_cli.errors import InputError
 
+
+def robots_root() -> Path:
+    """The folder holding one sub-folder per robot: the checkout's `robots/` or the wheel's copy."""
+    here = Path(__file__).resolve()
+    for candidate in (here.parents[2] / "robots", here.parents[1] / "robots_data"):
+        if candidate.is_dir() and any(candidate.glob("*/robot.toml")):
+            return candidate
+    raise InputError("cannot find the robots/ folder next to the modelac package")
+
+
+def available_robots() -> list[str]:
+    """The shipped robots' names (folders of robots_root holding a robot.toml)."""
+    return sorted(p.parent.name for p in robots_root().glob("*/robot.toml"))
+
+
 ROBOT_FILE = "robot.toml"
 POSES_FILE = "poses.toml"
 

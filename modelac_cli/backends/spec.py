@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.backends.protocol import Calibration
-from modelac_cli.backends.robot_folder import POSES_FILE, ROBOT_FILE, check_urdf, digest_of, find_folder, reference_of, stored_folder, urdf_path
+from modelac_cli.backends.robot_folder import POSES_FILE, ROBOT_FILE, available_robots, check_urdf, digest_of, find_folder, reference_of, robots_root, stored_folder, urdf_path
 from modelac_cli.backends.settings import (
     BACKEND_TABLES,
     N_TOUCH,
@@ -39,19 +39,6 @@ __all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots",
 END_REASONS = ("reached", "touch", "stall", "timeout", "fallen")
 """Why a decision step ended, by code: 0 all joints within tolerance of the target, 1 the debounced
 touch vector changed, 2 the joints stalled, 3 the step timed out."""
-
-
-def robots_root() -> Path:
-    """The folder holding one sub-folder per robot: the checkout's `robots/` or the wheel's copy."""
-    here = Path(__file__).resolve()
-    for candidate in (here.parents[2] / "robots", here.parents[1] / "robots_data"):
-        if candidate.is_dir() and any(candidate.glob("*/robot.toml")):
-            return candidate
-    raise InputError("cannot find the robots/ folder next to the modelac package")
-
-
-def available_robots() -> list[str]:
-    return sorted(p.parent.name for p in robots_root().glob("*/robot.toml"))
 
 
 @dataclass(frozen=True)

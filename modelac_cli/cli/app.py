@@ -8,6 +8,17 @@ import sys
 from typing import Annotated
 
 import typer
+from typer.core import TyperOption
+
+_display_type = TyperOption.display_type_rich
+
+
+def _display_type_of_value(self, ctx):
+    """A flag takes no value: help shows no type for it (typer shows <bool>)."""
+    return None if self.is_flag else _display_type(self, ctx)
+
+
+TyperOption.display_type_rich = _display_type_of_value
 
 
 def _print_version(value: bool) -> None:

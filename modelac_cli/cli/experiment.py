@@ -61,7 +61,9 @@ def experiment(
     Examples:
 
         modelac experiment paper --trials 5 --jobs 2 --out runs/paper
+
         modelac experiment fig4 --minutes 5 --out runs/fig4 --scheduler tcp://10.0.0.5:8786
+
         modelac experiment --grid my-grid.toml --out runs/custom
     """
     from modelac_cli.errors import InputError

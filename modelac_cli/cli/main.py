@@ -28,6 +28,7 @@ from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401
 from modelac_cli.cli import interop as _interop  # noqa: F401
+from modelac_cli.cli import lab as _lab  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
 from modelac_cli.cli import plot as _plot  # noqa: F401
 from modelac_cli.cli import show as _show  # noqa: F401
@@ -41,6 +42,18 @@ from modelac_cli.errors import InputError, RobotFault
 def version() -> None:
     """Print the modelac version."""
     typer.echo(__version__)
+
+
+PIPELINE_ORDER = ("collect", "fit-model", "split", "plan", "train", "evaluate", "inspect", "show", "plot", "experiment",
+                  "emulate", "version")
+"""`modelac --help` lists the commands in the order a pipeline runs them (then export, import, lab)."""
+
+
+def _name(info) -> str:
+    return info.name or info.callback.__name__.replace("_", "-")
+
+
+app.registered_commands.sort(key=lambda info: PIPELINE_ORDER.index(_name(info)) if _name(info) in PIPELINE_ORDER else len(PIPELINE_ORDER))
 
 
 class Terminated(Exception):

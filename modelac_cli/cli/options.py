@@ -7,18 +7,12 @@ from typing import Annotated, Literal, Optional
 
 import typer
 
-# Fixed choices, spelled here so that `--help` needs no pipeline import; tests/cli/test_conventions.py
-# checks them against the pipeline's own tuples.
-METHODS = ("modelac", "ac", "rnd-dp")
-TRAIN_METHODS = (*METHODS, "ppo", "dqn", "a2c")  # the paper's, then the SB3 baselines
-UNTRIED_RULES = ("optimistic", "self-loop", "prior")
-HELD_POSE_RULES = ("exclude", "allow")
+# Fixed choices, spelled here so that `--help` needs no numpy import; tests/cli/test_conventions.py
+# checks them against the pipeline's own tuples. train's come from its settings (pipeline/train/config.py).
+from modelac_cli.pipeline.train.config import HELD_POSE_RULES, UNTRIED_RULES  # noqa: E402
+
 SPLIT_SCORES = ("heldout", "bic")
 PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
-TRAIN_PRESETS = ("default", "paper", "modelac")
-TD_SCALES = ("none", "rms")
-SHARES = ("is", "own")
-FLIP_TRIAL_MODES = ("learn", "polish")
 
 
 def one_of(choices) -> object:
@@ -28,7 +22,7 @@ def one_of(choices) -> object:
 
 
 def _robot_names() -> tuple[str, ...]:
-    from modelac_cli.backends.spec import available_robots
+    from modelac_cli.backends.robot_folder import available_robots
     from modelac_cli.errors import InputError
 
     try:
@@ -37,16 +31,10 @@ def _robot_names() -> tuple[str, ...]:
         return ("crawler",)
 
 
-Method = one_of(TRAIN_METHODS)
 Untried = one_of(UNTRIED_RULES)
 HeldPose = one_of(HELD_POSE_RULES)
 SplitScore = one_of(SPLIT_SCORES)
 Preset = one_of(PRESETS)
-TrainPreset = one_of(TRAIN_PRESETS)
-TdScale = one_of(TD_SCALES)
-
-Share = one_of(SHARES)
-FlipTrialMode = one_of(FLIP_TRIAL_MODES)
 
 
 def complete_robot(incomplete: str) -> list[str]:

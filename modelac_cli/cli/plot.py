@@ -9,7 +9,8 @@ import typer
 
 from modelac_cli.cli.app import app
 from modelac_cli.cli.options import JsonOpt, one_of
-from modelac_cli.pipeline.pictures.run_curves import CURVE_KINDS
+CURVE_KINDS = ("eval", "window")
+"""pictures/run_curves.py's curve kinds, spelled here so that --help loads no numpy (test_conventions checks)."""
 
 CurveKind = one_of(CURVE_KINDS)
 
@@ -32,6 +33,7 @@ def plot(
     Examples:
 
         modelac plot runs/paper --out docs/learning.png
+
         modelac plot runs/train-s0 runs/train-s1 runs/train-s2 --out curves.png
     """
     from modelac_cli.cli.render import key_value_table, out_console, print_json

@@ -9,8 +9,10 @@ import typer
 
 from modelac_cli.cli.app import app
 from modelac_cli.cli.options import JsonOpt, one_of
-from modelac_cli.pipeline.pictures.show import FORMATS
-from modelac_cli.pipeline.pictures.state_graph import EDGE_RULES
+FORMATS = ("png", "svg", "dot")
+"""pictures/show.py's formats, spelled here so that --help loads no numpy (test_conventions checks)."""
+EDGE_RULES = ("policy", "greedy", "observed")
+"""pictures/state_graph.py's edge rules (likewise)."""
 
 Format = one_of(FORMATS)
 EdgeRule = one_of(EDGE_RULES)

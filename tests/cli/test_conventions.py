@@ -33,22 +33,45 @@ def test_shell_completion_script_and_choice_completion():
 
 
 def test_choice_tuples_match_the_pipeline():
+    """The choices spelled in light modules (so --help loads no numpy) are those core and the
+    pipeline use."""
     from modelac_cli.backends.spec import available_robots
     from modelac_cli.cli import options
     from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
     from modelac_cli.core.refine import SCORES
+    from modelac_cli.lab import population, td_scale
     from modelac_cli.pipeline.controllers import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment.grid import PRESETS
-    from modelac_cli.pipeline.train.loop import METHODS, PRESETS as TRAIN_PRESETS, TRAIN_METHODS
+    from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
+    from modelac_cli.pipeline.interop.sb3_policy import SB3_METHODS
+    from modelac_cli.pipeline.train import config
 
-    assert options.METHODS == METHODS and options.TRAIN_METHODS == TRAIN_METHODS and options.UNTRIED_RULES == UNTRIED_RULES and options.SPLIT_SCORES == SCORES
-    assert options.HELD_POSE_RULES == HELD_POSE_RULES and options.PRESETS == tuple(PRESETS)
-    assert options.TRAIN_PRESETS == tuple(TRAIN_PRESETS) and options.TD_SCALES == TD_SCALES
-    assert options.SHARES == SHARES
-    from modelac_cli.pipeline.train.config import FLIP_TRIAL_MODES
-
-    assert options.FLIP_TRIAL_MODES == FLIP_TRIAL_MODES
+    assert config.UNTRIED_RULES == UNTRIED_RULES and config.HELD_POSE_RULES == HELD_POSE_RULES
+    assert config.SB3_METHODS == SB3_METHODS and config.DEFAULT_THRESHOLD == DEFAULT_THRESHOLD
+    assert td_scale.TD_SCALES == TD_SCALES and population.SHARES == SHARES
+    assert options.SPLIT_SCORES == SCORES and options.PRESETS == tuple(PRESETS)
+    assert options.UNTRIED_RULES == UNTRIED_RULES and options.HELD_POSE_RULES == HELD_POSE_RULES
     assert options._robot_names() == tuple(available_robots())
+    from modelac_cli.cli import plot, show
+    from modelac_cli.pipeline.pictures import run_curves, show as show_pipeline, state_graph
+
+    assert show.FORMATS == show_pipeline.FORMATS and show.EDGE_RULES == state_graph.EDGE_RULES
+    assert plot.CURVE_KINDS == run_curves.CURVE_KINDS
+
+
+def test_help_loads_no_numpy():
+    """`modelac --help` and `modelac train --help` load none of numpy, h5py, scipy, matplotlib,
+    pybullet or gymnasium (a fresh interpreter: the test process has them loaded)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from modelac_cli.cli import main; "
+            "sys.argv = ['modelac', '--help']\n"
+            "try: main.main(['train', '--help'])\nexcept SystemExit: pass\n"
+            "heavy = {m.split('.')[0] for m in sys.modules} & {'numpy', 'h5py', 'scipy', 'matplotlib', 'pybullet', 'gymnasium'}\n"
+            "print('HEAVY', sorted(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
+    assert "HEAVY []" in out, out[-300:]
 
 
 @pytest.mark.parametrize("args, option, shown", [

@@ -222,7 +222,9 @@ def test_plan_refuses_nonsense_options(files, tmp_path, args, needle):
     ],
 )
 def test_train_refuses_nonsense_options(tmp_path, args, needle):
-    refused(tmp_path, "train", "--out", tmp_path / "run", *args, needle=needle)
+    """(--threshold and --lambda are settings train leaves to config files and `lab train`.)"""
+    command = ("lab", "train") if args[0] in ("--threshold", "--lambda") else ("train",)
+    refused(tmp_path, *command, "--out", tmp_path / "run", *args, needle=needle)
 
 
 @pytest.mark.parametrize("args, needle", [(["--steps", "0"], "--steps must be positive"), (["--trials", "0"], "--trials"), (["--robot", "real4leg"], "not 'real4leg'")])

@@ -1,4 +1,4 @@
-"""Flip trials (train --flip-trials): one-state experiments judged by reward per second."""
+"""Flip trials (lab train --flip-trials): one-state experiments judged by reward per second."""
 
 import numpy as np
 import pytest

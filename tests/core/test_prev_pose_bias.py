@@ -1,4 +1,4 @@
-"""The previous-pose bias actor (train --prev-pose-bias): preferences that are a point's plus the
+"""The previous-pose bias actor (train, on by default; lab train --prev-pose-bias for modelac): preferences that are a point's plus the
 previous pose's, a critic on points, and exact state-dict round trips."""
 
 import numpy as np

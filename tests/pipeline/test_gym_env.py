@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import modelac_cli  # noqa: F401  (registers the ids)
+import modelac_cli.envs  # noqa: F401  (registers the ids)
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.interop.gym_env import ModelacEnv
 from modelac_cli.pipeline.interop.gym_registration import env_id
@@ -28,9 +28,10 @@ def test_check_env_passes_without_warnings():
         env.close()
 
 
-@pytest.mark.parametrize("order", ["import gymnasium as gym, modelac_cli", "import modelac_cli, gymnasium as gym"])
-def test_gymnasium_make_finds_the_ids_in_either_import_order(order):
-    code = f"{order}; e = gym.make('modelac/Crawler-v0'); o, _ = e.reset(seed=0); print(o.shape, e.spec.max_episode_steps); e.close()"
+@pytest.mark.parametrize("order", ["import gymnasium as gym; e = gym.make('modelac_cli.envs:modelac/Crawler-v0')",
+                                   "import modelac_cli.envs, gymnasium as gym; e = gym.make('modelac/Crawler-v0')"])
+def test_gymnasium_make_finds_the_ids_by_module_or_after_the_import(order):
+    code = f"{order}; o, _ = e.reset(seed=0); print(o.shape, e.spec.max_episode_steps); e.close()"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["(12,)", "1000"]

@@ -1,4 +1,4 @@
-"""train --prev-pose: the learner's state holds the representation's state and the pose commanded
+"""lab train --prev-pose: the learner's state holds the representation's state and the pose commanded
 last (A + 1 states per point), on the crawler and by hand."""
 
 from __future__ import annotations
@@ -100,10 +100,10 @@ def test_a_plain_model_gives_its_points_and_not_its_counts(model13, tmp_path):
 
 
 @pytest.mark.parametrize("args, says", [
-    (("train", "--no-prev-pose-bias", "--model", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose or --prev-pose-bias"),
+    (("lab", "train", "--no-prev-pose-bias", "--model", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose or --prev-pose-bias"),
     (("train", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "the previous-pose bias starts from a policy on plain states"),
-    (("train", "--no-prev-pose-bias", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose"),
-    (("train", "--method", "ppo", "--prev-pose", "--steps", "5", "--out", "{tmp}/t"), "--prev-pose is an option of modelac's learners"),
+    (("lab", "train", "--no-prev-pose-bias", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose"),
+    (("lab", "train", "--method", "ppo", "--prev-pose", "--steps", "5", "--out", "{tmp}/t"), "--prev-pose is an option of modelac's learners"),
 ])
 def test_what_works_on_plain_states_refuses_a_previous_pose_snapshot(prev_run, tmp_path, args, says):
     argv = [a.format(snap=prev_run / "snapshot.h5", tmp=tmp_path) for a in args]
@@ -224,14 +224,14 @@ def test_a_run_with_the_previous_pose_bias_resumes_and_replays_exactly(tmp_path)
 @pytest.mark.parametrize("extra", [("--method", "rnd-dp"), ("--entropy", "1"), ("--flip-trials", "20"), ("--prev-pose",),
                                    ("--policies", "2", "--method", "modelac")])
 def test_the_previous_pose_bias_refuses_what_it_cannot_do(tmp_path, extra):
-    result = run_modelac("train", "--prev-pose-bias", *extra, "--steps", "5", "--out", tmp_path / "t")
+    result = run_modelac("lab", "train", "--prev-pose-bias", *extra, "--steps", "5", "--out", tmp_path / "t")
     assert result.returncode == 2 and "--prev-pose-bias is for one actor-critic learning on points: not with" in result.stderr
     assert extra[0] in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not any(tmp_path.iterdir())
 
 
 def test_a_replay_that_asks_for_the_bias_where_it_does_not_apply_is_refused(prev_run, tmp_path):
-    result = run_modelac("train", "--replay", prev_run / "log.h5", "--method", "rnd-dp", "--prev-pose-bias", "--out", tmp_path / "r")
+    result = run_modelac("lab", "train", "--replay", prev_run / "log.h5", "--method", "rnd-dp", "--prev-pose-bias", "--out", tmp_path / "r")
     assert result.returncode == 2 and "not with --method rnd-dp" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not any(tmp_path.iterdir())
 
@@ -281,6 +281,6 @@ def test_the_bias_follows_a_method_given_to_a_replay_or_a_config_file(prev_run, 
 
 def test_a_population_runs_on_plain_states_at_the_defaults(tmp_path):
     """--policies 2 (modelac) leaves the bias off: the run trains on plain states."""
-    result = run_modelac("train", "--method", "modelac", "--policies", "2", "--segment-steps", "20", "--steps", "60", "--out", tmp_path / "t")
+    result = run_modelac("lab", "train", "--method", "modelac", "--policies", "2", "--segment-steps", "20", "--steps", "60", "--out", tmp_path / "t")
     assert result.returncode == 0, result.stderr
     assert int(read_snapshot(tmp_path / "t" / "snapshot.h5").groups["representation"]["prev_pose"]) == 0

@@ -68,7 +68,9 @@ RESUME_STEPS = 500
 
 
 def train_args(out, extra):
-    return ["train", "--steps", RESUME_STEPS, "--seed", 2, "--checkpoint-every", 50, "--out", out, *extra]
+    """train's command line, or lab train's where `extra` names a setting train leaves to it."""
+    command = ["lab", "train"] if "--threshold" in extra else ["train"]
+    return [*command, "--steps", RESUME_STEPS, "--seed", 2, "--checkpoint-every", 50, "--out", out, *extra]
 
 
 def kill_after_first_checkpoint(out, extra, delay_s):

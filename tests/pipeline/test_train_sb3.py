@@ -104,7 +104,7 @@ def test_an_experiment_trial_runs_ppo(tmp_path):
 
 @baselines
 def test_refusals_for_what_sb3_runs_cannot_do(ppo_run, tmp_path):
-    assert_one_line_error(run_modelac("train", "--method", "dqn", "--gamma-per-s", 0.5, "--out", tmp_path / "g"), "--gamma-per-s")
+    assert_one_line_error(run_modelac("lab", "train", "--method", "dqn", "--gamma-per-s", 0.5, "--out", tmp_path / "g"), "--gamma-per-s")
     out, _ = ppo_run
     assert_one_line_error(run_modelac("train", "--resume", "--out", out), "--resume")
     assert_one_line_error(run_modelac("train", "--replay", out / "log.h5", "--out", tmp_path / "r"), "--replay")

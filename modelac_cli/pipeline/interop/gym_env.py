@@ -1,7 +1,7 @@
 """A Gymnasium environment over any modelac robot: one `step` is one decision step of `collect`.
 
-    import gymnasium, modelac_cli
-    env = gymnasium.make("modelac/Crawler-v0", render_mode="rgb_array")
+    import gymnasium
+    env = gymnasium.make("modelac_cli.envs:modelac/Crawler-v0", render_mode="rgb_array")
 
 Spaces: `Discrete(A)`, the robot's pose set in its file order; `Box` (J + 4,) float64, joint
 angles in radians in [-pi, pi] then the debounced touch bits in {0, 1}, exactly the

@@ -1,8 +1,8 @@
 """Gymnasium ids for every robot folder: `modelac/<Robot>-v0` (crawler -> modelac/Crawler-v0).
 
-Gymnasium 1.x has no plugin entry points: a package registers its ids when it is imported.
-`import modelac_cli` arranges for `register_envs` to run once gymnasium is loaded (before or after
-modelac_cli), without importing gymnasium itself, so the command line does not pay for it.
+Gymnasium 1.x has no plugin entry points: a package registers its ids when a module of it is
+imported. `modelac_cli.envs` calls `register_envs`, so `gymnasium.make("modelac_cli.envs:ID")`
+registers and makes in one call; importing modelac_cli alone loads neither gymnasium nor numpy.
 """
 
 from __future__ import annotations

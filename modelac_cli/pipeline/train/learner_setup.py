@@ -11,32 +11,24 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.pipeline.train.config import TrainConfig, draw_count, uses_prev_pose
+from modelac_cli.lab import gamma_per_s, variants
+from modelac_cli.pipeline.train.config import TrainConfig, uses_prev_pose
 
 RND_DP_GREEDY_PROB = 0.9
 """rnd-dp's stored policy: softmax(theta) gives the greedy action of Q this probability in each state."""
 
 
 def learner_kwargs(config: TrainConfig) -> dict:
-    """make_learner's keyword arguments for `config.method`."""
+    """make_learner's keyword arguments for `config.method`: the product's settings, then every lab
+    variant's (each its own, modelac_cli/lab)."""
     if config.method == "rnd-dp":
-        return {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "untried": config.untried}
-    kw = {"gamma": config.gamma, "gamma_per_s": config.gamma_per_s, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
-          "td_scale": config.td_scale, "td_scale_rate": config.td_scale_rate, "entropy": config.entropy,
-          "prob_floor": config.prob_floor, "count_bonus": config.count_bonus, "rate_baseline": config.rate_baseline,
-          "speed_reward": config.speed_reward, "prev_pose_bias": config.prev_pose_bias,
-          "flip_trials": config.flip_trials, "flip_trials_after_s": 60.0 * config.flip_trials_after,
-          "flip_trials_polish": config.flip_trials_mode == "polish"}
-    draws = draw_count(config)  # (SB3's methods and rnd-dp's branch above never get here)
-    if draws > 1:
-        kw.update(draws=draws, draw_s=60.0 * config.draw_minutes, at_episode_end=config.draw_resets, floor=config.draw_floor)
+        return {"gamma": config.gamma, "untried": config.untried, **gamma_per_s.VARIANT.learner_keywords(config)}
+    kw = {"gamma": config.gamma, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
+          "speed_reward": config.speed_reward, "prev_pose_bias": config.prev_pose_bias}
+    for variant in variants():
+        kw.update(variant.learner_keywords(config))
     if config.method == "ac":
         kw["beta"] = config.beta
-    else:
-        kw["model_actor"] = config.model_actor
-        if config.policies > 1:
-            kw.update(policies=config.policies, segment_steps=config.segment_steps, share=config.share,
-                      cull_after_s=60.0 * config.cull_after)
     return kw
 
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import copy
 import json
 import time
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import gymnasium as gym
@@ -37,6 +37,7 @@ from modelac_cli.pipeline.representation import new_representation
 from modelac_cli.pipeline.rollout import ProgressFn, open_log
 from modelac_cli.pipeline.interop.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
+from modelac_cli.lab import variants
 from modelac_cli.pipeline.train.config import given_beyond_preset
 from modelac_cli.pipeline.train.run import finish_run, prepare_folder
 from modelac_cli.store.atomic import write_text_atomic
@@ -151,7 +152,8 @@ def check_sb3_config(config, resume: bool) -> None:
         raise InputError(f"--resume is not available for --method {config.method}: SB3 keeps optimiser and rollout state a log cannot rebuild; start a new run")
     if config.init_policy:
         raise InputError(f"--init-policy is for the actor-critic methods; --method {config.method} starts from SB3's initial network")
-    given = given_beyond_preset(config, ("gamma_per_s", "policies", "draws", "rate_baseline", "speed_reward", "temperature_end", "reset_warmup", "flip_trials", "prev_pose", "prev_pose_bias"))
+    given = given_beyond_preset(config, ("speed_reward", "temperature_end", "reset_warmup", "prev_pose_bias"))
+    given += [fields(v.settings)[0].name for v in variants() if v.active(config)]
     if given:
         raise InputError(f"--{given[0].replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
 
