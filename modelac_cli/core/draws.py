@@ -153,8 +153,8 @@ class Draws(_Members):
         return d
 
     @classmethod
-    def from_state_dict(cls, d) -> "Draws":
-        _, members = _members_from_state(d, LEARNERS[_text(d["method"])], int(d["draws"]), "d")
+    def from_state_dict(cls, d, extensions=None) -> "Draws":
+        _, members = _members_from_state(d, LEARNERS[_text(d["method"])], int(d["draws"]), "d", extensions)
         self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]),
                    at_episode_end=bool(d["at_episode_end"]), floor=float(d["floor"]) if bool(d.get("has_floor", False)) else None)
         self.current, self.chosen = int(d["current"]), int(d["chosen"])

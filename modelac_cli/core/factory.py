@@ -30,13 +30,14 @@ def make_learner(method: str, n_states: int, n_actions: int, **kwargs):
     return cls(n_states, n_actions, **kwargs)
 
 
-def learner_from_state_dict(d):
-    """Rebuild any learner from its `state_dict()`."""
+def learner_from_state_dict(d, extensions=None):
+    """Rebuild any learner from its `state_dict()`; `extensions(d)` gives the extension keywords a
+    stored learner ran with (the lab's, passed by the pipeline), from each learner's own entries."""
     method = _text(d["method"])
     if method not in LEARNERS:
         raise ValueError(f"unknown method {method!r} in state dict")
     if int(d.get("draws", 1)) > 1:
-        return Draws.from_state_dict(d)
+        return Draws.from_state_dict(d, extensions)
     if int(d.get("policies", 1)) > 1:
-        return ModelACPopulation.from_state_dict(d)
-    return LEARNERS[method].from_state_dict(d)
+        return ModelACPopulation.from_state_dict(d, extensions)
+    return LEARNERS[method].from_state_dict(d, extensions)

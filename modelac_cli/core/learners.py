@@ -85,14 +85,15 @@ def _members_state(model, members, prefix: str) -> dict:
     return d
 
 
-def _members_from_state(d, cls, count: int, prefix: str):
-    """(the shared model, the `count` members of class `cls`) that `_members_state` wrote."""
+def _members_from_state(d, cls, count: int, prefix: str, extensions=None):
+    """(the shared model, the `count` members of class `cls`) that `_members_state` wrote;
+    `extensions` as for `from_state_dict`."""
     model = _model_from_state(d)
     shared = {key: d[key] for key in _model_state(model)}
     members = []
     for k in range(count):
         own = f"{prefix}{k}_"
-        member = cls.from_state_dict({**{key[len(own):]: v for key, v in d.items() if key.startswith(own)}, **shared})
+        member = cls.from_state_dict({**{key[len(own):]: v for key, v in d.items() if key.startswith(own)}, **shared}, extensions)
         member.model = model
         members.append(member)
     return model, members
@@ -186,14 +187,13 @@ class _PolicyGradientLearner(_ModelLearner):
       count_bonus c: the actor steps on delta + c / sqrt(n(s_t, a_t)), n the model's count of the
           pair including this step: a rarely tried pose is credited for being rare, so the actor
           keeps trying it until its count makes the bonus small (the critic sees real rewards).
-      rate_baseline eta: time costs reward. Every reward the learner sees (TD error and critic)
-          is r - rho d, d the step's duration and rho >= 0 the reward per second achieved so
-          far: a running average sum(r) / sum(d) over the steps, each sum decayed by (1 - eta)
-          per step (about 1 / eta steps of memory), before this step; 0 while that is negative.
-          A step then pays only for the reward it earns beyond what its time would earn at the
-          current pace, so even a learner that discounts per step maximises reward per second
-          (at the fixed point rho = the policy's own rate, Dinkelbach's method for ratio
-          objectives). The critic's model subtracts rho times each pair's mean duration.
+      time_cost: an extension that charges time (None: none). Every reward the learner sees (TD
+          error and critic) is then r - rho d, d the step's duration and rho = time_cost.rate()
+          before this step; after the TD error the step goes into it (time_cost.track(r, d)),
+          and the critic's model subtracts rho times each pair's mean duration. The object
+          offers fresh() (a copy without history: each learner of draws or a population gets
+          its own), rate(), track(r, d), state_dict() (entries of the learner's) and load(d).
+          The lab's variants provide them (modelac_cli/lab), the core none.
       speed_reward D (seconds): time beyond D costs reward. The learner is paid r x D / max(d, D)
           for a step of duration d: a step up to D long its reward, a longer one what D seconds
           at its speed would earn, in the TD error and the critic. The model keeps the raw
@@ -218,12 +218,12 @@ class _PolicyGradientLearner(_ModelLearner):
 
     _SCALARS: tuple[str, ...] = ()
     _ACTOR_SCALARS = ("td_scale_rate", "entropy", "td_ms", "td_n", "gamma_per_s", "prob_floor", "count_bonus",
-                      "rate_baseline", "rate_r", "rate_t", "speed_reward")
+                      "speed_reward")
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
-                 count_bonus=0.0, rate_baseline=0.0, speed_reward=0.0, flip_trials=0, flip_trials_after_s=0.0,
+                 count_bonus=0.0, time_cost=None, speed_reward=0.0, flip_trials=0, flip_trials_after_s=0.0,
                  flip_trials_polish=False, prev_pose_bias=False):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
@@ -238,15 +238,12 @@ class _PolicyGradientLearner(_ModelLearner):
             raise ValueError(f"entropy must be >= 0, got {entropy}")
         if not count_bonus >= 0.0:
             raise ValueError(f"count_bonus must be >= 0, got {count_bonus}")
-        if not 0.0 <= rate_baseline < 1.0:
-            raise ValueError(f"rate_baseline must be in [0, 1), got {rate_baseline}")
         if not speed_reward >= 0.0:
             raise ValueError(f"speed_reward must be >= 0, got {speed_reward}")
         self.speed_reward = float(speed_reward)
         self.speed_sum = self.model.speed_row_sums(self.speed_reward) if self.speed_reward else None
         self.count_bonus = float(count_bonus)
-        self.rate_baseline = float(rate_baseline)
-        self.rate_r, self.rate_t = 0.0, 0.0  # decayed sums of reward and duration (rate_baseline)
+        self.time_cost = time_cost.fresh() if time_cost is not None else None
         self.alpha, self.lam = float(alpha), float(lam)
         self.trace_prune = float(trace_prune)
         self.td_scale, self.td_scale_rate, self.entropy = td_scale, float(td_scale_rate), float(entropy)
@@ -321,16 +318,8 @@ class _PolicyGradientLearner(_ModelLearner):
         return True
 
     def reward_rate(self) -> float:
-        """rho: the running reward per second (rate_baseline > 0; never below 0), else 0."""
-        if not self.rate_baseline or self.rate_t <= 0.0:
-            return 0.0
-        return max(0.0, self.rate_r / self.rate_t)
-
-    def _track_rate(self, r: float, duration: float) -> None:
-        if self.rate_baseline:
-            keep = 1.0 - self.rate_baseline
-            self.rate_r = keep * self.rate_r + r
-            self.rate_t = keep * self.rate_t + duration
+        """rho: the reward per second the time cost charges (0 without one)."""
+        return self.time_cost.rate() if self.time_cost is not None else 0.0
 
     def record_speed(self, s: int, a: int, r: float, duration: float) -> None:
         """Add this step's speed reward to its pair's sum (speed_reward only; beside the model's
@@ -344,19 +333,20 @@ class _PolicyGradientLearner(_ModelLearner):
 
     def _td_error(self, s, r, s2, duration, discount) -> float:
         """delta = r - rho d + discount V(s') - V(s) with the V and rho before this step (rho 0
-        without rate_baseline); then this step's reward and duration go into rho."""
+        without a time cost); then this step's reward and duration go into the time cost."""
         delta = r - self.reward_rate() * duration + discount * self.V[s2] - self.V[s]
-        self._track_rate(r, duration)
+        if self.time_cost is not None:
+            self.time_cost.track(r, duration)
         return delta
 
     def reward_offset(self):
         """(S, A) what the critic adds to the model's expected rewards, or None: with speed_reward
-        the pairs' speed rewards minus their raw rewards; with rate_baseline minus rho x each
+        the pairs' speed rewards minus their raw rewards; with a time cost minus rho x each
         pair's mean duration (untried pairs: the mean of all steps)."""
         offset = None
         if self.speed_reward:
             offset = self.model.rewards_from_row_sums(self.speed_sum) - self.model.expected_reward()
-        if self.rate_baseline:
+        if self.time_cost is not None:
             d, fallback = self.pair_durations()
             cost = -self.reward_rate() * np.where(d > 0.0, d, fallback)
             offset = cost if offset is None else offset + cost
@@ -399,25 +389,32 @@ class _PolicyGradientLearner(_ModelLearner):
             d["speed_sum"] = self.speed_sum.copy()
         if self.prev_pose_bias:
             d.update(prev_pose_bias=1, **self.actor.tables())
+        if self.time_cost is not None:
+            d.update(self.time_cost.state_dict())
         return d
 
     @classmethod
-    def from_state_dict(cls, d):
+    def from_state_dict(cls, d, extensions=None):
+        """The learner `state_dict` wrote. `extensions(d)`, when given, returns the extension
+        keywords (time_cost) the stored learner ran with, read from its own entries of `d` (the
+        core has none of its own; the pipeline passes the lab's, modelac_cli/lab)."""
         cls._check_method(d)
         kw = {k: float(d[k]) for k in cls._SCALARS if k in d}
         # files written before the actor options: the paper's actor
         opts = {"td_scale": _text(d["td_scale"]) if "td_scale" in d else "none",
                 "td_scale_rate": float(d.get("td_scale_rate", 0.01)), "entropy": float(d.get("entropy", 0.0)),
                 "gamma_per_s": float(d.get("gamma_per_s", 0.0)), "prob_floor": float(d.get("prob_floor", 0.0)),
-                "count_bonus": float(d.get("count_bonus", 0.0)), "rate_baseline": float(d.get("rate_baseline", 0.0)),
+                "count_bonus": float(d.get("count_bonus", 0.0)),
                 "speed_reward": float(d.get("speed_reward", 0.0)), "prev_pose_bias": bool(int(d.get("prev_pose_bias", 0)))}
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    alpha=float(d["alpha"]), lam=float(d["lam"]), tau=float(d["tau"]),
-                   trace_prune=float(d["trace_prune"]), theta=None if opts["prev_pose_bias"] else d["theta"], **opts, **kw)
+                   trace_prune=float(d["trace_prune"]), theta=None if opts["prev_pose_bias"] else d["theta"], **opts, **kw,
+                   **(extensions(d) if extensions is not None else {}))
         if self.prev_pose_bias:
             self.actor.load_tables(d)
         self.td_ms, self.td_n = float(d.get("td_ms", 0.0)), int(d.get("td_n", 0))
-        self.rate_r, self.rate_t = float(d.get("rate_r", 0.0)), float(d.get("rate_t", 0.0))
+        if self.time_cost is not None:
+            self.time_cost.load(d)
         self.model = _model_from_state(d)
         if self.speed_reward:
             self.speed_sum = np.array(d["speed_sum"], dtype=np.float64)
@@ -613,7 +610,8 @@ class RandomDP(_ModelLearner):
         return d
 
     @classmethod
-    def from_state_dict(cls, d):
+    def from_state_dict(cls, d, extensions=None):
+        """(rnd-dp takes no extensions.)"""
         cls._check_method(d)
         self = cls(int(d["n_states"]), int(d["n_actions"]), gamma=float(d["gamma"]),
                    vi_tol=float(d["vi_tol"]), gamma_per_s=float(d.get("gamma_per_s", 0.0)))

@@ -158,12 +158,12 @@ class ModelACPopulation(_Members):
         return d
 
     @classmethod
-    def from_state_dict(cls, d):
+    def from_state_dict(cls, d, extensions=None):
         K = int(d["policies"])
         self = cls.__new__(cls)
         self.policies, self.segment_steps, self.init_noise = K, int(d["segment_steps"]), float(d["init_noise"])
         self.share = _text(d["share"]) if "share" in d else "is"
-        self.model, self.members = _members_from_state(d, ModelAC, K, "p")
+        self.model, self.members = _members_from_state(d, ModelAC, K, "p", extensions)
         self.behaviour, self.seg_steps = int(d["behaviour"]), int(d["seg_steps"])
         self.seg_reward, self.seg_time = float(d["seg_reward"]), float(d["seg_time"])
         self.scores = np.array(d["scores"], dtype=np.float64)

@@ -47,6 +47,9 @@ class Variant:
     """Raises InputError with one line for settings it cannot run with (after the value checks)."""
     learner_keywords: Callable[[object], dict] = _no_keywords
     """make_learner's keywords it adds for an actor-critic TrainConfig."""
+    stored_keywords: Callable[[dict], dict] = _no_keywords
+    """The extension keywords a stored learner ran with, from its own state-dict entries (for
+    `from_state_dict`; a variant whose settings are plain learner scalars needs none)."""
     with_prev_pose_bias: bool = True
     """Whether the previous-pose bias actor runs with it (else the bias is off when it is active,
     and refused when asked for)."""
@@ -74,13 +77,24 @@ ORDER = ("gamma-per-s", "td-scale", "prob-floor", "count-bonus", "rate-baseline"
 
 
 def variants() -> tuple[Variant, ...]:
-    """Every lab variant, in ORDER (importing their modules once)."""
-    from modelac_cli.lab import (  # noqa: F401  (each registers itself)
-        count_bonus, draws, entropy, flip_trials, gamma_per_s, model_actor, population, prev_pose, prob_floor,
-        rate_baseline, td_scale,
-    )
+    """Every lab variant, in ORDER (importing the package's modules once: each registers itself)."""
+    if len(_REGISTRY) < len(ORDER):
+        import importlib
+        import pkgutil
 
+        for module in pkgutil.iter_modules(__path__):
+            importlib.import_module(f"{__name__}.{module.name}")
+    if set(_REGISTRY) != set(ORDER):
+        raise ValueError(f"lab variants {sorted(_REGISTRY)} are not those of ORDER {sorted(ORDER)}")
     return tuple(_REGISTRY[name] for name in ORDER)
+
+
+def stored_extensions(d) -> dict:
+    """Every variant's extension keywords for a learner's state dict `d` (core's `extensions`)."""
+    keywords = {}
+    for variant in variants():
+        keywords.update(variant.stored_keywords(d))
+    return keywords
 
 
 def lab_fields() -> dict[str, Variant]:

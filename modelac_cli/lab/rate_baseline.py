@@ -1,4 +1,13 @@
-"""Time costs reward: the learner sees each reward minus rho x the step's duration."""
+"""Time costs reward: the learner sees each reward minus rho x the step's duration.
+
+rho is the reward per second achieved so far: a running average sum(r) / sum(d) over the steps,
+each sum decayed by (1 - eta) per step (about 1 / eta steps of memory), taken before the step, and
+0 while it is negative or nothing has been counted. A step then pays only for what it earns beyond
+what its time would earn at the current pace, so even a learner that discounts per step maximises
+reward per second (at the fixed point rho is the policy's own rate: Dinkelbach's method for ratio
+objectives); the critic's model subtracts rho times each pair's mean duration. The learner takes it
+as its `time_cost` extension (core/learners.py): RunningRate below.
+"""
 
 from __future__ import annotations
 
@@ -16,13 +25,55 @@ class RateBaseline:
     so a per-step learner maximises speed (0: off)."""
 
 
+class RunningRate:
+    """The time cost of a learner: rho, the decayed reward per second of the steps so far.
+
+    eta: the fraction of each sum forgotten per step, in (0, 1). State: the decayed sums of reward
+    (the robot's reward unit) and duration (s), stored in the learner's state dict as rate_r and
+    rate_t beside rate_baseline = eta, the names runs stored before the lab existed use."""
+
+    def __init__(self, eta: float):
+        if not 0.0 < eta < 1.0:
+            raise ValueError(f"rate_baseline must be in (0, 1), got {eta}")
+        self.eta = float(eta)
+        self.rate_r, self.rate_t = 0.0, 0.0
+
+    def fresh(self) -> "RunningRate":
+        return RunningRate(self.eta)
+
+    def rate(self) -> float:
+        if self.rate_t <= 0.0:
+            return 0.0
+        return max(0.0, self.rate_r / self.rate_t)
+
+    def track(self, r: float, duration: float) -> None:
+        keep = 1.0 - self.eta
+        self.rate_r = keep * self.rate_r + r
+        self.rate_t = keep * self.rate_t + duration
+
+    def state_dict(self) -> dict:
+        return {"rate_baseline": self.eta, "rate_r": self.rate_r, "rate_t": self.rate_t}
+
+    def load(self, d) -> None:
+        self.rate_r, self.rate_t = float(d.get("rate_r", 0.0)), float(d.get("rate_t", 0.0))
+
+
 def _check(config) -> None:
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
+
+
+def _keywords(config) -> dict:
+    return {"time_cost": RunningRate(config.rate_baseline)} if config.rate_baseline else {}
+
+
+def _stored(d) -> dict:
+    eta = float(d.get("rate_baseline", 0.0))
+    return {"time_cost": RunningRate(eta)} if eta else {}
 
 
 VARIANT = register(Variant(
     name="rate-baseline", settings=RateBaseline, active=lambda c: bool(c.rate_baseline), check=_check,
     summary="reward minus the running reward rate times the step's duration; level on fresh data",
     notebook="Time costs reward: the rate baseline",
-    learner_keywords=lambda c: {"rate_baseline": c.rate_baseline},
+    learner_keywords=_keywords, stored_keywords=_stored,
     later={"rate_baseline": 0.0}, demo={"rate_baseline": 0.01}))

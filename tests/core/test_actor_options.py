@@ -344,51 +344,6 @@ def test_a_culled_population_keeps_the_best_scored_policy_and_only_it_acts_and_l
         make_learner("modelac", 5, 2, policies=2, cull_after_s=-1.0)
 
 
-@pytest.mark.parametrize("method", ["modelac", "ac"])
-def test_a_time_cost_makes_a_per_step_learner_prefer_the_faster_pace(method):
-    """TwoPaces at gamma 0.9 per step: without the rate baseline the long step (2 mm per step)
-    wins; with it each step pays rho x its duration, and at the short pace's rate (50 mm/s) the
-    long step nets 2 - 5 = -3 mm against the short one's 0, so the short pace wins."""
-    assert pace_chosen(method)[0] == 0
-    chosen, learner = pace_chosen(method, rate_baseline=0.01)
-    assert chosen == 1
-    assert learner.reward_rate() == pytest.approx(50.0, rel=0.05)  # the pace it settled on
-
-
-@pytest.mark.parametrize("method", ["modelac", "ac"])
-def test_the_rate_baseline_td_error_and_critic_by_hand(method):
-    rng = np.random.default_rng(4)
-    world = SparseWorld(5, 3, seed=1)
-    learner = make_learner(method, 5, 3, alpha=0.01, rate_baseline=0.1)
-    s, steps = 0, []
-    for _ in range(60):
-        a = learner.act(s, rng)
-        s2, r, d = world.step(s, a, rng)
-        steps.append((r, d))
-        before_V, before_rho, pi = learner.V.copy(), learner.reward_rate(), learner.actor.behaviour_policy().copy()
-        out = learner.update(s, a, r, s2, d)
-        assert out["td_error"] == pytest.approx(r - before_rho * d + 0.9 * before_V[s2] - before_V[s], abs=1e-12)
-        s = s2
-    # rho: sums of reward and duration, each decayed by 0.9 per step, never below 0
-    R = T = 0.0
-    for r, d in steps:
-        R, T = 0.9 * R + r, 0.9 * T + d
-    assert learner.reward_rate() == pytest.approx(max(0.0, R / T), rel=1e-12)
-    if method == "modelac":  # V (of the policy before the step's actor update) solves the system with rewards r - rho d
-        m = learner.model
-        d = m.mean_duration()
-        d = np.where(d > 0, d, (d * m.visits()).sum() / m.visits().sum())
-        P = m.P
-        r_pi = (pi * (m.expected_reward() - learner.reward_rate() * d)).sum(axis=1)
-        expected = np.linalg.solve(np.eye(5) - 0.9 * np.einsum("sa,sat->st", pi, P), r_pi)
-        np.testing.assert_allclose(learner.V, expected, rtol=1e-9, atol=1e-9)
-
-
-def test_the_rate_baseline_survives_a_state_dict_round_trip():
-    b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, rate_baseline=0.02), SparseWorld(6, 3, seed=2), 500, seed=5)
-    assert b.rate_baseline == 0.02 and b.rate_t > 0
-
-
 class VariedSteps:
     """A world whose steps last 0.01-0.2 s (drawn per step, `k` times that: another time unit),
     each paying a reward that grows with its duration, so per step and per second disagree."""

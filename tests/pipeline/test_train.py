@@ -365,7 +365,8 @@ def test_a_run_with_draws_resumes_and_replays_exactly(tmp_path):
 
 
 def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
-    from modelac_cli.pipeline.train.config import check_config, draw_count
+    from modelac_cli.lab.draws import draw_count
+    from modelac_cli.pipeline.train.config import check_config
 
     assert draw_count(TrainConfig(minutes=15)) == 1  # the default: one learner
     assert [draw_count(TrainConfig(minutes=m, draws=0)) for m in (5, 10, 15, 22.4, 22.5, 30)] == [1, 1, 2, 2, 3, 4]

@@ -17,19 +17,10 @@ from functools import lru_cache
 from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.lab import lab_fields, variants
-from modelac_cli.lab.count_bonus import CountBonus
-from modelac_cli.lab.draws import ACTOR_CRITICS, Draws, draw_count  # noqa: F401  (draw_count: the run's draws)
-from modelac_cli.lab.entropy import Entropy
-from modelac_cli.lab.flip_trials import FlipTrials
-from modelac_cli.lab.gamma_per_s import GammaPerS
-from modelac_cli.lab.model_actor import ModelActor
-from modelac_cli.lab.population import Population
-from modelac_cli.lab.prev_pose import PrevPose
-from modelac_cli.lab.prob_floor import ProbFloor
-from modelac_cli.lab.rate_baseline import RateBaseline
-from modelac_cli.lab.td_scale import TdScale
 
 METHODS = ("modelac", "ac", "rnd-dp")
+ACTOR_CRITICS = ("modelac", "ac")
+"""The methods with an actor (the previous-pose bias, draws and the actor's settings apply to them)."""
 SB3_METHODS = ("ppo", "dqn", "a2c")
 """The Stable-Baselines3 baselines (interop/sb3_policy.py's)."""
 TRAIN_METHODS = (*METHODS, *SB3_METHODS)
@@ -139,8 +130,7 @@ class Settings:
 
 
 @dataclass(frozen=True)
-class TrainConfig(TdScale, Entropy, Population, Draws, PrevPose, CountBonus, RateBaseline, FlipTrials, ProbFloor,
-                  ModelActor, GammaPerS, Settings):
+class TrainConfig(*(variant.settings for variant in reversed(variants())), Settings):
     """Resolved settings of one `train` run: the product's (Settings) and every lab variant's, each
     at its default unless a preset, a config file or an option sets it; written to the run folder
     and every snapshot."""
