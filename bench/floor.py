@@ -12,7 +12,8 @@ the body's heading every --every steps, in units of 45 degrees of the world fram
 the world's diagonal x = y), how far the last heading is from the nearest diagonal, and the speed
 along the start heading. On an isotropic floor a gait's heading would not care where the world's
 axes are; on pybullet's plane the crawler's headings lock onto odd multiples of 45 degrees of the
-world (docs/learning.md section 19), whatever heading it started at.
+world, whatever heading it started at
+(docs/lab/notebook.md#19-the-floor-steers-pybullets-friction-has-four-preferred-headings).
 """
 
 from __future__ import annotations

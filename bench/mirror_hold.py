@@ -8,8 +8,8 @@ and 5 swap). The hold switches when the body's heading is more than --degrees of
 reset, has moved further off since the last switch, and at least --dwell steps have passed since
 it. Each run is evaluated as bench/learning.py does (3 trials x 500 steps after 5 random warm-up
 poses, trial seeds 10000 + seed + k, sampled); --degrees 0 reproduces its numbers. A probe
-(docs/learning.md section 27): on the simulated crawler it is level with no hold, because the
-simulation is not mirror symmetric beyond a step or two.
+(docs/lab/notebook.md#27-the-heading-the-toss-and-the-pose-before): on the simulated crawler it
+is level with no hold, because the simulation is not mirror symmetric beyond a step or two.
 
     .venv/bin/python bench/mirror_hold.py bench/out/v-NAME --hold 20:80 [--hold 30:50 ...] [--method ac]
 """

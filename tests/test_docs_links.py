@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 import sys
+from functools import lru_cache
 from pathlib import Path
 
 import pytest
@@ -40,7 +41,8 @@ def slug(heading: str) -> str:
     return text.replace(" ", "-")
 
 
-def anchors(path: Path) -> set[str]:
+@lru_cache(maxsize=None)
+def anchors(path: Path) -> frozenset[str]:
     """The anchors of a markdown file's headings, with GitHub's -1, -2 for repeated ones."""
     seen: dict[str, int] = {}
     result = set()
@@ -55,7 +57,7 @@ def anchors(path: Path) -> set[str]:
             count = seen.get(base, 0)
             seen[base] = count + 1
             result.add(base if count == 0 else f"{base}-{count}")
-    return result
+    return frozenset(result)
 
 
 def links(path: Path):

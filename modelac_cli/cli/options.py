@@ -57,7 +57,7 @@ def complete_robot(incomplete: str) -> list[str]:
 RobotName = str
 """A robot: a name under robots/ or the path of a robot folder (checked by load_robot)."""
 ROBOT_HELP = (f"Robot: a name under robots/ ({', '.join(_robot_names())}) or the path of a robot folder "
-              "holding robot.toml and poses.toml (docs/robots.md).")
+              "holding robot.toml and poses.toml (docs/guide/robots.md).")
 
 SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of every random draw; same seed and inputs give the same numbers.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout (progress stays on stderr).")]

@@ -24,7 +24,7 @@ class CollectConfig:
     """Resolved settings of one `collect` run; stored in the log it writes."""
 
     robot: str = "crawler"
-    """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
+    """Robot: a name under robots/ or the path of a robot folder (docs/guide/robots.md)."""
     poses: str | None = None
     """Poses file in place of the robot folder's poses.toml; None: the folder's."""
     policy: str = "random"

@@ -45,7 +45,8 @@ class PrevPose:
     The learner's state is s * (A + 1) + p: s the representation's state of the observation, p the
     pose commanded at the step before in this episode, or A at an episode's first step. A policy on
     these states can follow a cycle of poses whatever the observation, and tell apart postures the
-    robot passes through mid-motion going different ways (docs/learning.md section 27)."""
+    robot passes through mid-motion going different ways
+    (docs/lab/notebook.md#27-the-heading-the-toss-and-the-pose-before)."""
 
     def __init__(self, n_actions: int):
         self.n_actions = int(n_actions)

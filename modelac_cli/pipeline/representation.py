@@ -39,7 +39,7 @@ def pose_points(spec: RobotSpec) -> np.ndarray:
     a foot touching exactly when its leg's lifting joint is planted (bit 0). Raw units (rad, bits).
 
     Joints are leg-major, J / 4 per leg, and each leg's last joint lifts its foot (the crawler's
-    knee, the A1's calf: docs/robots.md)."""
+    knee, the A1's calf: docs/guide/robots.md)."""
     q = spec.u_to_angle(spec.poses.targets_u)
     lift_bits = spec.poses.bits[:, spec.lift_joints]
     return np.concatenate([q, 1.0 - lift_bits.astype(np.float64)], axis=1)

@@ -26,7 +26,8 @@ def trial_config(name: str, method: str):
 def test_the_grids_of_earlier_defaults_give_those_defaults_not_todays():
     today = train_config()
     section24 = trial_config("section-24-defaults.toml", "ac")
-    assert section24.alpha == 0.002 != today.alpha  # section 25 doubled the step size
+    # alpha doubled to 0.004 later: docs/lab/notebook.md#25-fresh-representations-the-run-matters-as-much-and-a-larger-step
+    assert section24.alpha == 0.002 != today.alpha
     assert (section24.speed_reward, section24.episode_steps, section24.temperature_end) == (today.speed_reward, today.episode_steps, today.temperature_end)
     before = trial_config("previous-defaults.toml", "modelac")
     assert (before.alpha, before.episode_steps, before.speed_reward, before.temperature_end) == (0.002, 0, 0.0, 0.0)

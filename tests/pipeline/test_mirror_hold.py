@@ -1,5 +1,5 @@
 """bench/mirror_hold.py: the left-right mirror of observations and poses, and when the heading
-hold switches to the mirror image (docs/learning.md section 27)."""
+hold switches to the mirror image (docs/lab/notebook.md#27-the-heading-the-toss-and-the-pose-before)."""
 
 import math
 from types import SimpleNamespace

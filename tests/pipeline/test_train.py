@@ -253,7 +253,8 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     from modelac_cli.pipeline.train_config import LATER_FIELDS, MODELAC_SETTINGS
 
     assert config_from_dict({"preset": "default", "seed": 3}) == TrainConfig(seed=3, **LATER_FIELDS)
-    # the defaults before docs/learning.md section 24 are one option away too
+    # the defaults before late cooling and the speed reward are one option away too
+    # (docs/lab/notebook.md#24-cooling-late-the-new-defaults)
     before = train_config("modelac")
     assert (before.method, before.alpha, before.gamma, before.gamma_per_s, before.episode_steps, before.reset_warmup) == ("modelac", 0.002, 0.9, 0.0, 0, 0)
     assert (before.speed_reward, before.temperature_end, before.temperature_from) == (0.0, 0.0, 0.0)
