@@ -167,7 +167,7 @@ def main() -> None:
     p.add_argument("--methods", default=",".join(METHODS))
     p.add_argument("--set", action="append", default=[], help="override a TrainConfig field, e.g. --set alpha=0.1")
     p.add_argument("--preset", default="default", help="train preset the --set values start from: default, modelac (the defaults before late cooling and the speed reward, docs/lab/notebook.md#24-cooling-late-the-new-defaults) or paper")
-    p.add_argument("--own-data", action="store_true", help="the README's pipeline: every seed k collects its own random log "
+    p.add_argument("--own-data", action="store_true", help="the quickstart's pipeline (docs/guide/quickstart.md): every seed k collects its own random log "
                    "(seed 2000 + k), fits --states on it, and trains with states allowed to grow (no --freeze-states)")
     p.add_argument("--adjust", type=int, default=0, help="fit-model --adjust K for the representation(s): K rounds of Adj")
     p.add_argument("--out", default="bench/out/learning")
