@@ -1,4 +1,4 @@
-"""Dynamic programming in the learned model: the paper's critic (section 3.3) and planning.
+"""Dynamic programming in the learned model: the paper's critic (its 3.3) and planning.
 
 Policy evaluation solves, for a stochastic policy pi (S, A),
 

@@ -1,6 +1,6 @@
 """Several independent starts of one learner in turn, the best one continued (restarts).
 
-A run of the actor-critic settles in whichever gait it meets first (docs/learning.md section 5),
+A run of the actor-critic settles in whichever gait it meets first (docs/lab/notebook.md#5-where-the-runs-stop-one-decision-in-one-state),
 and which one that is looks like a coin toss: about half the runs on the crawler end in a slow
 gait, half in a fast one. `Draws` spends the first part of a run on K such tosses instead of one:
 

@@ -1,4 +1,4 @@
-"""The three learners behind one step interface (paper section 3.3 and its baselines).
+"""The three learners behind one step interface (the paper's 3.3 and its baselines).
 
 Every learner has
     act(s, rng, allowed=None) -> a        behaviour action in state s (among `allowed`, an

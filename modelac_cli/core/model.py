@@ -1,4 +1,4 @@
-"""Maximum-likelihood transition model of the discrete states (paper section 3.2).
+"""Maximum-likelihood transition model of the discrete states (the paper's 3.2).
 
 Counts n(s, a, s'), reward sums and duration sums, kept sparse: one *edge* per observed
 (s, a, s') in first-seen order.  Rows are indexed r = s * A + a, so growing the number of

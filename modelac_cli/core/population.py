@@ -1,6 +1,6 @@
 """Several policies improved at once from shared experience (the paper's remedy for local optima).
 
-The paper (section 5) proposes "holding several policies and improving them concurrently using
+The paper (its part 5) proposes "holding several policies and improving them concurrently using
 techniques such as importance sampling". `ModelACPopulation` holds K `ModelAC` policies over one
 shared `TransitionModel`:
 

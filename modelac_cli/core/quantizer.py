@@ -1,4 +1,4 @@
-"""Generative representative points: the paper's state quantiser (section 3.1).
+"""Generative representative points: the paper's state quantiser (its 3.1).
 
 A state is the index of the nearest representative point (L2 over an already *scaled*
 observation vector, see `scale_observations`).  When the nearest distance exceeds the threshold

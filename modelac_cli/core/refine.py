@@ -1,5 +1,5 @@
 """Better representations offline: centre-of-gravity adjustment and likelihood-based splitting
-(paper section 3.4, Fig. 7; DESIGN 1 "Improving the representation").
+(the paper's 3.4, Fig. 7; DESIGN 1 "Improving the representation").
 
 Everything here works in the quantiser's *scaled* observation space and on one stored
 experience sequence, given as

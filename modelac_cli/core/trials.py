@@ -1,7 +1,7 @@
 """Flip trials: one-state experiments on the robot, judged by reward per second.
 
-A learner on a fixed representation settles in whichever gait it meets first (docs/learning.md
-section 5): by the time one state's other choice could be worth more, the actor tries it once in
+A learner on a fixed representation settles in whichever gait it meets first (docs/lab/notebook.md,
+"Where the runs stop"): by the time one state's other choice could be worth more, the actor tries it once in
 a hundred visits and the slow gait resumes at once, so its worth never shows. A flip trial tries
 it for long enough to see. For the first `after_s` seconds of robot time the actor learns alone
 and settles in a gait; from then on the learner's steps are cut into segments of `length`
@@ -28,7 +28,7 @@ own variety no longer blurs, and the trials polish the table the actor learned. 
 is plain numbers and numpy arrays in the learner's state dict: resume and replay repeat a run
 exactly.
 
-Measured on the crawler (docs/learning.md section 21), both forms end far below the plain actor:
+Measured on the crawler (docs/lab/notebook.md#21-flip-trials-a-hill-climb-on-the-robot-defeated-by-the-tables-many-limit-cycles), both forms end far below the plain actor:
 one deterministic table has several limit cycles, a trial throws the robot from one into
 another, and a segment's score says more about where it started than about the change tried.
 """
