@@ -19,6 +19,8 @@ FORBIDDEN = {
     "backends": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "modelac_cli.emulator", "h5py", "typer", "rich"],
     "emulator": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "h5py", "typer", "rich", "pybullet"],
     "pipeline": ["modelac_cli.cli", "typer", "rich"],
+    "lab": ["modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.store", "modelac_cli.backends", "modelac_cli.emulator",
+            "numpy", "scipy", "h5py", "pybullet", "typer", "rich"],
 }
 
 
