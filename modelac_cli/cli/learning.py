@@ -91,6 +91,11 @@ Examples:
 """
 
 
+STEPS_UNDER_MINUTES = 10**8
+"""train's step budget when --minutes is given and --steps is not: the minutes end the run (the
+default 3000 steps would end a 15-minute crawler run after about 3 minutes)."""
+
+
 def run_train_command(*, out, config=None, resume=False, replay=None, json=False, **options) -> None:
     """The body of `train` and `lab train`: settings from the options given, then one pipeline call."""
     from modelac_cli.cli.train_command import given_settings
@@ -99,6 +104,8 @@ def run_train_command(*, out, config=None, resume=False, replay=None, json=False
 
     given = given_settings(options)
     preset, gui, port = given.pop("preset", None), given.pop("gui", False), given.pop("port", None)
+    if "minutes" in given and "steps" not in given and not resume and replay is None and config is None:
+        given["steps"] = STEPS_UNDER_MINUTES  # the robot-time budget alone ends the run
     if resume or replay is not None:
         from modelac_cli.cli.train_options import check_resume_replay
 

@@ -90,3 +90,18 @@ def test_examples_stand_one_per_line(command):
     assert example_lines, text
     for line in example_lines:
         assert len(example.findall(line)) == 1, line
+
+
+def test_minutes_alone_are_the_budget(tmp_path):
+    """`train --minutes M` without --steps runs the minutes, not the default 3000 steps."""
+    import json
+
+    from modelac_cli.cli.learning import STEPS_UNDER_MINUTES
+
+    out = tmp_path / "run"
+    result = run_modelac("train", "--minutes", "0.05", "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    stored = json.loads((out / "config.json").read_text())["config"]
+    assert stored["steps"] == STEPS_UNDER_MINUTES and stored["minutes"] == 0.05
+    summary = json.loads(result.stdout)
+    assert summary["robot_time_s"] >= 0.05 * 60 - 1.0

@@ -55,7 +55,7 @@ class Settings:
     ppo, dqn, a2c need the baselines extra. ac is the default because at the default settings it learns faster gaits than modelac
     (docs/lab/README.md)."""
     steps: int = 3000
-    """Decision steps to run."""
+    """Decision steps to run (with --minutes and no --steps: as many as the minutes take)."""
     minutes: float | None = None
     """Robot-time budget in minutes (the run stops at the first of steps and minutes)."""
     seed: int = 0
