@@ -59,10 +59,10 @@ $(DEMO)/random.h5: $(STAMP) | $(DEMO)/.dir
 	$(MODELAC) collect --robot crawler --policy random --steps 3000 --seed 0 --out $@
 
 $(DEMO)/model.h5: $(DEMO)/random.h5
-	$(MODELAC) fit-model $< --states 13 --out $@
+	$(MODELAC) fit-model $< --states 13 --out $@ --force
 
 $(DEMO)/plan.h5: $(DEMO)/model.h5
-	$(MODELAC) plan $< --out $@
+	$(MODELAC) plan $< --out $@ --force
 
 $(DEMO)/train/snapshot.h5: $(DEMO)/model.h5
 	rm -rf $(DEMO)/train

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.protocol import Calibration
 from modelac_cli.backends.robot_folder import POSES_FILE, ROBOT_FILE, check_urdf, digest_of, find_folder, reference_of, stored_folder, urdf_path
 from modelac_cli.backends.settings import (
@@ -158,31 +159,62 @@ class RobotSpec:
         }
 
 
-def _load_toml(path: Path) -> tuple[dict, str]:
+def _load_toml(path: Path, what: str = "robot file") -> tuple[dict, str]:
+    """A TOML file's table and the digest of its bytes; one line (InputError) for a file that is
+    missing, a folder, unreadable, not UTF-8 or not TOML."""
     try:
         raw = path.read_bytes()
         return tomllib.loads(raw.decode("utf-8")), hashlib.sha256(raw).hexdigest()[:16]
     except FileNotFoundError:
-        raise InputError(f"missing robot file {path}") from None
+        raise InputError(f"missing {what} {path}") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, give the {what} (TOML)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path} is not valid TOML: {exc}") from None
+        raise InputError(f"{path} is not valid TOML: {' '.join(str(exc).split())}") from None
+
+
+POSES_KEYS = ("margin", "pose")
+"""What a poses file holds: `margin` and the `[[pose]]` tables."""
+POSE_KEYS = ("name", "bits")
+"""What one [[pose]] table holds."""
+MARGIN_DEFAULT = 0.1
+MIN_POSES = 2
+"""A pose set offers a choice: at least two poses (one would leave the learner nothing to learn)."""
 
 
 def load_poses(path: Path, n_joints: int) -> PoseSet:
-    """Parse a poses file: `margin = 0.1` and `[[pose]]` tables with `name` and `bits` ("10101010")."""
-    doc, digest = _load_toml(path)
-    margin = float(doc.get("margin", 0.1))
-    if not 0.0 <= margin < 0.5:
-        raise InputError(f"{path}: margin must be in [0, 0.5), got {margin}")
+    """Parse a poses file: `margin = 0.1` (in [0, 0.5)) and at least two `[[pose]]` tables, each
+    with `bits` ("10101010": one 0/1 digit per joint) and an optional `name` (default: the bits);
+    names and bit patterns are distinct. Anything else is one line naming the file and the key."""
+    path = Path(path)
+    doc, digest = _load_toml(path, "poses file")
+    unknown = [key for key in doc if key not in POSES_KEYS]
+    if unknown:
+        raise InputError(f"{path}: unknown key {unknown[0]!r} in the poses file (it holds margin and [[pose]] tables)")
+    margin = checks.number(f"{path}: margin", doc.get("margin", MARGIN_DEFAULT), low=0.0, below=0.5)
     entries = doc.get("pose", [])
-    if not entries:
-        raise InputError(f"{path}: no [[pose]] entries")
-    names, rows = [], []
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise InputError(f"{path}: pose must be [[pose]] tables, each with bits = \"0101...\" and a name, got {entries!r}")
+    if len(entries) < MIN_POSES:
+        raise InputError(f"{path}: a pose set needs at least {MIN_POSES} [[pose]] entries, got {len(entries)}")
+    names, rows, seen = [], [], {}
     for i, entry in enumerate(entries):
-        bits = str(entry.get("bits", ""))
-        if len(bits) != n_joints or set(bits) - {"0", "1"}:
+        extra = [key for key in entry if key not in POSE_KEYS]
+        if extra:
+            raise InputError(f"{path}: pose {i}: unknown key {extra[0]!r} (a pose has {' and '.join(POSE_KEYS)})")
+        bits = entry.get("bits")
+        if not isinstance(bits, str) or len(bits) != n_joints or set(bits) - {"0", "1"}:
             raise InputError(f"{path}: pose {i} bits {bits!r} must be {n_joints} digits of 0/1")
-        names.append(str(entry.get("name", bits)))
+        name = entry.get("name", bits)
+        if not isinstance(name, str) or not name.strip() or "," in name:
+            raise InputError(f"{path}: pose {i} name must be a non-empty text without commas, got {name!r}")
+        for key, value in (("name", name), ("bits", bits)):
+            if (key, value) in seen:
+                raise InputError(f"{path}: pose {i} has the {key} {value!r} of pose {seen[(key, value)]}; every pose needs its own")
+            seen[(key, value)] = i
+        names.append(name)
         rows.append([int(b) for b in bits])
     return PoseSet(tuple(names), np.array(rows, dtype=np.int8), margin, digest)
 

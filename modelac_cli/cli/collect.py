@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import GuiOpt, JsonOpt, PortOpt, PosesOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import force_option, GuiOpt, JsonOpt, PortOpt, PosesOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 
 
 @app.command()
@@ -29,6 +29,7 @@ def collect(
     video_size: VideoSizeOpt = "240x180",
     video_fps: VideoFpsOpt = 10.0,
     video_every: VideoEveryOpt = None,
+    force: force_option("the log (--out) and the video") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Run a fixed policy on the robot and store every decision step in an experience log.
@@ -43,7 +44,7 @@ def collect(
 
     config = CollectConfig(
         robot=robot, poses=str(poses) if poses else None, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port,
-        video=video_settings(video, video_size, video_fps, video_every),
+        video=video_settings(video, video_size, video_fps, video_every), force=force,
     )
     with step_progress(f"collect {policy}", steps) as progress:
         summary = run_collect(config, command_line=command_line(), on_progress=progress)

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app
-from modelac_cli.cli.options import SeedOpt
+from modelac_cli.cli.options import SeedOpt, force_option
 
 
 @app.command()
@@ -22,9 +22,10 @@ def emulate(
     drop_rate: Annotated[float, typer.Option("--drop-rate", help="Probability that a reply is not sent.")] = 0.0,
     die_after: Annotated[float, typer.Option("--die-after", help="Go dead (never answer again) this many seconds after the first frame; 0 = never.")] = 0.0,
     die_after_frames: Annotated[int, typer.Option("--die-after-frames", help="Go dead after this many frames; 0 = never.")] = 0,
-    record: Annotated[Optional[str], typer.Option("--record", help="Append every event (targets, stops, faults) to this JSON-lines file.")] = None,
+    record: Annotated[Optional[str], typer.Option("--record", help="Write every event (targets, stops, faults) to this JSON-lines file.")] = None,
     robot: Annotated[str, typer.Option("--robot", help="The serial robot whose calibration the firmware uses.")] = "real4leg",
     seed: SeedOpt = 0,
+    force: force_option("the record (--record)") = False,
 ) -> None:
     """Emulate the real4leg robot: its serial protocol (robots/real4leg/PROTOCOL.md) backed by the
     pybullet crawler. Runs until Ctrl-C or SIGTERM. Prints the path or URL to connect to on stdout.
@@ -35,7 +36,7 @@ def emulate(
 
     config = EmulatorConfig(
         port=port, speed=speed, corrupt_rate=corrupt_rate, drop_rate=drop_rate, die_after_s=die_after,
-        die_after_frames=die_after_frames, seed=seed, record=record, robot=robot,
+        die_after_frames=die_after_frames, seed=seed, record=record, robot=robot, force=force,
     )
 
     def ready(url: str) -> None:

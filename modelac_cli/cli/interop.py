@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import JsonOpt
+from modelac_cli.cli.options import JsonOpt, force_option
 
 export_app = typer.Typer(help="Write modelac files in formats other tools read.", no_args_is_help=True)
 import_app = typer.Typer(help="Turn data from other tools into modelac files.", no_args_is_help=True)
@@ -53,6 +53,7 @@ def import_minari(
     dataset_id: Annotated[str, typer.Argument(help=DatasetIdHelp)],
     out: Annotated[Path, typer.Option("--out", help="Experience log to write (HDF5). Its folder must exist.")],
     robot: Annotated[Optional[str], typer.Option("--robot", help="Robot the data is of [default: the dataset's modelac_robot].")] = None,
+    force: force_option("the log (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Turn a Minari dataset of a modelac robot into an experience log, so fit-model, split and
@@ -62,5 +63,5 @@ def import_minari(
     """
     from modelac_cli.pipeline.minari_io import ImportConfig, import_minari as run
 
-    config = ImportConfig(dataset_id=dataset_id, out=str(out), robot=robot)
+    config = ImportConfig(dataset_id=dataset_id, out=str(out), robot=robot, force=force)
     _show(run(config, command_line=command_line()), json_out, f"imported {dataset_id} -> {out}")

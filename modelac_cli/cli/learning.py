@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, SeedOpt, Share, FlipTrialMode, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import ROBOT_HELP, force_option, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, SeedOpt, Share, FlipTrialMode, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
 
 UntriedOpt = Annotated[
@@ -37,6 +37,7 @@ def fit_model(
     init: Annotated[str, typer.Option("--init", help="Initial points: poses (the action poses), none, or a TOML file of [[point]] u=[...] touch=[...].")] = "poses",
     untried: UntriedOpt = "optimistic",
     adjust: Annotated[int, typer.Option("--adjust", help="Rounds of moving every point to the centre of gravity of its observations (Adj).")] = 0,
+    force: force_option("the snapshot (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Quantise stored experience into states and count a transition model.
@@ -49,7 +50,7 @@ def fit_model(
     """
     from modelac_cli.pipeline.fit_model import FitConfig, fit_model as run
 
-    config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust)
+    config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust, force=force)
     _show(run(config, command_line=command_line()), json_out, f"model -> {out}")
 
 
@@ -61,6 +62,7 @@ def plan(
     temperature: Annotated[float, typer.Option("--temperature", help="Softmax temperature of the written actor.")] = 1.0,
     greedy_prob: Annotated[float, typer.Option("--greedy-prob", help="Probability the written actor gives each state's planned action.")] = 0.7,
     untried: Annotated[Optional[Untried], typer.Option("--untried", help="Override the model's rule for untried pairs.")] = None,
+    force: force_option("the snapshot (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that
@@ -70,7 +72,7 @@ def plan(
     """
     from modelac_cli.pipeline.plan import PlanConfig, plan as run
 
-    config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried)
+    config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried, force=force)
     _show(run(config, command_line=command_line()), json_out, f"plan -> {out}")
 
 
@@ -200,6 +202,7 @@ def evaluate(
     video_size: VideoSizeOpt = "240x180",
     video_fps: VideoFpsOpt = 10.0,
     video_every: VideoEveryOpt = None,
+    force: force_option("the video (--video)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Forward speed of a stored policy: per trial and mean/min/max (mm/s of robot time).
@@ -210,8 +213,12 @@ def evaluate(
     """
     from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate as run
 
+    if snapshot == "random" and greedy is not None:
+        from modelac_cli.errors import InputError
+
+        raise InputError("--greedy and --stochastic choose how a snapshot's policy acts; the random policy has none")
     config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, held_pose=held_pose, port=port,
-                            video=video_settings(video, video_size, video_fps, video_every))
+                            video=video_settings(video, video_size, video_fps, video_every), force=force)
     with step_progress("evaluate", steps * trials) as progress:
         summary = run(config, command_line=command_line(), on_progress=progress)
     if json_out:

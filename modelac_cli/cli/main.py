@@ -33,6 +33,7 @@ from modelac_cli.cli import plot as _plot  # noqa: F401
 from modelac_cli.cli import show as _show  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app
+from modelac_cli.cli.options import install_option_rules
 from modelac_cli import __version__
 from modelac_cli.errors import InputError, RobotFault
 
@@ -83,7 +84,9 @@ def main(argv: Optional[list[str]] = None) -> None:
     # job of a non-interactive shell inherits SIG_IGN, and Python then keeps it).
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        result = app(args=args, prog_name="modelac", standalone_mode=False)
+        command = typer.main.get_command(app)
+        install_option_rules(command)
+        result = command.main(args=args, prog_name="modelac", standalone_mode=False)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:

@@ -72,14 +72,22 @@ VideoOpt = Annotated[
     Optional[Path],
     typer.Option("--video", help="Record a video of the run to FILE.gif or FILE.mp4 (simulated robots; headless).", rich_help_panel="Video"),
 ]
-VideoSizeOpt = Annotated[str, typer.Option("--video-size", help="Video frame size, WIDTHxHEIGHT in pixels.", rich_help_panel="Video")]
+VideoSizeOpt = Annotated[
+    str, typer.Option("--video-size", help="Video frame size, WIDTHxHEIGHT in pixels, from 16x16 to 1920x1080 (even numbers for .mp4).", rich_help_panel="Video")
+]
 VideoFpsOpt = Annotated[
-    float, typer.Option("--video-fps", help="Video frames per second of robot time; the file plays at this rate (real time).", rich_help_panel="Video")
+    float,
+    typer.Option("--video-fps", help="Video frames per second of robot time, 1 to 50 for .gif, 1 to 60 for .mp4; the file plays at this rate (real time).", rich_help_panel="Video"),
 ]
 VideoEveryOpt = Annotated[
     Optional[int],
-    typer.Option("--video-every", help="Physics substeps between frames [default: from --video-fps].", rich_help_panel="Video"),
+    typer.Option("--video-every", help="Physics substeps between frames, 1 to 10000 [default: from --video-fps].", rich_help_panel="Video"),
 ]
+
+
+def force_option(what: str):
+    """--force of a command writing files: what it replaces (docs/guide/outputs.md)."""
+    return Annotated[bool, typer.Option("--force", help=f"Replace {what} if it exists (without it an existing file is refused).")]
 
 
 def video_settings(video: Optional[Path], size: str, fps: float, every: Optional[int]):
@@ -92,3 +100,68 @@ def video_settings(video: Optional[Path], size: str, fps: float, every: Optional
     return VideoSettings(path=str(video), width=width, height=height, fps=fps, every=every)
 
 
+
+
+# ------------------------------------------------- options that depend on other options
+
+OPTION_NEEDS: dict[str, dict[str, str]] = {
+    "*": {"--video-size": "--video", "--video-fps": "--video", "--video-every": "--video"},
+    "evaluate": {"--force": "--video"},
+}
+"""Per command ("*": every command having both): an option that does nothing without another,
+refused when given alone instead of being ignored."""
+
+OPTION_CONFLICTS: dict[str, list[tuple[str, str]]] = {
+    "collect": [("--append", "--force")],
+    "experiment": [("--jobs", "--scheduler")],
+    "train": [("--replay", "--gui"), ("--replay", "--port")],
+}
+"""Per command: pairs of options of which one makes the other do nothing or contradicts it."""
+
+_CONFLICT_WHY = {
+    ("--append", "--force"): "--append adds to the log and --force replaces it",
+    ("--jobs", "--scheduler"): "--jobs sets local worker processes; with --scheduler the cluster runs the trials",
+    ("--replay", "--gui"): "--replay feeds a log through the learner, no robot runs",
+    ("--replay", "--port"): "--replay feeds a log through the learner, no robot runs",
+}
+
+
+def _given(ctx, param) -> bool:
+    """Whether the user gave this option (on the command line or through an environment variable)."""
+    source = ctx.get_parameter_source(param.name)
+    return getattr(source, "name", "") in ("COMMANDLINE", "ENVIRONMENT")
+
+
+def refuse_idle_options(ctx) -> None:
+    """Refuse, in one line, an option that does nothing in this command line (OPTION_NEEDS) or
+    that contradicts another one given with it (OPTION_CONFLICTS). Runs before every command."""
+    from modelac_cli.errors import InputError
+
+    params = {opt: p for p in ctx.command.params for opt in p.opts if opt.startswith("--")}
+    name = ctx.info_name
+    needs = {**OPTION_NEEDS["*"], **OPTION_NEEDS.get(name, {})}
+    for option, needed in needs.items():
+        if option in params and needed in params and _given(ctx, params[option]) and ctx.params.get(params[needed].name) in (None, False):
+            raise InputError(f"{option} does nothing without {needed}")
+    for a, b in OPTION_CONFLICTS.get(name, []):
+        if a in params and b in params and _given(ctx, params[a]) and _given(ctx, params[b]):
+            raise InputError(f"{a} and {b} do not go together: {_CONFLICT_WHY[(a, b)]}")
+
+
+def install_option_rules(command) -> None:
+    """Make every command of the click group `command` (and of its sub-groups) run
+    refuse_idle_options before its body: the rules hold in one place for every command."""
+    for sub in command.commands.values():
+        if hasattr(sub, "commands"):  # a group (export, import)
+            install_option_rules(sub)
+            continue
+        if getattr(sub, "_modelac_rules", False):
+            continue
+        original = sub.invoke
+
+        def invoke(ctx, original=original):
+            refuse_idle_options(ctx)
+            return original(ctx)
+
+        sub.invoke = invoke
+        sub._modelac_rules = True

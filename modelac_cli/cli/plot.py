@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app
-from modelac_cli.cli.options import JsonOpt, one_of
+from modelac_cli.cli.options import JsonOpt, force_option, one_of
 from modelac_cli.pipeline.run_curves import CURVE_KINDS
 
 CurveKind = one_of(CURVE_KINDS)
@@ -24,6 +24,7 @@ def plot(
     ] = None,
     best: Annotated[bool, typer.Option("--best-gait/--no-best-gait", help="Draw the best open-loop gait of the robot as a line.")] = True,
     title: Annotated[Optional[str], typer.Option("--title", help="Figure title.")] = None,
+    force: force_option("the figure (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Learning curves of several runs: the mean over seeds and its min-max band, one line per
@@ -37,7 +38,7 @@ def plot(
     from modelac_cli.cli.render import key_value_table, out_console, print_json
     from modelac_cli.pipeline.plot_runs import PlotConfig, plot as run
 
-    summary = run(PlotConfig(sources=tuple(str(s) for s in sources), out=str(out), curve=curve, best_gait=best, title=title))
+    summary = run(PlotConfig(sources=tuple(str(s) for s in sources), out=str(out), curve=curve, best_gait=best, title=title, force=force))
     if json_out:
         print_json(summary)
     else:

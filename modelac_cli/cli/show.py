@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app
-from modelac_cli.cli.options import JsonOpt, one_of
+from modelac_cli.cli.options import JsonOpt, force_option, one_of
 from modelac_cli.pipeline.show import FORMATS
 from modelac_cli.pipeline.state_graph import EDGE_RULES
 
@@ -26,6 +26,7 @@ def show(
         typer.Option("--edges", help="Transition probabilities: policy (averaged over the policy's actions), greedy (its most likely action) or observed (counts over all actions) [default: policy when the snapshot has one]."),
     ] = None,
     min_prob: Annotated[float, typer.Option("--min-prob", help="Draw only transitions at least this probable.")] = 0.1,
+    force: force_option("the picture (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Draw the state graph of a snapshot: each state as a stick figure of its representative
@@ -37,7 +38,7 @@ def show(
     from modelac_cli.cli.render import key_value_table, out_console, print_json
     from modelac_cli.pipeline.show import ShowConfig, show as run
 
-    summary = run(ShowConfig(snapshot=str(snapshot), out=str(out), format=fmt, edges=edges, min_prob=min_prob))
+    summary = run(ShowConfig(snapshot=str(snapshot), out=str(out), format=fmt, edges=edges, min_prob=min_prob, force=force))
     if json_out:
         print_json(summary)
     else:

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import JsonOpt, SeedOpt, SplitScore
+from modelac_cli.cli.options import force_option, JsonOpt, SeedOpt, SplitScore
 
 
 @app.command()
@@ -24,6 +24,7 @@ def split(
     smoothing: Annotated[float, typer.Option("--smoothing", help="Additive smoothing (pseudo-count per next state) of the held-out likelihood.")] = 0.2,
     min_gain: Annotated[float, typer.Option("--min-gain", help="Accept a split only when its score gains more than this many nats (0: any gain).")] = 0.0,
     seed: SeedOpt = 0,
+    force: force_option("the snapshot (--out)") = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Split states whose transitions are poorly explained, one per round (AdjSp1, AdjSp2, ...).
@@ -40,7 +41,7 @@ def split(
 
     config = SplitConfig(
         model=str(model), logs=tuple(str(p) for p in logs), out=str(out), splits=splits, min_visits=min_visits,
-        score=score, seed=seed, restarts=restarts, folds=folds, smoothing=smoothing, min_gain=min_gain,
+        score=score, seed=seed, restarts=restarts, folds=folds, smoothing=smoothing, min_gain=min_gain, force=force,
     )
     summary = run(config, command_line=command_line())
     if json_out:

@@ -15,7 +15,7 @@ from modelac_cli.errors import InputError
 class Recorder:
     def __init__(self, path: str | None):
         try:
-            self._f = open(path, "a", buffering=1) if path else None
+            self._f = open(path, "w", buffering=1) if path else None
         except OSError as exc:
             raise InputError(f"--record {path}: cannot write ({exc.strerror or exc})") from None
 

@@ -16,7 +16,7 @@ from modelac_cli.pipeline.controllers import make_policy
 from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
 from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.episode_log import read_log
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs, remove_replaced
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,8 @@ class CollectConfig:
     """Wall-time seconds between flushes of the log; a killed run loses at most this much."""
     video: VideoSettings | None = None
     """Record the whole run to a GIF or MP4 (simulated robots)."""
+    force: bool = False
+    """Replace an existing log (and video) instead of refusing it (docs/guide/outputs.md)."""
 
 
 def check_config(config: CollectConfig) -> None:
@@ -56,6 +58,8 @@ def check_config(config: CollectConfig) -> None:
     checks.number("flush interval", config.flush_interval_s, above=0)
     if config.video is not None:
         check_settings(config.video)
+    if config.append and config.force:
+        raise InputError("--append and --force do not go together: --append adds to the log and --force replaces it")
 
 
 def collect(config: CollectConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
@@ -64,22 +68,26 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
     Every input is checked before the robot moves or a file is created. Returns a summary.
     """
     check_config(config)
-    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
-    check_robot(config.video, spec)
     out = Path(config.out)
+    video_path = config.video.path if config.video is not None else None
     if config.append:
         if not out.exists():
             raise InputError(f"{out}: --append needs an existing log")
+    check_outputs({"--out": out, "--video": video_path}, force=config.force, inputs=(config.poses,),
+                  hints={"--out": "use --append to add to it, or --force to replace it, or choose another name"},
+                  appended=("--out",) if config.append else ())
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    check_robot(config.video, spec)
+    if config.append:
         old = read_log(out)
         if old.attrs.get("robot") != spec.name or old.attrs.get("poses") != ",".join(spec.poses.patterns()):
             raise InputError(f"{out}: cannot append, the log is of robot {old.attrs.get('robot')!r} with poses {old.attrs.get('poses')!r}")
-    else:
-        check_output_path(out, hint="use --append to add to it, or choose another name")
     rng = np.random.default_rng(config.seed)
     policy = make_policy(config.policy, spec.poses.n_actions, rng, spec)
     started = time.perf_counter()
     robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
     try:
+        remove_replaced(out, config.force and not config.append)
         with open_log(
             out,
             spec,

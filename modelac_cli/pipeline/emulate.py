@@ -7,7 +7,6 @@ robot and the pybullet robot that moves behind it, then serves until Ctrl-C or S
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable
 
 from modelac_cli import checks
@@ -16,6 +15,7 @@ from modelac_cli.emulator.firmware import Faults
 from modelac_cli.emulator.lines import host_port
 from modelac_cli.emulator.serve import serve
 from modelac_cli.errors import InputError
+from modelac_cli.store.outputs import check_outputs
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,8 @@ class EmulatorConfig:
     """JSON-lines file of events (targets, stops, faults), or None."""
     robot: str = "real4leg"
     """The serial robot whose calibration and limits the firmware uses."""
+    force: bool = False
+    """Replace an existing record file instead of refusing it (docs/guide/outputs.md)."""
 
     def check(self) -> None:
         checks.number("--speed", self.speed, above=0)
@@ -50,12 +52,7 @@ class EmulatorConfig:
         checks.seed(self.seed)
         if self.port != "pty":
             host_port(self.port)
-        if self.record is not None:
-            record = Path(self.record)
-            if record.is_dir():
-                raise InputError(f"--record {record}: is a folder, give a file name")
-            if not (record.parent if str(record.parent) else Path(".")).is_dir():
-                raise InputError(f"--record {record}: folder {record.parent} does not exist")
+        check_outputs({"--record": self.record}, force=self.force)
 
 
 def emulate(config: EmulatorConfig, *, on_ready: Callable[[str], None] | None = None,

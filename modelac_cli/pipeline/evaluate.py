@@ -15,6 +15,7 @@ from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES, RandomPolicy, make_snapshot_policy, policy_of
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
 from modelac_cli.pipeline.video import VideoSettings, check_robot, check_settings, recorded_rollout
+from modelac_cli.store.outputs import check_outputs
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,8 @@ class EvaluateConfig:
     """Serial link of a real robot."""
     video: VideoSettings | None = None
     """Record the first trial's measured steps (after the warm-up) to a GIF or MP4."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:
@@ -93,6 +96,8 @@ def check_config(config: EvaluateConfig) -> None:
     checks.seed(config.seed + config.trials - 1, "--seed plus --trials")
     if config.video is not None:
         check_settings(config.video)
+    check_outputs({"--video": config.video.path if config.video is not None else None}, force=config.force,
+                  inputs=() if config.snapshot == "random" else (config.snapshot,))
 
 
 def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:

@@ -16,7 +16,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.representation import Representation, new_representation
 from modelac_cli.store.episode_log import ExperienceLog, read_log
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs
 
 DEFAULT_THRESHOLD = 2.0
 """The paper's distance threshold for generating a new state."""
@@ -40,6 +40,8 @@ class FitConfig:
     """Rule for untried state-action pairs: optimistic, self-loop or prior."""
     adjust: int = 0
     """Rounds of moving every point to the centre of gravity of its observations."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 STEP_KEYS = ("obs", "next_obs", "action", "reward", "duration_s", "episode")
@@ -181,7 +183,7 @@ def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict
 def fit_model(config: FitConfig, *, command_line: str = "") -> dict:
     check_config(config)
     points_file = () if config.init in ("poses", "none") else (config.init,)
-    out = check_output_path(config.out, overwrite=True, inputs=(*config.logs, *points_file))
+    out = check_outputs({"--out": config.out}, force=config.force, inputs=(*config.logs, *points_file))["--out"]
     started = time.perf_counter()
     spec, logs = read_logs(config.logs, fields=STEP_KEYS)
     steps = concat_steps(logs)

@@ -46,7 +46,8 @@ from modelac_cli.pipeline.gym_registration import env_id, register_envs
 from modelac_cli.pipeline.rollout import open_log
 from modelac_cli.store.atomic import AtomicFile
 from modelac_cli.store.episode_log import ExperienceLog, read_log
-from modelac_cli.store.h5io import check_output_path, file_sha256
+from modelac_cli.store.h5io import file_sha256
+from modelac_cli.store.outputs import check_outputs
 
 INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps", "body_pose", "wall_time", "episode")
 REQUIRED_INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps")
@@ -76,6 +77,8 @@ class ImportConfig:
     """Experience log to write."""
     robot: str | None = None
     """Robot the data belongs to; default: the dataset's `modelac_robot`."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 def _minari():
@@ -296,7 +299,7 @@ def _episode_columns(ep, spec: RobotSpec, episode_default: int) -> dict:
 
 def import_minari(config: ImportConfig, *, command_line: str = "") -> dict:
     """Write a local Minari dataset of a modelac robot as an experience log; returns a summary."""
-    out = check_output_path(config.out)
+    out = check_outputs({"--out": config.out}, force=config.force)["--out"]
     dataset = _load_dataset(config.dataset_id)
     spec = _dataset_robot(dataset, config)
     unit = dataset.storage.metadata.get("modelac_reward_unit")

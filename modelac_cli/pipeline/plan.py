@@ -11,7 +11,7 @@ from modelac_cli import checks
 from modelac_cli.core import UNTRIED_RULES, greedy_policy, theta_from_q, value_iteration
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,8 @@ class PlanConfig:
     """Probability the written actor gives the planned action in each state with data."""
     untried: str | None = None
     """Override the model's rule for untried pairs (optimistic, self-loop, prior)."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 def model_speed(model, pi: np.ndarray) -> float:
@@ -68,7 +70,7 @@ def plan(config: PlanConfig, *, command_line: str = "") -> dict:
     """Value iteration in the snapshot's model, on its states: the points, or for a snapshot of
     train --prev-pose(-bias) the points times the previous pose (evaluate follows such a plan)."""
     check_config(config)
-    out = check_output_path(config.out, overwrite=True, inputs=(config.model,))
+    out = check_outputs({"--out": config.out}, force=config.force, inputs=(config.model,))["--out"]
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)
     if config.greedy_prob < 1.0 / snap.n_actions:

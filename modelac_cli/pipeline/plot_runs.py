@@ -18,7 +18,7 @@ import numpy as np
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_report import best_gait
 from modelac_cli.pipeline.run_curves import RunCurve, load
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs
 
 GRID_POINTS = 60
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
@@ -39,6 +39,8 @@ class PlotConfig:
     """Draw the robot's best open-loop gait as a line."""
     title: str | None = None
     """Figure title; None: made from the sources."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,7 @@ def plot(config: PlotConfig) -> dict:
     out = Path(config.out)
     if out.suffix.lower() not in PLOT_SUFFIXES:
         raise InputError(f"{out}: give a file ending in {', '.join(PLOT_SUFFIXES)}")
-    check_output_path(out, overwrite=True)
+    check_outputs({"--out": out}, force=config.force)
     curves, kind = load(list(config.sources), config.curve)
     robots = sorted({c.robot for c in curves})
     reference = best_gait(robots[0]) if config.best_gait and len(robots) == 1 else None

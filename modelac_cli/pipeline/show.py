@@ -7,7 +7,7 @@ from pathlib import Path
 
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots, state_graph
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs
 
 FORMATS = ("png", "svg", "dot")
 
@@ -26,6 +26,8 @@ class ShowConfig:
     """policy, greedy or observed (state_graph.py); None: policy when the snapshot has one."""
     min_prob: float = 0.1
     """Transitions below this probability are not drawn."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 def output_format(config: ShowConfig) -> str:
@@ -38,7 +40,7 @@ def output_format(config: ShowConfig) -> str:
 def show(config: ShowConfig) -> dict:
     """Write the graph; returns {out, format, n_states, n_edges, edges rule, ...}."""
     fmt = output_format(config)
-    out = check_output_path(config.out, overwrite=True)
+    out = check_outputs({"--out": config.out}, force=config.force, inputs=(config.snapshot,))["--out"]
     snap = snapshots.read(config.snapshot)
     spec = snapshots.robot_of(snap)
     graph = state_graph.build(snap, spec, rule=config.edges, min_prob=config.min_prob)

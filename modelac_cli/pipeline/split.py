@@ -24,7 +24,7 @@ from modelac_cli.core.refine import DEFAULT_FOLDS, DEFAULT_SMOOTHING, SCORES, gr
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import concat_steps, model_summary, observation_sequence, read_logs
-from modelac_cli.store.h5io import check_output_path
+from modelac_cli.store.outputs import check_outputs
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,8 @@ class SplitConfig:
     """Additive smoothing (pseudo-count per next state) of the held-out likelihood."""
     min_gain: float = 0.0
     """A split is accepted only when its score gain exceeds this many nats."""
+    force: bool = False
+    """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
 
 
 def check_config(config: SplitConfig) -> None:
@@ -75,7 +77,7 @@ def model_rule(snap) -> dict:
 def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> dict:
     """Split the snapshot's states on the logs' data and write the refined snapshot."""
     check_config(config)
-    out = check_output_path(config.out, overwrite=True, inputs=(config.model, *config.logs))
+    out = check_outputs({"--out": config.out}, force=config.force, inputs=(config.model, *config.logs))["--out"]
     started = time.perf_counter()
     snap = snapshots.read(config.model)
     spec = snapshots.robot_of(snap)

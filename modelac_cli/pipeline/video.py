@@ -23,7 +23,6 @@ import numpy as np
 from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.store.atomic import AtomicFile
-from modelac_cli.store.h5io import check_output_path
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 CAPTION_BOX_RGB = (0, 0, 0)
@@ -55,20 +54,34 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+VIDEO_SIZE_MIN = (16, 16)
+VIDEO_SIZE_MAX = (1920, 1080)
+"""Frame sizes a video may have, WIDTH x HEIGHT in pixels (an .mp4 also needs both even)."""
+VIDEO_FPS_MIN = 1.0
+VIDEO_FPS_MAX = {".gif": 50.0, ".mp4": 60.0}
+"""Frames per second a viewer plays as asked: a GIF counts its frame delay in hundredths of a
+second and browsers slow anything under 2 of them (50 fps) to 10; players of H.264 take up to 60."""
+VIDEO_EVERY_MAX = 10_000
+"""Most physics substeps between two frames (at 240 Hz: one frame in 42 s of robot time)."""
+
+
 def check_settings(settings: VideoSettings) -> None:
-    """Refuse a bad video request before the robot moves."""
+    """Refuse a bad video request before the robot moves: its suffix, frame size, rate and
+    spacing. Where it is written is checked with every other output (store/outputs.py)."""
     path = Path(settings.path)
-    if path.suffix.lower() not in VIDEO_SUFFIXES:
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
         raise InputError(f"{path}: --video needs a file ending in {' or '.join(VIDEO_SUFFIXES)}")
-    check_output_path(path)
-    if not (16 <= settings.width <= 1920 and 16 <= settings.height <= 1080):
-        raise InputError(f"--video-size must be between 16x16 and 1920x1080, got {settings.width}x{settings.height}")
-    if path.suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
+    (w_min, h_min), (w_max, h_max) = VIDEO_SIZE_MIN, VIDEO_SIZE_MAX
+    if not (w_min <= settings.width <= w_max and h_min <= settings.height <= h_max):
+        raise InputError(f"--video-size must be between {w_min}x{h_min} and {w_max}x{h_max}, got {settings.width}x{settings.height}")
+    if suffix == ".mp4" and (settings.width % 2 or settings.height % 2):
         raise InputError("--video-size of an .mp4 must have an even width and height")
-    checks.number("--video-fps", settings.fps, above=0)
-    if settings.every is not None and settings.every <= 0:
-        raise InputError(f"--video-every must be positive, got {settings.every}")
-    if path.suffix.lower() == ".mp4":
+    fps_max = VIDEO_FPS_MAX[suffix]
+    checks.number(f"--video-fps of a {suffix} video", settings.fps, low=VIDEO_FPS_MIN, high=fps_max)
+    if settings.every is not None:
+        checks.integer("--video-every", settings.every, low=1, high=VIDEO_EVERY_MAX)
+    if suffix == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:

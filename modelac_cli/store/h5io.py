@@ -11,6 +11,7 @@ import h5py
 import numpy as np
 
 from modelac_cli.errors import InputError
+from modelac_cli.store.outputs import check_output, check_writable_folder, same_file  # noqa: F401  (kept importable from here)
 
 
 def open_h5(path: str | Path) -> h5py.File:
@@ -98,40 +99,6 @@ def to_json(value) -> str:
     return json.dumps(value, sort_keys=True, default=str)
 
 
-def same_file(a: str | Path, b: str | Path) -> bool:
-    """True when a and b name one file: equal resolved paths, or one inode (a hard link)."""
-    a, b = Path(a), Path(b)
-    if a.resolve() == b.resolve():
-        return True
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return False
-
-
 def check_output_path(out: str | Path, *, overwrite: bool = False, hint: str = "choose another name", inputs=()) -> Path:
-    """Refuse an output in a missing or unwritable folder, over an existing file (unless
-    overwrite), or that is one of the `inputs` (same resolved path or hard link)."""
-    out = Path(out)
-    parent = out.parent if str(out.parent) else Path(".")
-    for given in inputs:
-        if same_file(out, given):
-            raise InputError(f"{out}: is also an input ({given}); write the output to another file")
-    if not parent.is_dir():
-        raise InputError(f"{out}: folder {parent} does not exist")
-    if out.is_dir():
-        raise InputError(f"{out}: is a folder, give a file name")
-    if out.exists() and not overwrite:
-        raise InputError(f"{out}: already exists ({hint})")
-    check_writable_folder(parent, out)
-    return out
-
-
-def check_writable_folder(folder: Path, what: Path | None = None) -> None:
-    """Create and remove a file in `folder`: permissions alone do not tell (root, /proc, read-only mounts)."""
-    probe = folder / f".modelac-write-test.{os.getpid()}.tmp"
-    try:
-        probe.touch()
-        probe.unlink()
-    except OSError as exc:
-        raise InputError(f"{what or folder}: folder {folder} is not writable ({exc.strerror or exc})") from None
+    """One output file by the rule of store/outputs.py (overwrite: as --force)."""
+    return check_output(out, force=overwrite, hint=hint, inputs=inputs)
