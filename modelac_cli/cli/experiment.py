@@ -75,7 +75,8 @@ def experiment(
     try:
         summary = run_experiment(config, command_line=command_line(), on_progress=update)
     finally:
-        progress.stop()
+        if progress.live.is_started:  # a Progress stopped unstarted still prints a blank line (non-terminal stderr)
+            progress.stop()
     if json_out:
         print_json(summary)
     else:

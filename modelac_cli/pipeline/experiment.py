@@ -32,6 +32,7 @@ from modelac_cli import checks
 from modelac_cli.core.refine import SCORES
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.experiment_trial import run_trial, stage_chain
+from modelac_cli.pipeline.run_config import in_keys_words
 from modelac_cli.pipeline.train_config import METHODS, TRAIN_METHODS, TrainConfig, check_config as check_train_config, config_from_table
 from modelac_cli.store.atomic import write_text_atomic
 
@@ -142,20 +143,26 @@ def resolve_grid(config: ExperimentConfig) -> Grid:
         values = dict(PRESETS[config.preset])
     else:
         raise InputError(f"unknown experiment {config.preset!r}: use {', '.join(PRESETS)} or --grid FILE.toml")
-    for key in ("methods", "states", "stages", "baselines"):
-        if key in values:
-            if not isinstance(values[key], (list, tuple)):
-                raise InputError(f"grid {key} must be a list, got {values[key]!r}")
-            values[key] = tuple(values[key])
-    try:
-        grid = Grid(**values)
-    except TypeError as exc:
-        raise InputError(f"bad grid: {exc}") from None
-    if config.trials is not None:
-        grid = replace(grid, trials=config.trials)
+    if config.trials is not None:  # the command line's overrides first: what fails below is the grid's
+        checks.integer("--trials", config.trials, low=1)
     if config.minutes is not None:
-        grid = replace(grid, minutes=config.minutes)
-    check_grid(grid)
+        checks.number("--minutes", config.minutes, above=0)
+    try:
+        for key in ("methods", "states", "stages", "baselines"):
+            if key in values:
+                if not isinstance(values[key], (list, tuple)):
+                    raise InputError(f"grid {key} must be a list, got {values[key]!r}")
+                values[key] = tuple(values[key])
+        grid = Grid(**values)
+        if config.trials is not None:
+            grid = replace(grid, trials=config.trials)
+        if config.minutes is not None:
+            grid = replace(grid, minutes=config.minutes)
+        check_grid(grid)
+    except InputError as exc:
+        if config.grid_file:
+            raise InputError(f"--grid {config.grid_file}: {exc}") from None
+        raise
     return grid
 
 
@@ -164,17 +171,18 @@ def check_grid(grid: Grid) -> None:
     check, so that a bad grid fails here rather than in every trial."""
     checks.text("grid name", grid.name)
     checks.text("grid robot", grid.robot)
-    checks.integer("--trials", grid.trials, low=1)
-    checks.number("--minutes", grid.minutes, above=0)
+    checks.integer("grid trials", grid.trials, low=1)
+    checks.number("grid minutes", grid.minutes, above=0)
     for method in grid.methods:
-        checks.choice("grid method", method, TRAIN_METHODS)
-    for n in (*grid.states, grid.stage_states):
+        checks.choice("grid methods", method, TRAIN_METHODS)
+    for n in grid.states:
         checks.integer("grid states", n, low=1)
+    checks.integer("grid stage_states", grid.stage_states, low=1)
     for stage in grid.stages:
-        checks.text("grid stage", stage)
+        checks.text("grid stages", stage)
     stage_chain(list(grid.stages))
     for baseline in grid.baselines:
-        checks.choice("grid baseline", baseline, ("random",))
+        checks.choice("grid baselines", baseline, ("random",))
     for key in ("random_steps", "eval_steps", "eval_trials", "curve_points", "min_visits"):
         checks.integer(f"grid {key}", getattr(grid, key), low=1)
     checks.integer("grid adjust", grid.adjust, low=0)
@@ -193,7 +201,7 @@ def check_grid(grid: Grid) -> None:
             check_train_config(config_from_table(grid.train, robot=grid.robot, method=method, seed=grid.trials - 1, minutes=grid.minutes,
                                                  model="model.h5", freeze_states=True))
         except InputError as exc:
-            raise InputError(f"grid [train]: {exc}") from None
+            raise InputError(f"grid [train]: {in_keys_words(str(exc), grid.train) or exc}") from None
 
 
 def check_scheduler(address: str) -> None:

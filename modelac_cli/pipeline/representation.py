@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.core import Quantizer, scale_observations
 from modelac_cli.errors import InputError
@@ -49,16 +50,32 @@ def points_file(path: Path, spec: RobotSpec) -> np.ndarray:
     """Designer-given points (StateNet style) from TOML: `[[point]] u = [J numbers] touch = [4 bits]`.
     Raw units (rad, bits), shape (K, D)."""
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{path}: no such points file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, give a TOML points file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the points file ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a TOML points file ({exc})") from None
+        raise InputError(f"{path}: not a TOML points file ({' '.join(str(exc).split())})") from None
+    unknown = [key for key in doc if key != "point"]
+    if unknown:
+        raise InputError(f"{path}: unknown key {unknown[0]!r} in the points file (it holds [[point]] tables)")
+    entries = doc.get("point", [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise InputError(f"{path}: point must be [[point]] tables, each with u = [...] and touch = [...], got {entries!r}")
     rows = []
-    for i, entry in enumerate(doc.get("point", [])):
+    for i, entry in enumerate(entries):
         u, touch = entry.get("u"), entry.get("touch")
-        if u is None or touch is None or len(u) != spec.n_joints or len(touch) != N_TOUCH:
+        extra = [key for key in entry if key not in ("u", "touch")]
+        if extra:
+            raise InputError(f"{path}: point {i}: unknown key {extra[0]!r} (a point has u and touch)")
+        if not isinstance(u, list) or len(u) != spec.n_joints or not isinstance(touch, list) or len(touch) != N_TOUCH:
             raise InputError(f"{path}: point {i} needs u ({spec.n_joints} numbers) and touch ({N_TOUCH} bits)")
+        u = [checks.number(f"{path}: point {i} u", v, low=0.0, high=1.0) for v in u]
+        if not all(isinstance(b, int) and not isinstance(b, bool) and b in (0, 1) for b in touch):
+            raise InputError(f"{path}: point {i} touch must be {N_TOUCH} bits (0 or 1), got {touch!r}")
         rows.append(np.concatenate([spec.u_to_angle(np.asarray(u, dtype=np.float64)), np.asarray(touch, dtype=np.float64)]))
     if not rows:
         raise InputError(f"{path}: no [[point]] entries")

@@ -10,6 +10,7 @@ that is no field, or a value of the wrong type, is refused with one line.
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 import types
 import typing
@@ -17,7 +18,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config, with_options
+from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, check_config, config_from_dict, config_from_table, train_config, with_options
 from modelac_cli.store.atomic import write_text_atomic
 
 RUN_SPECIFIC = ("out", "gui", "port")
@@ -42,17 +43,50 @@ def _accepts(value, hint) -> bool:
     return isinstance(value, origin)
 
 
+def expected(hint) -> str:
+    """A field's type in a user's words: what a TOML or JSON value of it must be."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        kinds = [h for h in typing.get_args(hint) if h is not type(None)]
+        words = " or ".join(expected(h) for h in kinds)
+        return f"{words} (or left out)" if type(None) in typing.get_args(hint) else words
+    return {bool: "true or false", float: "a number", int: "a whole number", str: "a text in quotes"}.get(hint, f"a {getattr(hint, '__name__', hint)}")
+
+
+def flag_of(key: str) -> str:
+    """The train option a TrainConfig field is set by on the command line."""
+    return "--lambda" if key == "lam" else "--" + key.replace("_", "-")
+
+
+def in_keys_words(message: str, keys) -> str | None:
+    """A message of train's option checks in the words of a settings file: each option of one of
+    `keys` (settings the file gave) named by its key; None when it names none of them."""
+    named = False
+    for key in keys:
+        pattern = rf"(?<![\w-]){re.escape(flag_of(key))}(?![\w-])"
+        if re.search(pattern, message):
+            message, named = re.sub(pattern, key, message), True
+    return message if named else None
+
+
 def _read(path: Path) -> tuple[dict, bool]:
     """The file's settings, and whether it is a run's stored config (not a user's file)."""
     if not path.is_file():
         raise InputError(f"{path}: no such config file")
     try:
         if path.suffix.lower() == ".toml":
-            data = tomllib.loads(path.read_text())
-            return data.get("train", data), False
-        data = json.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+            if "train" in data:
+                if not isinstance(data["train"], dict):
+                    raise InputError(f"{path}: [train] must be a table of train settings, got train = {data['train']!r}")
+                if len(data) > 1:
+                    raise InputError(f"{path}: give the train settings either in a [train] table or as top-level keys, not both")
+                data = data["train"]
+            return data, False
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the config ({exc.strerror or exc})") from None
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a JSON or TOML config ({exc})") from None
+        raise InputError(f"{path}: not a JSON or TOML config ({' '.join(str(exc).split())})") from None
     if isinstance(data, dict) and isinstance(data.get("config"), dict):
         return data["config"], True
     if not isinstance(data, dict):
@@ -72,10 +106,10 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
     known = {f.name for f in fields(TrainConfig)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise InputError(f"{path}: no train setting named {', '.join(unknown)}")
+        raise InputError(f"{path}: no train setting named {', '.join(unknown)} (the keys are TrainConfig's fields, e.g. alpha, gamma, lam, steps)")
     for key, value in data.items():
         if not _accepts(value, hints[key]):
-            raise InputError(f"{path}: {key} must be of type {hints[key]}, got {value!r}")
+            raise InputError(f"{path}: {key} must be {expected(hints[key])}, got {value!r}")
     if stored_run:
         base = config_from_dict(data)
     else:
@@ -86,7 +120,15 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
     if preset is not None:  # every field a preset sets, from the one named
         fresh = train_config(preset)
         base = replace(base, preset=preset, **{k: getattr(fresh, k) for k in set().union(*PRESETS.values())})
-    return with_options(base, given, asked=given if stored_run else {**data, **given})  # a stored run's settings were not asked for
+    config = with_options(base, given, asked=given if stored_run else {**data, **given})  # a stored run's settings were not asked for
+    try:
+        check_config(config)
+    except InputError as exc:  # a bad value of the file's: say so in its words
+        words = in_keys_words(str(exc), set(data) - set(given))
+        if words is None:
+            raise
+        raise InputError(f"{path}: {words}") from None
+    return config
 
 
 def extended_config(folder: Path, stored: TrainConfig, steps: int | None, done: int, robot_time_s: float) -> TrainConfig:

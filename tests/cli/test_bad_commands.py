@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -193,14 +194,14 @@ BAD = [
     ("experiment --out {dir}/e", "preset"),
     ("experiment paper --grid {grid_lam} --out {dir}/e", "not both"),
     ("experiment bogus --out {dir}/e", "bogus"),
-    ("experiment --grid {grid_trials_text} --out {dir}/e", "--trials"),
+    ("experiment --grid {grid_trials_text} --out {dir}/e", "trials"),
     ("experiment --grid {grid_train_number} --out {dir}/e", "[train]"),
     ("experiment --grid {grid_not_utf8} --out {dir}/e", "UTF-8"),
     ("experiment --grid {dir} --out {dir}/e", "folder"),
-    ("experiment --grid {grid_lam} --out {dir}/e", "--lambda"),
+    ("experiment --grid {grid_lam} --out {dir}/e", "lam must be in [0, 1]"),
     ("experiment --grid {grid_methods_text} --out {dir}/e", "methods"),
-    ("experiment --grid {grid_preset_bogus} --out {dir}/e", "--preset"),
-    ("experiment --grid {grid_model_actor_ac} --out {dir}/e", "--model-actor"),
+    ("experiment --grid {grid_preset_bogus} --out {dir}/e", "preset"),
+    ("experiment --grid {grid_model_actor_ac} --out {dir}/e", "model_actor"),
     ("experiment --grid {grid_unknown_key} --out {dir}/e", "unknown key"),
     ("experiment --grid {dir}/nosuch.toml --out {dir}/e", "no such file"),
     ("experiment paper --jobs 0 --out {dir}/e", "--jobs"),
@@ -228,6 +229,139 @@ BAD = [
     ("bogus-command", "bogus-command"),
 ]
 
+# Issue 29: robot folders with a bad value, poses files, video options, settings files, outputs.
+# {robot_KEY}: the crawler's (or real4leg's) folder with one value of robot.toml out of range or of
+# the wrong kind (ROBOT_EDITS); {poses_NAME}: a poses file of POSES; {cfg_NAME}: a train settings
+# file of CONFIGS; {points_NAME}: a fit-model points file of POINTS.
+COLLECT = "--steps 3 --out {dir}/n.h5"
+ROBOT_EDITS = {
+    # crawler: (robot, old text, new text, what the error names)
+    "solver_huge": ("crawler", "solver_iterations = 50 ", "solver_iterations = 1000000000000 ", "[physics] solver_iterations must be in [1, 10000]"),
+    "start_u_5": ("crawler", "start_u = [0.5, ", "start_u = [5.0, ", "[physics] start_u must be in [0, 1]"),
+    "unit_furlong": ("crawler", 'unit = "mm"', 'unit = "furlong"', "[reward] unit must be one of mm"),
+    "time_step_10": ("crawler", "time_step_s = 0.004166666666666667 ", "time_step_s = 10.0 ", "[physics] time_step_s"),
+    "body_length_huge": ("crawler", "body_length_m = 0.30 ", "body_length_m = 1e9 ", "[physics] body_length_m"),
+    "gravity_huge": ("crawler", "gravity_mps2 = 9.81 ", "gravity_mps2 = 1e9 ", "[physics] gravity_mps2"),
+    "motor_force_huge": ("crawler", "motor_force_n = 3.0 ", "motor_force_n = 1e12 ", "[physics] motor_force_n"),
+    "position_gain_huge": ("crawler", "position_gain = 0.3 ", "position_gain = 1e9 ", "[physics] position_gain"),
+    "max_velocity_huge": ("crawler", "max_velocity = [8.0, 4.0, 8.0, 4.0, 8.0, 4.0, 8.0, 4.0]", "max_velocity = 1e9", "[physics] max_velocity"),
+    "foot_friction_huge": ("crawler", "foot_friction = 1.0 ", "foot_friction = 1e9 ", "[physics] foot_friction"),
+    "touch_force_huge": ("crawler", "touch_force_threshold_n = 0.2 ", "touch_force_threshold_n = 1e9 ", "[physics] touch_force_threshold_n"),
+    "settle_huge": ("crawler", "settle_s = 0.5 ", "settle_s = 1e9 ", "[physics] settle_s"),
+    "start_height_negative": ("crawler", "start_height_m = 0.09 ", "start_height_m = -1.0 ", "[physics] start_height_m"),
+    "start_yaw_huge": ("crawler", "start_height_m = 0.09 ", "start_height_m = 0.09\nstart_yaw_deg = 1e6\n#", "[physics] start_yaw_deg"),
+    "plane_friction_huge": ("crawler", "start_height_m = 0.09 ", "start_height_m = 0.09\nplane_friction = 1e9\n#", "[physics] plane_friction"),
+    "tolerance_huge": ("crawler", "tolerance_rad = 0.03 ", "tolerance_rad = 100.0 ", "[step] tolerance_rad"),
+    "timeout_huge": ("crawler", "timeout_s = 1.0 ", "timeout_s = 1e9 ", "[step] timeout_s"),
+    "debounce_huge": ("crawler", "debounce_substeps = 3 ", "debounce_substeps = 1000000000000 ", "[step] debounce_substeps"),
+    "min_substeps_huge": ("crawler", "min_substeps = 24 ", "min_substeps = 1000000000000 ", "[step] min_substeps"),
+    "stall_velocity_huge": ("crawler", "stall_velocity = 0.05 ", "stall_velocity = 1e9 ", "[step] stall_velocity"),
+    "tilt_500": ("crawler", "fallen_tilt_deg = 70.0 ", "fallen_tilt_deg = 500.0 ", "[step] fallen_tilt_deg must be in [0, 180]"),
+    "fallen_below_huge": ("crawler", "fallen_below_m = -0.02 ", "fallen_below_m = 1e9 ", "[step] fallen_below_m"),
+    "u0_huge": ("crawler", "u0 = [-0.7, ", "u0 = [-100.0, ", "[joints] u0"),
+    "turn_penalty_huge": ("crawler", "turn_penalty_mm_per_rad = 160.0", "turn_penalty_mm_per_rad = 1e12", "[reward] turn_penalty_mm_per_rad"),
+    "net_turn_window_huge": ("crawler", "turn_penalty_mm_per_rad = 160.0", "turn_penalty_mm_per_rad = 160.0\nnet_turn_window_s = 1e9", "[reward] net_turn_window_s"),
+    "joint_twice": ("crawler", 'names = ["fl_hip", "fl_knee", "fr_hip"', 'names = ["fl_hip", "fl_hip", "fr_hip"', "[joints] names names 'fl_hip' more than once"),
+    "foot_twice": ("crawler", 'foot_links = ["fl_foot", "fr_foot"', 'foot_links = ["fl_foot", "fl_foot"', "[physics] foot_links names 'fl_foot' more than once"),
+    # real4leg: the robot loads before --port is asked for
+    "baud_huge": ("real4leg", "baud = 115200 ", "baud = 1000000000000 ", "[link] baud"),
+    "counts_per_rad_zero": ("real4leg", "counts_per_rad = [651.899, 651.899, -651.899, -651.899, 651.899, 651.899, -651.899, -651.899]",
+                            "counts_per_rad = 0.0", "[calibration] counts_per_rad must not be 0"),
+    "zero_counts_huge": ("real4leg", "zero_counts = [2048, 1990, 2100, 2010, 2040, 1985, 2060, 2105]", "zero_counts = 1e9", "[calibration] zero_counts"),
+    "retries_huge": ("real4leg", "max_retries = 4 ", "max_retries = 1000000000000 ", "[link] max_retries"),
+    "deadline_huge": ("real4leg", "state_deadline_s = 0.3 ", "state_deadline_s = 1e9 ", "[safety] state_deadline_s"),
+    "serial_start_u": ("real4leg", "start_u = [0.5, ", "start_u = [2.0, ", "[step] start_u must be in [0, 1]"),
+    "stall_s_huge": ("real4leg", "stall_s = 0.1 ", "stall_s = 1e9 ", "[step] stall_s"),
+    "wheel_counts_huge": ("real4leg", "wheel_counts_per_rev = 1024 ", "wheel_counts_per_rev = 1000000000000000 ", "[calibration] wheel_counts_per_rev"),
+    "watchdog_huge": ("real4leg", "firmware_watchdog_s = 0.5 ", "firmware_watchdog_s = 1e9 ", "[safety] firmware_watchdog_s"),
+}
+POSE = '[[pose]]\nname = "{name}"\nbits = "{bits}"\n'
+POSES = {
+    "strings": 'pose = ["10101010", "01010101"]\n',
+    "one": POSE.format(name="back", bits="10101010"),
+    "same_bits": POSE.format(name="a", bits="10101010") + POSE.format(name="b", bits="10101010"),
+    "same_names": POSE.format(name="a", bits="10101010") + POSE.format(name="a", bits="01010101"),
+    "pose_key": POSE.format(name="a", bits="10101010") + POSE.format(name="b", bits="01010101") + 'speed = 3\n',
+    "top_key": 'margins = 0.2\n' + POSE.format(name="a", bits="10101010") + POSE.format(name="b", bits="01010101"),
+    "margin_text": 'margin = "x"\n' + POSE.format(name="a", bits="10101010") + POSE.format(name="b", bits="01010101"),
+    "bits_number": '[[pose]]\nbits = 10101010\n[[pose]]\nbits = 1010101\n',
+    "name_number": '[[pose]]\nname = 5\nbits = "10101010"\n[[pose]]\nbits = "01010101"\n',
+    "pose_number": 'pose = 5\n',
+}
+CONFIGS = {
+    "alpha_text": 'alpha = "x"\n',
+    "train_number": 'train = 5\n',
+    "alpha_negative": 'alpha = -1.0\n',
+    "steps_fraction": 'steps = 2.5\n',
+    "prev_pose_number": 'prev_pose = 1\n',
+    "model_number": 'model = 5\n',
+    "both": 'steps = 10\n[train]\nalpha = 0.01\n',
+}
+POINTS = {
+    "strings": 'point = ["a"]\n',
+    "u_5": '[[point]]\nu = [5.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [1, 1, 1, 1]\n',
+    "touch_2": '[[point]]\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [2, 1, 1, 1]\n',
+    "u_text": '[[point]]\nu = "0.5"\ntouch = [1, 1, 1, 1]\n',
+    "extra_key": '[[point]]\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [1, 1, 1, 1]\nspeed = 3\n',
+}
+BAD += [(f"collect --robot {{robot_{key}}} {COLLECT}", words) for key, (_, _, _, words) in ROBOT_EDITS.items()]
+BAD += [
+    # poses files: one check for every command that takes --poses
+    (f"collect --poses {{poses_strings}} {COLLECT}", "pose must be [[pose]] tables"),
+    (f"collect --poses {{dir}} {COLLECT}", "is a folder"),
+    (f"collect --poses {{poses_one}} {COLLECT}", "at least 2"),
+    ("train --poses {poses_one} --steps 3 --out {dir}/t", "at least 2"),
+    ("train --poses {poses_strings} --steps 3 --out {dir}/t", "pose must be [[pose]] tables"),
+    (f"collect --poses {{poses_same_bits}} {COLLECT}", "bits '10101010' of pose 0"),
+    (f"collect --poses {{poses_same_names}} {COLLECT}", "name 'a' of pose 0"),
+    (f"collect --poses {{poses_pose_key}} {COLLECT}", "unknown key 'speed'"),
+    (f"collect --poses {{poses_top_key}} {COLLECT}", "unknown key 'margins'"),
+    (f"collect --poses {{poses_margin_text}} {COLLECT}", "margin must be a number"),
+    (f"collect --poses {{poses_bits_number}} {COLLECT}", "pose 0 bits 10101010 must be 8 digits"),
+    (f"collect --poses {{poses_name_number}} {COLLECT}", "pose 0 name must be"),
+    (f"collect --poses {{poses_pose_number}} {COLLECT}", "pose must be [[pose]] tables"),
+    # video options: bounds a viewer plays, and no video option without --video
+    ("evaluate random --steps 2 --trials 1 --video {dir}/v.mp4 --video-fps 1e12", "--video-fps of a .mp4 video must be in [1, 60]"),
+    ("evaluate random --steps 2 --trials 1 --video {dir}/v.gif --video-fps 1e12", "--video-fps of a .gif video must be in [1, 50]"),
+    ("evaluate random --steps 2 --trials 1 --video {dir}/v.gif --video-fps 0.001", "--video-fps"),
+    ("evaluate random --steps 2 --trials 1 --video {dir}/v.gif --video-fps 60", "--video-fps"),
+    ("evaluate random --steps 2 --trials 1 --video {dir}/v.gif --video-every 1000000000000", "--video-every must be in [1, 10000]"),
+    ("evaluate random --steps 2 --trials 1 --video-size 10x10", "--video-size does nothing without --video"),
+    ("evaluate random --steps 2 --trials 1 --video-fps 5", "--video-fps does nothing without --video"),
+    ("evaluate random --steps 2 --trials 1 --video-every 3", "--video-every does nothing without --video"),
+    (f"collect --video-size 64x48 {COLLECT}", "--video-size does nothing without --video"),
+    ("evaluate random --steps 2 --trials 1 --force", "--force does nothing without --video"),
+    ("evaluate random --steps 2 --trials 1 --greedy", "the random policy has none"),
+    # outputs: all checked before work starts, never two of them one file, an existing one only with --force
+    ("collect --video {dir}/o.gif --out {dir}/o.gif --steps 3", "are the same file"),
+    ("collect --video {dir}/./o.gif --out {dir}/o.gif --steps 3", "are the same file"),
+    ("fit-model {log} --out {model}", "already exists"),
+    ("plan {model} --out {plan}", "already exists"),
+    ("split {model} {log} --out {plan}", "already exists"),
+    ("show {model} --out {graph_dot}", "already exists"),
+    ("plot {dir} --out {figure_png}", "already exists"),
+    ("emulate --record {log}", "already exists"),
+    ("collect --append --force --out {log} --steps 3", "--append and --force do not go together"),
+    ("collect --poses {poses_two} --out {poses_two} --steps 3", "also an input"),
+    ("experiment paper --jobs 3 --scheduler tcp://127.0.0.1:1 --out {dir}/e", "--jobs and --scheduler do not go together"),
+    ("train --replay {log} --gui --out {dir}/t", "--replay and --gui do not go together"),
+    ("train --replay {log} --port /dev/null --out {dir}/t", "--replay and --port do not go together"),
+    # settings files in the user's words: the file, the key, what was expected
+    ("train --config {cfg_alpha_text} --out {dir}/t", "alpha_text.toml: alpha must be a number, got 'x'"),
+    ("train --config {cfg_train_number} --out {dir}/t", "[train] must be a table"),
+    ("train --config {cfg_alpha_negative} --out {dir}/t", "toml: alpha must be positive"),
+    ("train --config {cfg_steps_fraction} --out {dir}/t", "steps must be a whole number"),
+    ("train --config {cfg_prev_pose_number} --out {dir}/t", "prev_pose must be true or false"),
+    ("train --config {cfg_model_number} --out {dir}/t", "model must be a text"),
+    ("train --config {cfg_both} --out {dir}/t", "not both"),
+    ("fit-model {log} --init {points_strings} --out {dir}/n.h5", "point must be [[point]] tables"),
+    ("fit-model {log} --init {points_extra_key} --out {dir}/n.h5", "unknown key 'speed'"),
+    ("fit-model {log} --init {points_u_5} --out {dir}/n.h5", "point 0 u must be in [0, 1]"),
+    ("fit-model {log} --init {points_touch_2} --out {dir}/n.h5", "point 0 touch"),
+    ("fit-model {log} --init {points_u_text} --out {dir}/n.h5", "point 0 needs u"),
+    ("experiment --grid {grid_alpha_text} --out {dir}/e", "toml: grid [train]: alpha must be a number"),
+]
+
 GRIDS = {
     "grid_lam": "trials = 1\n[train]\nlam = 5.0\n",
     "grid_trials_text": 'trials = "5"\n',
@@ -236,6 +370,7 @@ GRIDS = {
     "grid_unknown_key": "bogus = 1\n",
     "grid_preset_bogus": 'trials = 1\n[train]\npreset = "bogus"\n',
     "grid_model_actor_ac": 'trials = 1\nmethods = ["ac"]\n[train]\nmodel_actor = 0.5\n',
+    "grid_alpha_text": 'trials = 1\n[train]\nalpha = "x"\n',
 }
 
 
@@ -276,6 +411,23 @@ def files(tmp_path_factory) -> dict[str, str]:
         out[name] = str(d / f"{name}.toml")
     (d / "grid_not_utf8.toml").write_bytes(b"trials = 1\nname = \"\xff\xfe\"\n")
     out["grid_not_utf8"] = str(d / "grid_not_utf8.toml")
+    from modelac_cli.backends.spec import robots_root
+
+    for key, (robot, old, new, _) in ROBOT_EDITS.items():
+        folder = d / "robots" / key
+        shutil.copytree(robots_root() / robot, folder)
+        text = (folder / "robot.toml").read_text()
+        assert old in text, (key, old)
+        (folder / "robot.toml").write_text(text.replace(old, new, 1))
+        out[f"robot_{key}"] = str(folder)
+    for kind, table in (("poses", {**POSES, "two": POSE.format(name="a", bits="10101010") + POSE.format(name="b", bits="01010101")}),
+                        ("cfg", CONFIGS), ("points", POINTS)):
+        for name, text in table.items():
+            (d / f"{kind}_{name}.toml").write_text(text)
+            out[f"{kind}_{name}"] = str(d / f"{kind}_{name}.toml")
+    for name in ("graph.dot", "figure.png"):
+        (d / name).write_text("an earlier output\n")
+    out.update(graph_dot=str(d / "graph.dot"), figure_png=str(d / "figure.png"))
     return out
 
 
@@ -292,7 +444,7 @@ def run_main(argv: list[str]) -> tuple[int, str, str]:
 
 def test_at_least_a_hundred_cases_over_every_subcommand():
     commands = {line.split()[0] for line, _ in BAD}
-    assert len(BAD) >= 100
+    assert len(BAD) >= 240
     assert {"collect", "fit-model", "split", "plan", "train", "evaluate", "inspect", "experiment", "emulate"} <= commands
 
 
@@ -304,9 +456,9 @@ def test_bad_command_line(line, needle, files, monkeypatch):
     argv = [part.format(**files) for part in line.split()]
     before = tree(Path(files["dir"]))
     code, out, err = run_main(argv)
-    lines = [x for x in err.splitlines() if x.strip()]
+    lines = err.splitlines()
     assert code == 2, (code, err)
-    assert len(lines) == 1, err
+    assert len(lines) == 1, err  # no blank line either (experiment --grid printed one before its error)
     assert lines[0].startswith("modelac: error:"), lines[0]
     assert "Traceback" not in err
     assert needle in lines[0], lines[0]
