@@ -98,3 +98,48 @@ def test_the_cli_refuses_a_bad_robot_file_with_exit_2_and_one_line(tmp_path, mon
     path = _copy_robot(tmp_path, monkeypatch, "crawler", lambda t: t.replace("settle_s = 0.5 ", "settle_seconds = 0.5 "))
     result = run_modelac("collect", "--robot", "crawler", "--steps", "1", "--out", tmp_path / "log.h5")
     assert_one_line_error(result, path, "[physics]", "'settle_seconds'")
+
+
+SETTINGS_CLASSES = [S.JointSettings, S.RewardSettings, *{cls for tables in S.BACKEND_TABLES.values() for cls in tables.values()}]
+
+
+@pytest.mark.parametrize("cls", SETTINGS_CLASSES, ids=lambda c: c.__name__)
+def test_every_setting_has_a_range_or_a_set_of_allowed_values(cls):
+    """Issue 29: a number without an upper bound let `solver_iterations = 1000000000000` through to
+    pybullet (OverflowError) and `start_u = [5.0, ...]` drive the robot beyond its range."""
+    for f in dataclasses.fields(cls):
+        meta = f.metadata
+        if f.type in ("float", "int", "tuple[float, ...]"):
+            assert meta.get("low") is not None or meta.get("above") is not None, f"{cls.__name__}.{f.name}: no lower bound"
+            assert meta.get("high") is not None or meta.get("below") is not None, f"{cls.__name__}.{f.name}: no upper bound"
+        if meta["unit"] == "u":
+            assert (meta["low"], meta["high"]) == (0.0, 1.0), f"{cls.__name__}.{f.name}: u is in [0, 1]"
+    unit = {f.name: f for f in dataclasses.fields(S.RewardSettings)}["unit"]
+    assert unit.metadata["choices"] == ("mm",)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_robots_values_sit_inside_their_ranges(name):
+    """The bounds refuse no robot of the package (their values load, untouched)."""
+    spec = load_robot(name)
+    assert spec.n_joints % 4 == 0 and spec.poses.n_actions >= 2
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda t: t.replace("solver_iterations = 50 ", "solver_iterations = 1000000000000 "), ["[physics] solver_iterations", "[1, 10000]"]),
+        (lambda t: t.replace("start_u = [0.5, ", "start_u = [5.0, "), ["[physics] start_u", "[0, 1]", "got 5"]),
+        (lambda t: t.replace('unit = "mm"', 'unit = "furlong"'), ["[reward] unit", "one of mm", "'furlong'"]),
+        (lambda t: t.replace('names = ["fl_hip", "fl_knee"', 'names = ["fl_hip", ""'), ["[joints] names", "non-empty"]),
+        (lambda t: t.replace("gravity_mps2 = 9.81 ", "gravity_mps2 = true "), ["[physics] gravity_mps2", "must be a number"]),
+    ],
+)
+def test_an_out_of_range_value_is_one_line_naming_the_file_the_key_and_the_range(tmp_path, monkeypatch, edit, words):
+    path = _copy_robot(tmp_path, monkeypatch, "crawler", edit)
+    with pytest.raises(InputError) as info:
+        load_robot("crawler")
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(path), message
+    for word in words:
+        assert word in message, message
