@@ -121,9 +121,11 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
         fresh = train_config(preset)
         base = replace(base, preset=preset, **{k: getattr(fresh, k) for k in set().union(*PRESETS.values())})
     config = with_options(base, given, asked=given if stored_run else {**data, **given})  # a stored run's settings were not asked for
+    if stored_run:  # checked by train as every config, in the options' words (the run's own values)
+        return config
     try:
         check_config(config)
-    except InputError as exc:  # a bad value of the file's: say so in its words
+    except InputError as exc:  # a bad value of the user's file: say so in its words
         words = in_keys_words(str(exc), set(data) - set(given))
         if words is None:
             raise

@@ -301,7 +301,7 @@ POINTS = {
     "strings": 'point = ["a"]\n',
     "u_5": '[[point]]\nu = [5.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [1, 1, 1, 1]\n',
     "touch_2": '[[point]]\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [2, 1, 1, 1]\n',
-    "u_text": '[[point]]\nu = "0.5"\ntouch = [1, 1, 1, 1]\n',
+    "u_text": '[[point]]\nu = ["a", "b", "c", "d", "e", "f", "g", "h"]\ntouch = [1, 1, 1, 1]\n',
     "extra_key": '[[point]]\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\ntouch = [1, 1, 1, 1]\nspeed = 3\n',
 }
 BAD += [(f"collect --robot {{robot_{key}}} {COLLECT}", words) for key, (_, _, _, words) in ROBOT_EDITS.items()]
@@ -358,7 +358,7 @@ BAD += [
     ("fit-model {log} --init {points_extra_key} --out {dir}/n.h5", "unknown key 'speed'"),
     ("fit-model {log} --init {points_u_5} --out {dir}/n.h5", "point 0 u must be in [0, 1]"),
     ("fit-model {log} --init {points_touch_2} --out {dir}/n.h5", "point 0 touch"),
-    ("fit-model {log} --init {points_u_text} --out {dir}/n.h5", "point 0 needs u"),
+    ("fit-model {log} --init {points_u_text} --out {dir}/n.h5", "point 0 u must be a number, got 'a'"),
     ("experiment --grid {grid_alpha_text} --out {dir}/e", "toml: grid [train]: alpha must be a number"),
 ]
 
