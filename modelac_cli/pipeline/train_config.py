@@ -337,6 +337,24 @@ def uses_prev_pose(config: TrainConfig) -> bool:
     return config.prev_pose or config.prev_pose_bias
 
 
+IDLE_UNLESS = (
+    (("segment_steps", "share"), lambda c: c.policies > 1, "--policies above 1"),
+    (("draw_minutes", "draw_floor", "draw_resets"), lambda c: c.draws != 1, "--draws (other than 1)"),
+    (("flip_trials_after", "flip_trials_mode"), lambda c: c.flip_trials > 0, "--flip-trials"),
+    (("temperature_from",), lambda c: c.temperature_end > 0, "--temperature-end above 0"),
+)
+"""Settings that do nothing unless another one is set: asked for (not at their preset's value)
+without it, they are refused instead of ignored (as the command line's OPTION_NEEDS)."""
+
+
+def check_idle(config: TrainConfig) -> None:
+    for names, applies, needed in IDLE_UNLESS:
+        if not applies(config):
+            idle = given_beyond_preset(config, names)
+            if idle:
+                raise InputError(f"--{idle[0].replace('_', '-')} does nothing without {needed}")
+
+
 def check_config(config: TrainConfig) -> None:
     checks.choice("--method", config.method, TRAIN_METHODS)
     checks.choice("--preset", config.preset, PRESETS)
@@ -403,3 +421,4 @@ def check_config(config: TrainConfig) -> None:
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
     if config.freeze_states and not config.model:
         raise InputError("--freeze-states needs --model (the representation to keep)")
+    check_idle(config)

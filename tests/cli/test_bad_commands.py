@@ -346,6 +346,11 @@ BAD += [
     ("experiment paper --jobs 3 --scheduler tcp://127.0.0.1:1 --out {dir}/e", "--jobs and --scheduler do not go together"),
     ("train --replay {log} --gui --out {dir}/t", "--replay and --gui do not go together"),
     ("train --replay {log} --port /dev/null --out {dir}/t", "--replay and --port do not go together"),
+    ("train --segment-steps 20 --steps 3 --out {dir}/t", "--segment-steps does nothing without --policies above 1"),
+    ("train --share own --steps 3 --out {dir}/t", "--share does nothing without --policies above 1"),
+    ("train --draw-minutes 2 --steps 3 --out {dir}/t", "--draw-minutes does nothing without --draws"),
+    ("train --flip-trials-mode polish --steps 3 --out {dir}/t", "--flip-trials-mode does nothing without --flip-trials"),
+    ("train --temperature-end 0 --temperature-from 0.5 --steps 3 --out {dir}/t", "--temperature-from does nothing without --temperature-end"),
     # settings files in the user's words: the file, the key, what was expected
     ("train --config {cfg_alpha_text} --out {dir}/t", "alpha_text.toml: alpha must be a number, got 'x'"),
     ("train --config {cfg_train_number} --out {dir}/t", "[train] must be a table"),
