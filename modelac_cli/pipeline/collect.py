@@ -74,7 +74,8 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
         if not out.exists():
             raise InputError(f"{out}: --append needs an existing log")
     check_outputs({"--out": out, "--video": video_path}, force=config.force, inputs=(config.poses,),
-                  hints={"--out": "use --append to add to it, or --force to replace it, or choose another name"},
+                  hints={"--out": "use --append to add to it, or --force to replace it, or choose another name",
+                         **({"--video": "choose another name; --force, which would replace it, does not go with --append"} if config.append else {})},
                   appended=("--out",) if config.append else ())
     spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
     check_robot(config.video, spec)

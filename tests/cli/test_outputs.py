@@ -9,7 +9,6 @@ import re
 from pathlib import Path
 
 import h5py
-import pytest
 import typer
 
 from modelac_cli.cli.main import app
