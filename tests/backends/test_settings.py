@@ -100,7 +100,7 @@ def test_the_cli_refuses_a_bad_robot_file_with_exit_2_and_one_line(tmp_path, mon
     assert_one_line_error(result, path, "[physics]", "'settle_seconds'")
 
 
-SETTINGS_CLASSES = [S.JointSettings, S.RewardSettings, *{cls for tables in S.BACKEND_TABLES.values() for cls in tables.values()}]
+SETTINGS_CLASSES = [S.JointSettings, S.RewardSettings, *dict.fromkeys(cls for tables in S.BACKEND_TABLES.values() for cls in tables.values())]
 
 
 @pytest.mark.parametrize("cls", SETTINGS_CLASSES, ids=lambda c: c.__name__)
