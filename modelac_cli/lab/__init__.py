@@ -97,6 +97,19 @@ def stored_extensions(d) -> dict:
     return keywords
 
 
+def refuse_idle(config, settings: type, names: tuple[str, ...], needed: str) -> None:
+    """Refuse, with one line, a setting among `names` (fields of `settings`) asked for (away from
+    its default) in a config where it does nothing without `needed`."""
+    from dataclasses import fields
+
+    from modelac_cli.errors import InputError
+
+    defaults = {f.name: f.default for f in fields(settings)}
+    for name in names:
+        if getattr(config, name) != defaults[name]:
+            raise InputError(f"--{name.replace('_', '-')} does nothing without {needed}")
+
+
 def lab_fields() -> dict[str, Variant]:
     """Field name -> the variant that owns it."""
     from dataclasses import fields

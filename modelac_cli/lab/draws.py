@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, refuse_idle, register
 
 ACTOR_CRITICS = ("modelac", "ac")
 DRAW_KEEP = 1.0 / 3.0
@@ -54,6 +54,8 @@ def _check(config) -> None:
         if config.method in ACTOR_CRITICS and (config.minutes is None or config.draws * config.draw_minutes >= config.minutes):
             raise InputError(f"--draws {config.draws} x --draw-minutes {config.draw_minutes:g} needs a --minutes budget beyond them, "
                              "for the chosen draw to go on (--draws 0 picks as many as fit, --draws 1 none)")
+    if config.draws == 1:
+        refuse_idle(config, Draws, ("draw_minutes", "draw_floor", "draw_resets"), "--draws (other than 1)")
 
 
 def _keywords(config) -> dict:

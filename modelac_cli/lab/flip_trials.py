@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, refuse_idle, register
 
 FLIP_TRIAL_MODES = ("learn", "polish")
 
@@ -32,6 +32,8 @@ def _check(config) -> None:
     checks.choice("--flip-trials-mode", config.flip_trials_mode, FLIP_TRIAL_MODES)
     if config.flip_trials and (config.method == "rnd-dp" or config.policies > 1):
         raise InputError("--flip-trials is for one actor (--method modelac or ac, --policies 1)")
+    if not config.flip_trials:
+        refuse_idle(config, FlipTrials, ("flip_trials_after", "flip_trials_mode"), "--flip-trials")
 
 
 VARIANT = register(Variant(

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, refuse_idle, register
 
 SHARES = ("is", "own")
 """What the policies learn from: every step importance-weighted, or their own turns (core's SHARES)."""
@@ -36,6 +36,8 @@ def _check(config) -> None:
     checks.number("--cull-after", config.cull_after, low=0)
     if config.cull_after and config.policies < 2:
         raise InputError("--cull-after chooses among several policies: it needs --policies 2 or more")
+    if config.policies <= 1:
+        refuse_idle(config, Population, ("segment_steps", "share"), "--policies above 1")
 
 
 def _keywords(config) -> dict:

@@ -301,6 +301,8 @@ def check_config(config: TrainConfig) -> None:
     checks.number("--temperature-from", config.temperature_from, low=0, below=1)
     if config.method == "rnd-dp" and given_beyond_preset(config, ("temperature_end",)):
         raise InputError("--temperature-end is for the actor-critic methods; rnd-dp has no actor")
+    if not config.temperature_end and given_beyond_preset(config, ("temperature_from",)):
+        raise InputError("--temperature-from does nothing without --temperature-end above 0")
     checks.number("--speed-reward", config.speed_reward, low=0)
     if config.method == "rnd-dp" and given_beyond_preset(config, ("speed_reward",)):
         raise InputError("--speed-reward is for the actor-critic methods; rnd-dp plans in the model's raw rewards")
