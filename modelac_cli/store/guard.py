@@ -9,8 +9,14 @@ Three layers, cheapest first:
   most MAX_DEFLATE_RATIO times more), so an edited shape cannot make a read run for ever.
 - `probe(path)`: the HDF5 library itself can crash (segmentation fault) or spin on a damaged
   file, and no exception can be caught there, so a forked child walks the file first. A child
-  that dies by a signal or outlives PROBE_TIMEOUT_S means a damaged file; the parent then reads
-  only a file whose structure the library got through once. Our snapshots use HDF5's older
+  that dies by a signal means a damaged file; the parent then reads only a file whose structure
+  the library got through once. A hang is told by the CPU time the walk spends, never by the wall
+  clock (a loaded machine or a large file must not make an intact file look damaged, issue 29):
+  the kernel stops a child that used more than `probe_cpu_limit_s(size)` seconds of CPU (a hung
+  read spins at full speed), and the parent gives up on a child that spent PROBE_WALL_TIMEOUT_S
+  without ending, which only a child blocked outside the CPU reaches. The child dies with the
+  process that forked it (PR_SET_PDEATHSIG on Linux; its own alarm and CPU limit elsewhere), so a
+  killed command leaves no child spinning behind. Our snapshots use HDF5's older
   format, whose metadata carry no checksums: the child touches everything a reader will (the
   file's and groups' attributes, every dataset's header and whole chunk index, walked by the
   library in C, and the whole content of small datasets). Our logs use the newer format, where
@@ -29,7 +35,9 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import ctypes
 import faulthandler
+import math
 import os
 import resource
 import select
@@ -46,9 +54,18 @@ from modelac_cli.store.h5io import attr_str, open_h5
 
 MAX_DEFLATE_RATIO = 1100
 """zlib cannot expand data by more than about 1032:1, so no gzip dataset holds more."""
-PROBE_TIMEOUT_S = 2.5
-"""The probe of an intact snapshot takes milliseconds; one that runs longer is stuck (and the
-whole read stays under 5 s on a loaded machine)."""
+PROBE_CPU_S = 2
+"""CPU seconds the probe's child may spend on a file of any size: the walk of an intact snapshot
+or log takes milliseconds of CPU, a hung read spins until the kernel stops it (SIGXCPU)."""
+PROBE_BYTES_PER_CPU_S = 64 << 20
+"""And one CPU second more per 64 MB of file: what the walk reads grows with the file (chunk
+indexes, small datasets), so the bound follows what it reads, not the wall clock."""
+PROBE_WALL_TIMEOUT_S = 120.0
+"""Wall seconds after which the parent kills a child that has neither ended nor been stopped for
+its CPU time: only a child blocked outside the CPU gets there (a loaded machine slows an intact
+walk by a factor of a few, not from milliseconds to minutes)."""
+PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal the kernel sends a process when the thread that forked it ends."""
 PROBE_MEMORY_BYTES = 1 << 28
 """Memory the probe's child may take beyond its own and the file's size (256 MB): far more than
 a walk of an intact file needs."""
@@ -204,6 +221,41 @@ def _limit_memory(extra_bytes: int) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (soft if hard == resource.RLIM_INFINITY else min(soft, hard), hard))
 
 
+def probe_cpu_limit_s(file_size: int) -> int:
+    """CPU seconds the probe of a file of file_size bytes may take (whole seconds: RLIMIT_CPU)."""
+    return PROBE_CPU_S + math.ceil(file_size / PROBE_BYTES_PER_CPU_S)
+
+
+_prctl = None
+"""libc's prctl, looked up in the parent (never in a forked child: the dynamic loader is not safe
+to enter after fork in a threaded process); False where there is none."""
+
+
+def _find_prctl():
+    global _prctl
+    if _prctl is None:
+        try:
+            _prctl = ctypes.CDLL(None, use_errno=True).prctl
+        except (OSError, AttributeError):  # not Linux
+            _prctl = False
+    return _prctl
+
+
+def _bound_child(parent: int, cpu_s: int, prctl) -> None:
+    """In the probe's child: end with the parent, and within cpu_s CPU seconds of its own."""
+    if prctl:
+        prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent ended before prctl took effect
+        os._exit(1)
+    for sig in (signal.SIGXCPU, signal.SIGALRM):
+        signal.signal(sig, signal.SIG_DFL)  # both end the process, also inside the library's C code
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # an expected crash writes no core file
+    hard = resource.getrlimit(resource.RLIMIT_CPU)[1]
+    soft = cpu_s if hard == resource.RLIM_INFINITY else min(cpu_s, hard)
+    resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1 if hard == resource.RLIM_INFINITY else hard))  # SIGXCPU, then SIGKILL
+    signal.alarm(math.ceil(PROBE_WALL_TIMEOUT_S) + 5)  # without prctl: an orphan blocked outside the CPU ends too
+
+
 def probe(path: str | Path, what: str) -> None:
     """Walk the file in a forked child; raise one line if the walk crashed, hung or ran out of
     memory. A walk that ended with an ordinary exception passes: the parent's own read then
@@ -211,11 +263,17 @@ def probe(path: str | Path, what: str) -> None:
     path = Path(path)
     if _PROBED.get() == path.resolve():
         return
+    parent, prctl = os.getpid(), _find_prctl()
+    try:
+        cpu_s = probe_cpu_limit_s(path.stat().st_size)
+    except OSError:  # the child's walk fails at once; the parent's read says why
+        cpu_s = PROBE_CPU_S
     with h5py_lock:  # no other thread of ours is inside HDF5 while we fork (a dask worker runs several)
         pid = os.fork()
     if pid == 0:  # the child: never return into the caller's code
         code = 0
         try:
+            _bound_child(parent, cpu_s, prctl)
             signal.signal(signal.SIGINT, signal.SIG_DFL)
             faulthandler.disable()  # a crash here is the expected answer, not a report for the user
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -228,8 +286,8 @@ def probe(path: str | Path, what: str) -> None:
             code = 1
         finally:
             os._exit(code)
-    status = _wait(pid, PROBE_TIMEOUT_S)
-    if status is None:
+    status = _wait(pid, PROBE_WALL_TIMEOUT_S)
+    if status is None or (os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGXCPU):
         raise InputError(f"{path}: damaged {what} (the HDF5 library hung reading it)")
     if os.WIFSIGNALED(status):
         raise InputError(f"{path}: damaged {what} (the HDF5 library crashed reading it: signal {os.WTERMSIG(status)})")

@@ -63,7 +63,7 @@ def test_logs_are_probed_too(log, monkeypatch):
 
 
 def test_a_log_with_a_damaged_string_heap_is_one_line_not_a_hang(log, monkeypatch):
-    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(guard, "PROBE_CPU_S", 1)
     inflate_a_global_heap_string(log)
     with pytest.raises(InputError, match="hung reading it"):
         read_log(log)
@@ -127,7 +127,7 @@ def test_an_exception_early_in_the_walk_does_not_hide_a_hang_later(log, monkeypa
         return real_attrs(self, name)
 
     monkeypatch.setattr(guard.h5py.AttributeManager, "__getitem__", first_attribute_raises)
-    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(guard, "PROBE_CPU_S", 1)
     inflate_a_global_heap_string(log)
     with pytest.raises(InputError, match="hung reading it"):
         guard.probe(log, "experience log")
@@ -141,7 +141,7 @@ def test_a_crash_while_walking_the_file_is_one_line(snapshot, monkeypatch):
 
 def test_a_hang_while_walking_the_file_is_one_line_within_the_timeout(snapshot, monkeypatch):
     monkeypatch.setattr(guard, "_walk", lambda path: time.sleep(60))
-    monkeypatch.setattr(guard, "PROBE_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(guard, "PROBE_WALL_TIMEOUT_S", 0.5)
     started = time.monotonic()
     with pytest.raises(InputError, match="hung"):
         read_snapshot(snapshot)
@@ -231,3 +231,124 @@ def test_probing_while_other_threads_read_never_hangs(snapshot):
         for t in threads:
             t.join()
     assert errors == []
+
+
+def _child_pid_gone(pid: int) -> bool:
+    """True when no process pid runs (ended, or a zombie waiting for its new parent to reap it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_command_killed_during_a_stuck_probe_leaves_no_child_behind(snapshot, tmp_path):
+    """SIGKILL a process whose probe's child spins (as in a hung HDF5 read) with a CPU limit far
+    away: the child ends with its parent (issue 29: one spun under PID 1 for 11 minutes). The
+    deadline below only keeps a failing test from hanging; the child goes at once."""
+    pid_file = tmp_path / "child.pid"
+    code = (
+        "import os, sys\n"
+        "from modelac_cli.store import guard\n"
+        "guard.PROBE_CPU_S = 3600\n"
+        f"def spin(path):\n    open({str(pid_file)!r} + '.part', 'w').write(str(os.getpid())); os.rename({str(pid_file)!r} + '.part', {str(pid_file)!r})\n    while True: pass\n"
+        "guard._walk = spin\n"
+        f"guard.probe({str(snapshot)!r}, 'snapshot')\n"
+    )
+    from tests.conftest import REPO
+
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO)
+    child = None
+    try:
+        deadline = time.monotonic() + 120
+        while not pid_file.exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "the probe's child never started"
+            time.sleep(0.02)
+        child = int(pid_file.read_text())
+        assert not _child_pid_gone(child)
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 60
+        while not _child_pid_gone(child) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _child_pid_gone(child), "the probe's child outlived the killed command"
+    finally:
+        proc.kill()
+        proc.wait()
+        if child is not None and not _child_pid_gone(child):
+            os.kill(child, signal.SIGKILL)
+
+
+def test_a_child_that_spins_is_stopped_by_its_own_cpu_limit(snapshot, monkeypatch):
+    """Without the parent's help (its wall-clock backstop far away), the kernel stops a child that
+    spends more than its CPU seconds: a hung read is refused, and an orphan cannot spin for ever."""
+    monkeypatch.setattr(guard, "PROBE_CPU_S", 1)
+    monkeypatch.setattr(guard, "PROBE_WALL_TIMEOUT_S", 3600.0)
+
+    def spin(path):
+        while True:
+            pass
+
+    monkeypatch.setattr(guard, "_walk", spin)
+    with pytest.raises(InputError, match="hung reading it"):
+        read_snapshot(snapshot)
+
+
+def test_a_probe_slowed_by_a_busy_machine_is_not_called_a_hang(snapshot, log, monkeypatch):
+    """A walk that takes 3 s of wall time but no CPU (a machine too busy to run it, issue 29: the
+    old limit was 2.5 s of wall time) passes: an intact file is never refused for the clock."""
+    real_walk = guard._walk
+
+    def starved(path):
+        time.sleep(3.0)
+        real_walk(path)
+
+    monkeypatch.setattr(guard, "_walk", starved)
+    assert read_snapshot(snapshot).n_states == 1
+    assert read_log(log).n_steps == 50
+
+
+def test_the_cpu_limit_grows_with_the_file():
+    assert guard.probe_cpu_limit_s(0) == guard.PROBE_CPU_S
+    assert guard.probe_cpu_limit_s(10 * guard.PROBE_BYTES_PER_CPU_S) == guard.PROBE_CPU_S + 10
+
+
+def _large_snapshot(path, n_states: int = 5000, n_transitions: int = 400_000):
+    """A 5,000-state snapshot with a policy and values, in the layout fit-model and train write."""
+    rng = np.random.default_rng(0)
+    s, a, s2 = rng.integers(n_states, size=n_transitions), rng.integers(8, size=n_transitions), rng.integers(n_states, size=n_transitions)
+    groups = {
+        "representation": {"points": rng.normal(size=(n_states, 12)), "center": np.zeros(12), "scale": np.ones(12), "poses_u": rng.random((8, 8)), "threshold": 0.3},
+        "model": {"s": s, "a": a, "s2": s2, "n": rng.integers(1, 9, size=n_transitions), "reward_sum": rng.normal(size=n_transitions),
+                  "duration_sum": rng.random(n_transitions), "n_states": n_states, "n_actions": 8},
+        "policy": {"theta": rng.normal(size=(n_states, 8)), "temperature": 1.0},
+        "values": {"V": rng.normal(size=n_states), "Q": rng.normal(size=(n_states, 8))},
+    }
+    return write_snapshot(path, {"config": "{}", "inputs": "[]"}, groups), groups
+
+
+@pytest.mark.slow  # writes a 360 MB log
+def test_large_intact_files_read_correctly_while_two_cpu_hogs_run(tmp_path):
+    """A 10^6-step log and a 5,000-state snapshot, read while two processes spin on this machine's
+    cores (issue 29: the probe's old wall-clock limit could call an intact file damaged)."""
+    log_path = write_random_log(tmp_path / "big.h5", 10**6)
+    snap_path, groups = _large_snapshot(tmp_path / "big-snapshot.h5")
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        for _ in range(3):
+            log = read_log(log_path)
+            assert log.n_steps == 10**6
+            np.testing.assert_array_equal(log.steps["obs"][1:], log.steps["next_obs"][:-1])  # how the fixture chains them
+            with h5py.File(log_path, "r") as f:
+                np.testing.assert_array_equal(log.steps["reward"], f["steps/reward"][: 10**6])
+            del log
+            snap = read_snapshot(snap_path)
+            assert snap.n_states == 5000
+            for name, content in groups.items():
+                for key, value in content.items():
+                    np.testing.assert_array_equal(snap.groups[name][key], value, err_msg=f"{name}/{key}")
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
