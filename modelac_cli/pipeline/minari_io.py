@@ -14,13 +14,17 @@ chain, i.e. next_obs[i] == obs[i + 1]; a break starts a new Minari episode):
 
 Dataset metadata (beyond Minari's own): `modelac_robot`, `modelac_poses` (bit patterns in action
 order), `modelac_pose_names`, `modelac_reward_unit`, `modelac_robot_attrs` (the logs' robot
-attributes), `modelac_sources` (path, sha256, steps of each log). `eval_env_spec` is the robot's
-Gymnasium id, so `dataset.recover_environment(eval_env=True)` gives a live env.
+attributes), `modelac_sources` (path, sha256, steps of each log). `env_spec` and `eval_env_spec`
+are the robot's registered Gymnasium env (`modelac/<Robot>-v0` with its kwargs), so
+`dataset.recover_environment()` gives a live env (a serial robot's also needs `port=`).
 
 Import reverses the mapping into a log of the dataset's robot (or `--robot` for data recorded
 elsewhere, checked against the dataset's spaces); target_u and touch come from the pose set and
 the observation. Both directions check every input first and leave no partial output: export
-builds the dataset in a hidden folder and renames it into place, import writes a temporary file.
+builds the dataset in a hidden folder and renames it into place (the folders a killed export
+left are removed by the next one), import writes a temporary file. Minari's dataset folder
+(MINARI_DATASETS_PATH) is checked before Minari touches it, and a dataset's HDF5 file is read
+through the same guard as modelac's own files (store/guard.py).
 """
 
 from __future__ import annotations
@@ -44,12 +48,18 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline.gym_env import observation_space
 from modelac_cli.pipeline.gym_registration import env_id, register_envs
 from modelac_cli.pipeline.rollout import open_log
-from modelac_cli.store.atomic import AtomicFile
+from modelac_cli.store.atomic import AtomicFile, remove_stale
 from modelac_cli.store.episode_log import ExperienceLog, read_log
+from modelac_cli.store.guard import probe, reading
 from modelac_cli.store.h5io import check_output_path, file_sha256
 
 INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps", "body_pose", "wall_time", "episode")
 REQUIRED_INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps")
+STAGE_PREFIX = ".modelac-export-"
+"""An export builds its dataset in ROOT/.modelac-export-PID-NS (hidden: Minari lists no dot folders)."""
+TRASH_PREFIX = ".modelac-replaced-"
+"""...and moves a dataset it replaces (--force) to ROOT/.modelac-replaced-PID-NS before removing it."""
+DATASETS_PATH_VAR = "MINARI_DATASETS_PATH"
 
 
 @dataclass(frozen=True)
@@ -85,12 +95,36 @@ def _minari():
 
 
 def _check_id(dataset_id: str) -> None:
-    from minari.dataset.minari_dataset import parse_dataset_id
+    """One line unless dataset_id is (namespace/)name-vN, the version included (Minari's pattern
+    leaves it optional, then fails on it later)."""
+    from minari.dataset.minari_dataset import DATASET_ID_RE
 
+    match = DATASET_ID_RE.fullmatch(dataset_id)
+    if match is None or match["version"] is None:
+        why = "no version -vN at its end" if match is not None else "not of the form (namespace/)name-vN"
+        raise InputError(f"dataset id {dataset_id!r}: {why}; expected e.g. modelac/crawler/random-v0 (letters, digits, - and _, namespaces separated by /)")
+
+
+def datasets_root(*, writing: bool) -> Path:
+    """Minari's dataset folder (MINARI_DATASETS_PATH, default ~/.minari/datasets), made if missing
+    as Minari would, or one line naming the variable; with `writing`, it must also take a new
+    folder. Checked before any Minari call: each of them makes the folder and would raise there."""
+    raw = os.environ.get(DATASETS_PATH_VAR)
+    if raw is not None and not raw.strip():
+        raise InputError(f"{DATASETS_PATH_VAR} is set but empty: give Minari's dataset folder, or unset it for ~/.minari/datasets")
+    root = Path(raw).expanduser() if raw is not None else Path.home() / ".minari" / "datasets"
+    name = f"{DATASETS_PATH_VAR}={raw}" if raw is not None else f"Minari's dataset folder {root}"
+    if root.exists() and not root.is_dir():
+        raise InputError(f"{name}: not a folder (Minari keeps its datasets in a folder)")
     try:
-        parse_dataset_id(dataset_id)
-    except Exception as exc:  # minari raises ValueError or its own error types
-        raise InputError(f"dataset id {dataset_id!r}: {exc} (use (namespace/)name-vN, e.g. modelac/crawler/random-v0)") from None
+        root.mkdir(parents=True, exist_ok=True)
+        if writing:
+            probe_dir = root / f"{STAGE_PREFIX}{os.getpid()}-{time.monotonic_ns()}"
+            probe_dir.mkdir()
+            probe_dir.rmdir()
+    except OSError as exc:
+        raise InputError(f"{name}: cannot {'write Minari datasets' if writing else 'make the dataset folder'} there ({exc.strerror or exc})") from None
+    return root
 
 
 def _read_logs(paths: tuple[str, ...]) -> tuple[list[ExperienceLog], RobotSpec]:
@@ -170,17 +204,19 @@ def export_minari(config: ExportConfig, *, command_line: str = "") -> dict:
     """Write the logs as one local Minari dataset; returns a summary."""
     _check_id(config.dataset_id)
     logs, spec = _read_logs(config.logs)
+    root = datasets_root(writing=True)
     minari = _minari()
     from minari.storage import get_dataset_path
 
     target = get_dataset_path(config.dataset_id)
     if target.exists() and not config.force:
         raise InputError(f"dataset {config.dataset_id!r} already exists at {target} (use --force to replace it)")
+    for prefix in (STAGE_PREFIX, TRASH_PREFIX):  # what killed exports left behind
+        remove_stale(root, prefix)
     register_envs()
     buffers = list(episode_buffers(logs))
     policies = sorted({str(log.attrs.get("policy", "")) for log in logs})
-    root = get_dataset_path()
-    stage = root / f".modelac-export-{os.getpid()}-{time.monotonic_ns()}"  # hidden: Minari lists no dot folders
+    stage = root / f"{STAGE_PREFIX}{os.getpid()}-{time.monotonic_ns()}"
     try:
         with _datasets_path(stage), warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # Minari warns for every metadata field left empty
@@ -192,7 +228,7 @@ def export_minari(config: ExportConfig, *, command_line: str = "") -> dict:
                 description=f"modelac experience of robot {spec.name}: {sum(log.n_steps for log in logs)} decision steps from {len(logs)} log(s). {command_line}".strip(),
                 data_format="hdf5",
             )
-            dataset.storage.update_metadata(_robot_metadata(logs, spec))
+            dataset.storage.update_metadata({**_robot_metadata(logs, spec), "env_spec": _env_spec_json(spec)})
         _publish(stage / config.dataset_id, target, config.dataset_id, root)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
@@ -200,6 +236,15 @@ def export_minari(config: ExportConfig, *, command_line: str = "") -> dict:
         "dataset_id": config.dataset_id, "path": str(target), "robot": spec.name, "episodes": len(buffers),
         "steps": int(sum(len(b.rewards) for b in buffers)), "logs": [str(log.path) for log in logs],
     }
+
+
+def _env_spec_json(spec: RobotSpec) -> str:
+    """The robot's registered Gymnasium env (id, entry point, kwargs, step limit) as Minari stores
+    an env spec: given to Minari afterwards, since given as `env` Minari would build the env (a
+    serial robot's needs its port)."""
+    import gymnasium as gym
+
+    return gym.spec(env_id(spec.name)).to_json()
 
 
 @contextmanager
@@ -226,11 +271,17 @@ def _publish(built: Path, target: Path, dataset_id: str, root: Path) -> None:
     if namespace is not None and namespace not in list_local_namespaces():
         create_namespace(namespace)
     target.parent.mkdir(parents=True, exist_ok=True)
-    trash = root / f".modelac-replaced-{os.getpid()}-{time.monotonic_ns()}"
+    trash = root / f"{TRASH_PREFIX}{os.getpid()}-{time.monotonic_ns()}"
     if target.exists():
         os.rename(target, trash)
     os.rename(built, target)
     shutil.rmtree(trash, ignore_errors=True)
+
+
+def _main_data(dataset_id: str) -> Path:
+    from minari.storage import get_dataset_path
+
+    return get_dataset_path(dataset_id) / "data" / "main_data.hdf5"
 
 
 def _load_dataset(dataset_id: str):
@@ -238,12 +289,17 @@ def _load_dataset(dataset_id: str):
     from minari.storage import get_dataset_path
 
     _check_id(dataset_id)
+    datasets_root(writing=False)
     if not get_dataset_path(dataset_id).is_dir():
-        raise InputError(f"no local Minari dataset {dataset_id!r} (MINARI_DATASETS_PATH={os.environ.get('MINARI_DATASETS_PATH', '~/.minari/datasets')})")
+        raise InputError(f"no local Minari dataset {dataset_id!r} ({DATASETS_PATH_VAR}={os.environ.get(DATASETS_PATH_VAR, '~/.minari/datasets')})")
+    main = _main_data(dataset_id)
+    if main.is_file():  # an HDF5 dataset: read as guardedly as modelac's own files
+        probe(main, "Minari dataset file")
     try:
         return minari.load_dataset(dataset_id)
-    except Exception as exc:
-        raise InputError(f"dataset {dataset_id!r} cannot be read: {exc}") from None
+    except Exception as exc:  # Minari's own checks raise every kind; its metadata.json may be damaged too
+        detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise InputError(f"dataset {dataset_id!r} at {get_dataset_path(dataset_id)}: cannot be read ({detail})") from None
 
 
 def _dataset_robot(dataset, config: ImportConfig) -> RobotSpec:
@@ -302,7 +358,8 @@ def import_minari(config: ImportConfig, *, command_line: str = "") -> dict:
     unit = dataset.storage.metadata.get("modelac_reward_unit")
     if unit is not None and unit != spec.reward.unit:
         raise InputError(f"dataset {config.dataset_id!r} has rewards in {unit}, robot {spec.name!r} in {spec.reward.unit}")
-    episodes = [_episode_columns(ep, spec, k) for k, ep in enumerate(dataset.iterate_episodes())]
+    with reading(_main_data(config.dataset_id), "Minari dataset file"):
+        episodes = [_episode_columns(ep, spec, k) for k, ep in enumerate(dataset.iterate_episodes())]
     columns = {name: np.concatenate([e[name] for e in episodes]) for name in episodes[0]} if episodes else None
     if columns is None or len(columns["action"]) == 0:
         raise InputError(f"dataset {config.dataset_id!r} holds no steps")

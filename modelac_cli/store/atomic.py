@@ -8,6 +8,8 @@ from __future__ import annotations
 import glob
 import itertools
 import os
+import re
+import shutil
 from pathlib import Path
 
 _serial = itertools.count()
@@ -20,18 +22,40 @@ def temp_path(path: Path, suffix: str = "") -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.{next(_serial)}.tmp{suffix}")
 
 
+def process_gone(pid: int) -> bool:
+    """True when no process `pid` exists (a writer that was killed); False for a live one, ours
+    or another user's."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    return False
+
+
+def remove_stale(folder: Path, prefix: str, tail: str = "") -> list[Path]:
+    """Remove what killed writers left in `folder`: the files and folders named PREFIX<PID><sep>...
+    (matching the glob PREFIX*TAIL) whose process PID is gone. Returns what was removed."""
+    removed = []
+    for entry in folder.glob(glob.escape(prefix) + "*" + tail):
+        digits = re.match(r"\d+", entry.name[len(prefix) :])
+        if digits is None or len(digits[0]) == len(entry.name) - len(prefix):
+            continue
+        pid = int(digits[0])
+        if pid == os.getpid() or not process_gone(pid):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+        removed.append(entry)
+    return removed
+
+
 def remove_stale_temps(path: Path) -> None:
     """Remove the temporary files of writers of `path` that were killed (their process is gone)."""
-    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp*"):
-        pid = tmp.name[len(path.name) + 2 :].split(".", 1)[0]
-        if not pid.isdigit() or int(pid) == os.getpid():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            tmp.unlink(missing_ok=True)
-        except PermissionError:  # alive, another user's
-            pass
+    remove_stale(path.parent, f".{path.name}.", ".tmp*")
 
 
 class AtomicFile:

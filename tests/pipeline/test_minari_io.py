@@ -140,3 +140,121 @@ def test_an_episode_that_ended_in_a_fall_is_terminated_not_truncated(minari_root
     export_minari(ExportConfig(logs=(str(falls),), dataset_id="modelac/crawler/falls-v0"))
     episodes = list(minari.load_dataset("modelac/crawler/falls-v0").iterate_episodes())
     assert [(e.terminations.tolist(), e.truncations.tolist()) for e in episodes] == [([True], [False])] * 3
+
+
+def test_a_killed_export_leaves_a_staging_folder_that_the_next_export_removes(two_episodes, minari_root, tmp_path):
+    """SIGKILL an export at the moment its dataset is complete in the hidden staging folder and not
+    yet moved into place (issue 29: nothing removed these): the next export removes it, and keeps
+    the staging folder of an export still running."""
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    root = tmp_path / "minari"
+    code = (
+        "import os, signal, sys\n"
+        "from modelac_cli.pipeline import minari_io\n"
+        "minari_io._publish = lambda *a, **k: os.kill(os.getpid(), signal.SIGKILL)\n"
+        "from modelac_cli.cli.main import main\n"
+        f"main(['export', 'minari', {str(two_episodes)!r}, '--dataset-id', 'modelac/crawler/killed-v0'])\n"
+    )
+    killed = subprocess.run([sys.executable, "-c", code], cwd=REPO, env={**os.environ, **minari_root}, capture_output=True, timeout=300)
+    assert killed.returncode == -9, killed.stderr
+    (stale,) = [p for p in root.iterdir() if p.name.startswith(".modelac-export-")]
+    assert (stale / "modelac/crawler/killed-v0/data/main_data.hdf5").is_file()  # a whole dataset left behind
+    running = root / f".modelac-export-{os.getpid()}-1"  # this process is alive: its folder stays
+    running.mkdir()
+    result = run_modelac("export", "minari", two_episodes, "--dataset-id", DATASET, env=minari_root)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in root.iterdir() if p.name.startswith(".")) == [running.name]
+    assert set(minari.list_local_datasets()) == {DATASET}
+
+
+def test_the_dataset_records_its_env_and_recover_environment_replays_the_log(two_episodes, minari_root):
+    """Minari's recover_environment() (issue 29: env_spec was None, so it failed) gives the robot's
+    registered env; reset with the log's seed and the logged actions, it walks the first episode's
+    observations and rewards exactly."""
+    assert run_modelac("export", "minari", two_episodes, "--dataset-id", DATASET, env=minari_root).returncode == 0
+    dataset = minari.load_dataset(DATASET)
+    assert dataset.env_spec.id == "modelac/Crawler-v0" and dataset.env_spec.kwargs == {"robot": "crawler"}
+    episode = next(dataset.iterate_episodes())
+    for eval_env in (False, True):
+        env = dataset.recover_environment(eval_env=eval_env)
+        try:
+            assert env.observation_space == dataset.observation_space and env.action_space == dataset.action_space
+            obs, _ = env.reset(seed=5)
+            np.testing.assert_array_equal(obs, episode.observations[0])
+            for t, action in enumerate(episode.actions[:4]):
+                obs, reward, *_ = env.step(int(action))
+                np.testing.assert_array_equal(obs, episode.observations[t + 1])
+                assert reward == episode.rewards[t]
+        finally:
+            env.close()
+
+
+def _good_dataset(log, root) -> str:
+    """A dataset exported into `root`; returns its folder name."""
+    assert run_modelac("export", "minari", log, "--dataset-id", "good-v0", env={"MINARI_DATASETS_PATH": str(root)}).returncode == 0
+    return "good-v0"
+
+
+def _damaged_copy(tmp, log, edit):
+    """A root holding one dataset, `bad-v0`, exported and then edited by `edit(data_folder)`."""
+    import shutil
+
+    root = tmp / "damaged-root"
+    shutil.copytree(tmp / "good-root" / "good-v0", root / "bad-v0")
+    edit(root / "bad-v0" / "data")
+    return root
+
+
+def _truncate(folder):
+    main = folder / "main_data.hdf5"
+    main.write_bytes(main.read_bytes()[: main.stat().st_size // 2])
+
+
+def _file(tmp):
+    (tmp / "a-file").write_text("not a folder")
+    return tmp / "a-file"
+
+
+BAD_MINARI = [
+    # (id, how the command is made: (tmp, log) -> (argv, MINARI_DATASETS_PATH), words of the line). Issue 29
+    # marks the rows that were tracebacks or messages in Minari's words before.
+    ("export-root-is-a-file", lambda tmp, log: (["export", "minari", log, "--dataset-id", "x-v0"], _file(tmp)), ["MINARI_DATASETS_PATH", "not a folder"]),
+    ("export-root-below-a-file", lambda tmp, log: (["export", "minari", log, "--dataset-id", "x-v0"], _file(tmp) / "sub"), ["MINARI_DATASETS_PATH", "cannot write"]),
+    ("export-root-under-proc", lambda tmp, log: (["export", "minari", log, "--dataset-id", "x-v0"], "/proc/modelac-datasets"), ["MINARI_DATASETS_PATH=/proc/modelac-datasets", "cannot write"]),
+    ("export-root-read-only", lambda tmp, log: (["export", "minari", log, "--dataset-id", "x-v0"], "/sys/kernel"), ["MINARI_DATASETS_PATH=/sys/kernel", "cannot write"]),
+    ("export-root-empty", lambda tmp, log: (["export", "minari", log, "--dataset-id", "x-v0"], ""), ["MINARI_DATASETS_PATH is set but empty"]),
+    ("export-id-without-version", lambda tmp, log: (["export", "minari", log, "--dataset-id", "random"], tmp / "root"), ["'random'", "no version -vN"]),
+    ("export-id-namespaced-without-version", lambda tmp, log: (["export", "minari", log, "--dataset-id", "modelac/crawler/random"], tmp / "root"), ["no version -vN"]),
+    ("export-id-with-space", lambda tmp, log: (["export", "minari", log, "--dataset-id", "a b-v0"], tmp / "root"), ["not of the form"]),
+    ("export-id-climbing-out", lambda tmp, log: (["export", "minari", log, "--dataset-id", "../up-v0"], tmp / "root"), ["not of the form"]),
+    ("export-id-absolute", lambda tmp, log: (["export", "minari", log, "--dataset-id", "/abs/x-v0"], tmp / "root"), ["not of the form"]),
+    ("export-missing-log", lambda tmp, log: (["export", "minari", tmp / "missing.h5", "--dataset-id", "x-v0"], tmp / "root"), ["missing.h5"]),
+    ("export-log-not-hdf5", lambda tmp, log: (["export", "minari", _file(tmp), "--dataset-id", "x-v0"], tmp / "root"), ["a-file"]),
+    ("import-root-is-a-file", lambda tmp, log: (["import", "minari", "x-v0", "--out", tmp / "o.h5"], _file(tmp)), ["MINARI_DATASETS_PATH", "not a folder"]),
+    ("import-root-under-proc", lambda tmp, log: (["import", "minari", "x-v0", "--out", tmp / "o.h5"], "/proc/modelac-datasets"), ["MINARI_DATASETS_PATH=/proc/modelac-datasets", "cannot make"]),
+    ("import-root-empty", lambda tmp, log: (["import", "minari", "x-v0", "--out", tmp / "o.h5"], ""), ["set but empty"]),
+    ("import-id-without-version", lambda tmp, log: (["import", "minari", "good", "--out", tmp / "o.h5"], tmp / "good-root"), ["no version -vN"]),
+    ("import-no-such-dataset", lambda tmp, log: (["import", "minari", "nothing-v0", "--out", tmp / "o.h5"], tmp / "good-root"), ["no local Minari dataset"]),
+    ("import-main-data-truncated", lambda tmp, log: (["import", "minari", "bad-v0", "--out", tmp / "o.h5"], _damaged_copy(tmp, log, _truncate)), ["main_data.hdf5: damaged Minari dataset file", "truncated"]),
+    ("import-main-data-not-hdf5", lambda tmp, log: (["import", "minari", "bad-v0", "--out", tmp / "o.h5"], _damaged_copy(tmp, log, lambda d: (d / "main_data.hdf5").write_text("hello"))), ["main_data.hdf5: damaged Minari dataset file"]),
+    ("import-main-data-empty", lambda tmp, log: (["import", "minari", "bad-v0", "--out", tmp / "o.h5"], _damaged_copy(tmp, log, lambda d: (d / "main_data.hdf5").write_bytes(b""))), ["main_data.hdf5: damaged Minari dataset file"]),
+    ("import-metadata-not-json", lambda tmp, log: (["import", "minari", "bad-v0", "--out", tmp / "o.h5"], _damaged_copy(tmp, log, lambda d: (d / "metadata.json").write_text("{"))), ["'bad-v0'", "cannot be read"]),
+    ("import-main-data-missing", lambda tmp, log: (["import", "minari", "bad-v0", "--out", tmp / "o.h5"], _damaged_copy(tmp, log, lambda d: (d / "main_data.hdf5").unlink())), ["'bad-v0'", "cannot be read"]),
+    ("import-unknown-robot", lambda tmp, log: (["import", "minari", "good-v0", "--robot", "no_such_robot", "--out", tmp / "o.h5"], tmp / "good-root"), ["no_such_robot"]),
+    ("import-other-robot", lambda tmp, log: (["import", "minari", "good-v0", "--robot", "real4leg", "--out", tmp / "o.h5"], tmp / "good-root"), ["crawler", "real4leg"]),
+]
+
+
+@pytest.mark.parametrize("make,needles", [row[1:] for row in BAD_MINARI], ids=[row[0] for row in BAD_MINARI])
+def test_bad_minari_inputs_are_one_line_and_leave_nothing(two_episodes, tmp_path, make, needles):
+    _good_dataset(two_episodes, tmp_path / "good-root")
+    argv, root = make(tmp_path, two_episodes)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    result = run_modelac(*argv, env={"MINARI_DATASETS_PATH": str(root)})
+    assert_one_line_error(result, *needles)
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before  # no dataset, log or staging folder
