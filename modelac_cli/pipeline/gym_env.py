@@ -10,9 +10,14 @@ logs it (mm of forward travel by default; see the backend for turning penalties)
 
 Episodes: the one terminal state is a fall (end reason FALLEN: the crawler tilted over, reward
 and progress 0), after which `terminated` is True and the next `reset()` starts a new episode, as
-the decision loop of `collect` resets a fallen robot; otherwise the robot can always command
-another pose, and `truncated` comes from the registered step limit (TimeLimit wrapper). A real
-robot's fault raises `RobotFault`, as in `collect`.
+the decision loop of `collect` resets a fallen robot; a `step()` after it without `reset()`
+raises. Otherwise the robot can always command another pose, and `truncated` comes from the
+registered step limit (TimeLimit wrapper). A real robot's fault raises `RobotFault`, as in `collect`.
+
+Actions are what `Discrete(A).contains` accepts, as Gymnasium's own envs require: a Python or
+NumPy integer (0-d) in 0..A-1. Anything else (2.7, "3", a 1-element array) raises `InputError`
+instead of being rounded into a pose. A serial robot needs `port=` (a device path or a pyserial
+URL): `gymnasium.make("modelac/Real4leg-v0", port="/dev/ttyUSB0")`.
 
 Seeding: `reset(seed=s)` resets the robot with seed s and starts counting episodes at 0; each
 later `reset()` resets it with s + k for episode k, which is what `collect --seed s
@@ -47,6 +52,7 @@ from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import N_TOUCH, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.controllers import HELD_POSE_RULES, HeldPose
+from modelac_cli.pipeline.gym_registration import env_id
 from modelac_cli.pipeline.rollout import log_step, open_log
 from modelac_cli.store.episode_log import LogWriter
 
@@ -82,6 +88,11 @@ class ModelacEnv(gym.Env):
         if held_pose not in HELD_POSE_RULES:
             raise InputError(f"held_pose must be one of {', '.join(HELD_POSE_RULES)}, got {held_pose!r}")
         self.robot_spec = load_robot(robot)
+        serial = self.robot_spec.serial is not None
+        if serial and not port:
+            raise InputError(f"robot {robot!r} is driven over a serial link: give port= a device path or a pyserial URL, e.g. gymnasium.make({env_id(robot)!r}, port='/dev/ttyUSB0')")
+        if port and not serial:
+            raise InputError(f"port= is for serial robots; robot {robot!r} is simulated")
         self.render_mode = render_mode
         self.action_space = spaces.Discrete(self.robot_spec.poses.n_actions)
         self.observation_space = observation_space(self.robot_spec)
@@ -94,6 +105,7 @@ class ModelacEnv(gym.Env):
         self._log_arg, self._writer, self._owns_writer = log, None, False
         self._command_line = command_line
         self._obs: np.ndarray | None = None
+        self._terminated = False
         self._base_seed = 0
         self.episode = -1
         """Episode counter since the last seeded reset (the log's episode id adds the log's first)."""
@@ -129,14 +141,17 @@ class ModelacEnv(gym.Env):
             self.episode += 1
         self._open_writer(self._base_seed)
         self._obs = np.array(self._robot.reset(self._base_seed + self.episode), dtype=np.float64)
+        self._terminated = False
         return self._obs.copy(), {"robot_time_s": 0.0, "episode": self.episode, "action_mask": self.action_masks()}
 
     def step(self, action):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
+        if self._terminated:
+            raise RuntimeError("the episode has terminated (the robot fell): call reset() before step()")
+        if not self.action_space.contains(action):  # no int() first: 2.7 and "3" are not poses
+            raise InputError(f"action {action!r} ({type(action).__name__}) is not a pose index: an integer in 0..{self.action_space.n - 1}")
         a = int(action)
-        if not self.action_space.contains(a):
-            raise InputError(f"action {action!r} is not a pose index in 0..{self.action_space.n - 1}")
         result = self._robot.execute(self._targets[a])
         if self._writer is not None:
             episode = self.episode + (self._writer.first_episode if self._owns_writer else 0)
@@ -151,7 +166,8 @@ class ModelacEnv(gym.Env):
             "body_pose": np.array(result.body_pose, dtype=np.float64),
             "action_mask": self.action_masks(),
         }
-        return self._obs.copy(), float(result.reward), result.end_reason == FALLEN, False, info
+        self._terminated = result.end_reason == FALLEN
+        return self._obs.copy(), float(result.reward), self._terminated, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -11,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import modelac_cli  # noqa: F401  (registers the ids)
+from modelac_cli.errors import InputError
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.gym_env import ModelacEnv
 from modelac_cli.pipeline.gym_registration import env_id
@@ -131,7 +132,7 @@ def test_the_real4leg_env_drives_the_emulated_robot_and_the_wire_carries_each_po
                 assert np.isfinite(reward) and info["duration_s"] > 0 and not terminated
         finally:
             env.close()
-        sent = [e["counts"] for e in emu.events("targets")][1:]  # the first is the driver's reset to the start pose
+        sent = [e["counts"] for e in emu.commands()][1:]  # the first is the driver's reset to the start pose; resends merged
         assert emu.wait_for("stop")
     expected = [CAL.safe_counts(REAL.u_to_angle(REAL.poses.targets_u[a])).tolist() for a in actions]
     assert sent == expected
@@ -163,5 +164,82 @@ def test_a_fall_terminates_the_episode_as_collect_resets_it(tmp_path, monkeypatc
             assert terminated and not truncated and reward == 0.0 and info["end_reason"] == FALLEN
             np.testing.assert_array_equal(obs, steps["next_obs"][i])
             obs, _ = env.reset()
+    finally:
+        env.close()
+
+
+BAD_ACTIONS = [
+    # (action, why it is refused): Discrete(8).contains decides, as in Gymnasium's own envs (issue 29)
+    (2.7, "a float was rounded down into pose 2"),
+    (3.0, "a whole float is still no integer"),
+    ("3", "a string was parsed into pose 3"),
+    (np.float64(1.0), "a NumPy float"),
+    (np.array([1]), "a 1-element array was taken as pose 1"),
+    (np.array([[2]]), "a 1x1 array"),
+    (None, "None"),
+    (-1, "below the range"),
+    (8, "past the last pose"),
+    (np.int64(2**40), "a huge NumPy integer"),
+    (2**70, "an integer no int64 holds"),
+    ([1], "a list"),
+]
+
+
+@pytest.fixture(scope="module")
+def crawler_env():
+    env = ModelacEnv("crawler")
+    env.reset(seed=0)
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("action,why", BAD_ACTIONS, ids=[why for _, why in BAD_ACTIONS])
+def test_bad_actions_are_refused_before_the_robot_moves(crawler_env, action, why):
+    before = crawler_env.robot.observe()
+    with pytest.raises(InputError, match="is not a pose index: an integer in 0..7"):
+        crawler_env.step(action)
+    np.testing.assert_array_equal(crawler_env.robot.observe(), before)
+
+
+def test_integer_actions_of_every_kind_are_taken(crawler_env):
+    for action in (1, np.int64(2), np.int32(3), np.array(4), True):
+        obs, *_ = crawler_env.step(action)
+        assert crawler_env.observation_space.contains(obs)
+
+
+BAD_ENVS = [
+    # (gymnasium.make arguments, the line expected)
+    (("modelac/Real4leg-v0",), {}, "give port= a device path"),
+    (("modelac/Crawler-v0",), {"port": "/dev/ttyUSB0"}, "port= is for serial robots"),
+    (("modelac/Crawler-v0",), {"robot": "no_such_robot"}, "no_such_robot"),
+    (("modelac/Crawler-v0",), {"held_pose": "sometimes"}, "held_pose must be one of"),
+]
+
+
+@pytest.mark.parametrize("args,kwargs,needle", BAD_ENVS, ids=[n for _, _, n in BAD_ENVS])
+def test_bad_env_arguments_are_one_line_in_python_words(args, kwargs, needle):
+    with pytest.raises(InputError, match=needle) as info:
+        gym.make(*args, **kwargs)
+    assert "--" not in str(info.value)  # a Python user gives keywords, not command-line options
+
+
+def test_a_step_after_termination_without_reset_raises(monkeypatch):
+    """Every step a fall (tilt limit below the resting tilt): terminated, then step() must not go on."""
+    import dataclasses
+
+    from modelac_cli.backends.spec import load_robot
+    from modelac_cli.pipeline import gym_env
+
+    spec = load_robot("crawler")
+    touchy = dataclasses.replace(spec, step=dataclasses.replace(spec.step, fallen_tilt_deg=1e-6))
+    monkeypatch.setattr(gym_env, "load_robot", lambda name, *a, **k: touchy)
+    env = ModelacEnv("crawler")
+    try:
+        env.reset(seed=0)
+        assert env.step(6)[2]
+        with pytest.raises(RuntimeError, match="terminated.*reset"):
+            env.step(7)
+        env.reset()
+        assert env.step(7)[2]  # a reset starts a new episode
     finally:
         env.close()
