@@ -184,7 +184,7 @@ class Firmware:
             ok = self.cal.in_limits(counts)
             pos = self.world.base_pose()[0]
             self.record("targets", counts=counts.tolist(), in_range=bool(ok.all()), time_us=self.time_us,
-                        body_x=round(pos[0], 6), body_y=round(pos[1], 6))
+                        body_x=round(pos[0], 6), body_y=round(pos[1], 6), seq=frame.seq, frame=self.frames_seen)
             if not ok.all():
                 self.record("out_of_range", counts=counts.tolist(), joints=np.flatnonzero(~ok).tolist())
                 return P.ERROR, P.encode_error(P.ERR_TARGET_OUT_OF_RANGE, t)

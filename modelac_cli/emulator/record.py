@@ -1,7 +1,13 @@
 """The emulator's record: every event the tests assert on is one JSON line, flushed at once.
 
-Events: `ready`, `client`, `targets` (counts, in_range, sim body x y), `out_of_range`, `stop`
-(mode), `watchdog`, `dead`, `corrupted`, `dropped`.
+Events: `ready`, `client`, `targets` (counts, in_range, sim body x y, the request's seq and
+`frame`, its number among the valid frames received), `out_of_range`, `stop` (mode), `watchdog`,
+`dead`, `corrupted`, `dropped`.
+
+A driver resends a request whose reply did not come in time (a slow machine) under a new seq and
+sends nothing between, so a `targets` event whose frame follows the previous one's at once with
+the same counts is a resend of it, not a new command (tests/backends/test_real4leg.py
+`Emulator.commands`).
 """
 
 from __future__ import annotations

@@ -56,6 +56,22 @@ class Emulator:
         rows = [json.loads(line) for line in self.record.read_text().splitlines() if line.strip()]
         return [r for r in rows if kind is None or r["event"] == kind]
 
+    def commands(self, since: int = 0) -> list[dict]:
+        """The `targets` events from the `since`-th on, each resend merged into the command it
+        repeats. The number of SET_TARGETS frames on the wire depends on the machine's speed: a
+        reply later than `reply_timeout_s` of wall time (a loaded machine) makes the link resend
+        the request, under a new seq and with nothing sent between, and the emulator executes and
+        records the copy too (issue 29: 204 targets for 201 commands). A resend is told by its
+        frame number, the one after the previous event's, and equal counts; a new command always
+        comes after at least one READ_STATE of the step before."""
+        out = []
+        for event in self.events("targets")[since:]:
+            if out and event["frame"] == out[-1]["frame"] + 1 and event["counts"] == out[-1]["counts"]:
+                out[-1] = {**event, "resends": out[-1]["resends"] + 1}
+            else:
+                out.append({**event, "resends": 0})
+        return out
+
     def wait_for(self, kind: str, timeout_s: float = 5.0) -> list[dict]:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -127,7 +143,7 @@ def test_targets_outside_the_limits_never_reach_the_wire(robot, emulator):
     n_before = len(emulator.events("targets"))
     for u in wild:
         robot.execute(u)
-    sent = emulator.events("targets")[n_before:]
+    sent = emulator.commands(n_before)
     assert len(sent) == len(wild)
     assert all(e["in_range"] for e in sent) and not emulator.events("out_of_range")
     lo, hi = CAL.count_limits()

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.store.episode_log import read_log
-from tests.backends.test_real4leg import CAL, SETTINGS, Emulator
+from tests.backends.test_real4leg import CAL, SETTINGS, SPEC, Emulator
 from tests.conftest import REPO, run_modelac
 
 
@@ -60,9 +60,13 @@ def test_collect_200_steps_through_the_emulator_then_inspect(tmp_path):
         log = read_log(out)
         assert np.all(np.isnan(log.steps["body_pose"]))
         assert sum(info["end_reasons"].values()) == 200 and info["end_reasons"]["touch"] > 0
-        targets = emu.events("targets")
-        assert len(targets) == 201  # reset to the start pose, then one per step
-        assert all(e["in_range"] for e in targets) and not emu.events("out_of_range")
+        # The commands on the wire: the reset to the start pose, then each step's pose, exactly the
+        # log's. Resends of a request answered late (a loaded machine) are merged: how many
+        # SET_TARGETS frames arrive depends on the machine's speed, what they command does not.
+        commands = emu.commands()
+        expected = [SPEC.step.start_u, *log.steps["target_u"]]
+        assert [c["counts"] for c in commands] == [CAL.safe_counts(SPEC.u_to_angle(u)).tolist() for u in expected]
+        assert all(e["in_range"] for e in emu.events("targets")) and not emu.events("out_of_range")
         assert emu.events()[-1]["event"] == "stop"  # the run ended by stopping the robot
 
 
@@ -72,8 +76,11 @@ def test_collect_survives_a_noisy_link(tmp_path):
         result = run_modelac("collect", "--robot", "real4leg", "--port", emu.port, "--steps", 100, "--out", out, timeout=120)
         assert result.returncode == 0, result.stderr
         assert emu.events("corrupted") and emu.events("dropped"), "no fault was injected; the test tested nothing"
+        commands = emu.commands()  # a lost or damaged reply to SET_TARGETS makes the link resend it
     log = read_log(out)
     assert log.n_steps == 100
+    expected = [SPEC.step.start_u, *log.steps["target_u"]]
+    assert [c["counts"] for c in commands] == [CAL.safe_counts(SPEC.u_to_angle(u)).tolist() for u in expected]
     q = log.steps["next_obs"][:, :8]  # a corrupted state taken as good would show wild angles
     assert np.all(q >= CAL.limit_lo_rad - 0.3) and np.all(q <= CAL.limit_hi_rad + 0.3)
 
