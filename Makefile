@@ -9,10 +9,16 @@ STAMP  := $(VENV)/.installed
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+# setuptools says "Editable installation. Please be careful with folders in your working directory
+# with the same name as your package" for every editable install whose packages are not all under
+# one folder (robots/ ships as modelac_cli.robots_data, setup.py): information, not a fault, so
+# filtered; every other setuptools warning still shows.
+PIP_INSTALL := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet
+
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,mp4]'
+	$(PIP_INSTALL) -e '.[test,serial,cluster,mp4]'
 	touch $(STAMP)
 
 # The default set on two workers (pytest-xdist; every test is independent of the others and of
@@ -39,7 +45,7 @@ BASELINES := $(VENV)/.baselines
 baselines: $(BASELINES)
 
 $(BASELINES): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,baselines]'
+	$(PIP_INSTALL) -e '.[test,serial,cluster,baselines]'
 	touch $(BASELINES)
 
 test-baselines: $(BASELINES)
