@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -54,13 +55,27 @@ NORMALIZE_REWARD = True
 (SB3's VecNormalize, observations untouched); the log keeps the raw rewards."""
 
 
+def in_checkout() -> bool:
+    """True when modelac runs from a source checkout (its Makefile and pyproject.toml beside the
+    package), False from an installed wheel."""
+    root = Path(__file__).resolve().parents[2]
+    return (root / "Makefile").is_file() and (root / "pyproject.toml").is_file()
+
+
+def baselines_hint() -> str:
+    """How to get the baselines extra where modelac runs: make in a checkout, pip for a wheel."""
+    if in_checkout():
+        return "run `make baselines` (pip install -e '.[baselines]')"
+    return "pip install 'modelac[baselines]'"
+
+
 def import_sb3():
     """stable_baselines3 and torch (one thread: the machines are small and shared), or one clear line."""
     try:
         import stable_baselines3
         import torch
     except ImportError:
-        raise InputError("the SB3 baselines need the baselines extra: run `make baselines` (pip install -e '.[baselines]')") from None
+        raise InputError(f"the SB3 baselines need the baselines extra: {baselines_hint()}") from None
     torch.set_num_threads(1)
     return stable_baselines3
 

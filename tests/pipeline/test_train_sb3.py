@@ -122,6 +122,21 @@ def test_without_the_extra_the_methods_fail_with_one_line(tmp_path):
     assert not out.exists()
 
 
+def test_outside_a_checkout_the_missing_extra_is_named_for_pip(tmp_path):
+    """An installed wheel has no Makefile: the line names the extra (issue 29: it said make baselines)."""
+    code = ("import sys; sys.modules['stable_baselines3'] = None; sys.argv = ['modelac'] + sys.argv[1:];"
+            "from modelac_cli.pipeline import sb3_policy; sb3_policy.in_checkout = lambda: False;"
+            "from modelac_cli.cli.main import main; main()")
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-c", code, "train", "--method", "ppo", "--steps", "10", "--out", str(out)],
+                            capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert_one_line_error(result, "pip install 'modelac[baselines]'")
+    assert "make" not in result.stderr and not out.exists()
+    from modelac_cli.pipeline.sb3_policy import in_checkout
+
+    assert in_checkout()  # the tests run from one
+
+
 def test_experiment_grids_accept_the_sb3_methods_and_the_paper_preset_keeps_its_own(tmp_path):
     from modelac_cli.pipeline.experiment import ExperimentConfig, expand, resolve_grid
 
