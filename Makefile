@@ -34,7 +34,7 @@ test-slow: setup
 
 # The long fuzz run of issue 14 (tests/fuzzing.py): 33,334 damaged files of each kind (log,
 # snapshot, plan: 10^5 in all), each read by a worker process that is restarted when it crashes or
-# hangs (5 s per read), and 10^6 byte streams for each of the two frame-parser properties; seeded,
+# hangs (30 s per read), and 10^6 byte streams for each of the two frame-parser properties; seeded,
 # every failing input saved in runs/fuzz/failures (replay: python -m tests.fuzzing --replay DIR).
 fuzz: setup
 	$(BIN)/python -m tests.fuzzing --files 33334 --streams 1000000 --seed 0 --out runs/fuzz

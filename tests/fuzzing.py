@@ -41,8 +41,9 @@ import numpy as np
 from modelac_cli.backends import protocol as P
 
 REPO = Path(__file__).resolve().parents[1]
-READ_TIMEOUT_S = 5.0
-"""The longest a read of one damaged file (or a check of one stream) may take."""
+READ_TIMEOUT_S = 30.0
+"""The longest a read of one damaged file (or a check of one stream) may take: well past the
+probe's own bound (guard.PROBE_CPU_S of CPU, which a loaded machine stretches in wall time)."""
 HEADER_BYTES = 4096
 """HDF5 keeps the superblock and the root group's metadata near the start: mutations favour it."""
 MAX_EDITS = 12
