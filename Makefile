@@ -9,10 +9,16 @@ STAMP  := $(VENV)/.installed
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+# setuptools says "Editable installation. Please be careful with folders in your working directory
+# with the same name as your package" for every editable install whose packages are not all under
+# one folder (robots/ ships as modelac_cli.robots_data, setup.py): information, not a fault, so
+# filtered; every other setuptools warning still shows.
+PIP_INSTALL := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet
+
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,mp4]'
+	$(PIP_INSTALL) -e '.[test,serial,cluster,mp4]'
 	touch $(STAMP)
 
 # The default set on two workers (pytest-xdist; every test is independent of the others and of
@@ -28,7 +34,7 @@ test-slow: setup
 
 # The long fuzz run of issue 14 (tests/fuzzing.py): 33,334 damaged files of each kind (log,
 # snapshot, plan: 10^5 in all), each read by a worker process that is restarted when it crashes or
-# hangs (5 s per read), and 10^6 byte streams for each of the two frame-parser properties; seeded,
+# hangs (30 s per read), and 10^6 byte streams for each of the two frame-parser properties; seeded,
 # every failing input saved in runs/fuzz/failures (replay: python -m tests.fuzzing --replay DIR).
 fuzz: setup
 	$(BIN)/python -m tests.fuzzing --files 33334 --streams 1000000 --seed 0 --out runs/fuzz
@@ -39,7 +45,7 @@ BASELINES := $(VENV)/.baselines
 baselines: $(BASELINES)
 
 $(BASELINES): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,serial,cluster,baselines]'
+	$(PIP_INSTALL) -e '.[test,serial,cluster,baselines]'
 	touch $(BASELINES)
 
 test-baselines: $(BASELINES)
