@@ -103,7 +103,7 @@ def trial(job: dict) -> dict:
     )
     summary = train(cfg)
     result = {"method": job["method"], "seed": job["seed"], "train_steps": summary["steps"], "train_robot_min": summary["robot_time_s"] / 60,
-              "train_speed_mm_s": summary["forward_speed_mm_s"], "final_window_mm_s": summary["final_window_speed_mm_s"]}
+              "train_reward_per_s": summary["train_reward_per_s"], "train_reward_per_s_last_window": summary["train_reward_per_s_last_window"]}
     for greedy in (True, False):
         ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"])
         result["greedy_mm_s" if greedy else "stochastic_mm_s"] = ev["forward_speed_mm_s"]

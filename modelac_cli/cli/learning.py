@@ -126,7 +126,7 @@ def train(
     checkpoint_every: Annotated[Optional[int], typer.Option("--checkpoint-every", help="Steps between checkpoints [default: 1000].")] = None,
     episode_steps: Annotated[Optional[int], typer.Option("--episode-steps", help="Reset the robot every N steps, so the learner practises starting a gait; 0 = one episode (the paper's) [default: 1000].")] = None,
     reset_warmup: Annotated[Optional[int], typer.Option("--reset-warmup", help="Random poses commanded after each reset (from the second episode on, as evaluate's warm-up), so episodes start from varied postures; not logged or learned from (0 = none, the paper's) [default: 5].")] = None,
-    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint and log, with its stored settings; with --steps N, extend it to N steps (a --temperature-end schedule then spans the new budget, so the extension is not the straight N-step run a constant temperature gives).")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint and log, with its stored settings; with --steps N and/or --minutes M, raise its budgets (a finished run then goes on; a --temperature-end schedule spans the new budget, so the extension is not the straight run a constant temperature gives). A run with nothing left to run is left as it is.")] = False,
     replay: Annotated[Optional[Path], typer.Option("--replay", help="Offline: feed this log's steps through the learner instead of a robot.")] = None,
     gui: GuiOpt = False,
     port: PortOpt = None,
@@ -181,7 +181,8 @@ def train(
     else:
         config = train_config(preset or "default", out=str(out), gui=gui, port=port, **given)
     with step_progress(f"train {config.method}", config.steps) as progress:
-        summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume, extend_to=given.get("steps") if resume else None)
+        summary = run_train(config, command_line=command_line(), on_progress=progress, resume=resume,
+                            budgets={k: given[k] for k in ("steps", "minutes") if k in given} if resume else None)
     _show(summary, json_out, f"trained {summary['method']} -> {out}")
 
 

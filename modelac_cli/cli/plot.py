@@ -20,14 +20,15 @@ def plot(
     out: Annotated[Path, typer.Option("--out", help="Figure to write: .png, .svg or .pdf.")],
     curve: Annotated[
         Optional[CurveKind],
-        typer.Option("--curve", help="eval: the experiments' evaluated checkpoints; window: the training speed per window of steps. Default: eval when every folder is an experiment, else window."),
+        typer.Option("--curve", help="eval: the experiments' evaluated checkpoints (forward speed on fresh robots); window: the training reward per second per window of steps. Default: eval when every folder is an experiment, else window."),
     ] = None,
-    best: Annotated[bool, typer.Option("--best-gait/--no-best-gait", help="Draw the best open-loop gait of the robot as a line.")] = True,
+    best: Annotated[bool, typer.Option("--best-gait/--no-best-gait", help="Draw the best open-loop gait of the robot as a line (a forward speed: on eval curves only).")] = True,
     title: Annotated[Optional[str], typer.Option("--title", help="Figure title.")] = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Learning curves of several runs: the mean over seeds and its min-max band, one line per
-    method and number of states, against robot minutes.
+    group of runs with the same settings but the seed (labelled by method, states and the settings
+    the groups differ in), against robot minutes.
 
     Examples:
 
@@ -43,4 +44,6 @@ def plot(
     else:
         out_console.print(key_value_table(f"plot -> {out}", {k: v for k, v in summary.items() if k != "groups"}))
         for label, g in summary["groups"].items():
-            out_console.print(f"{label}: seeds {g['seeds']}, final {g['final_mean_mm_s']:+.1f} mm/s [{g['final_min_mm_s']:+.1f}, {g['final_max_mm_s']:+.1f}] at {g['minutes']:.2f} min", soft_wrap=True)
+            what = "forward speed" if summary["quantity"] == "forward_speed_mm_s" else "training reward per second"
+            unit = " mm/s" if summary["quantity"] == "forward_speed_mm_s" else "/s"
+            out_console.print(f"{label}: seeds {g['seeds']}, final {what} {g['final_mean']:+.1f}{unit} [{g['final_min']:+.1f}, {g['final_max']:+.1f}] at {g['minutes']:.2f} min", soft_wrap=True)

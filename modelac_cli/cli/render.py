@@ -7,7 +7,7 @@ import sys
 from contextlib import contextmanager
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 err_console = Console(stderr=True)
@@ -25,37 +25,67 @@ def progress_enabled() -> bool:
     return not _quiet
 
 
+BAR_STEPS = 1000
+"""Resolution of the progress bar: it counts thousandths of the budget that will end the work."""
+WIDE_COLUMNS = 100
+"""Terminal width from which the bar also shows the reporter's extra text (e.g. the states)."""
+
+
+def budget_text(info: dict) -> tuple[float, str]:
+    """The fraction of its budget a report says the work has used, and that budget's count: steps
+    ("1282/3000 steps") or, when a robot-time budget is nearer its end, robot minutes
+    ("5.2/15 robot-min"): the bar measures the budget that will end the run."""
+    done, total = info.get("done", 0), max(info.get("total", 1), 1)
+    fraction, text = done / total, f"{done}/{total} steps"
+    budget_s = info.get("robot_time_budget_s")
+    if budget_s:
+        used = info.get("robot_time_s", 0.0) / budget_s
+        if used >= fraction:
+            fraction, text = used, f"{info.get('robot_time_s', 0.0) / 60.0:.1f}/{budget_s / 60.0:g} robot-min"
+    return min(max(fraction, 0.0), 1.0), text
+
+
+def rate_text(info: dict) -> str:
+    """The rate a report gives, named by what it measures: forward speed (speed_mm_s: travel along
+    the reset heading) or the reward per second (reward_per_s, the learning signal's rate)."""
+    if "reward_per_s" in info:
+        return f"reward {info['reward_per_s']:+.1f}/s"
+    if "speed_mm_s" in info:
+        return f"fwd {info['speed_mm_s']:+.1f} mm/s"
+    return ""
+
+
 @contextmanager
 def step_progress(description: str, total: int, *, enabled: bool | None = None):
-    """A progress bar over decision steps showing robot time and forward speed. Yields the
-    callback the pipeline reports through. The bar appears at the first report, so a run that
-    fails its input checks prints nothing but its error."""
-    progress = Progress(
+    """A progress bar over the work's budget: decision steps, or robot minutes when a robot-time
+    budget ends the run first (budget_text), with robot time and the rate the reporter gives
+    (rate_text). Yields the callback the pipeline reports through: {done, total (steps),
+    robot_time_s, robot_time_budget_s (optional), speed_mm_s or reward_per_s, extra}. The bar
+    appears at the first report, so a run that fails its input checks prints nothing but its
+    error. Below WIDE_COLUMNS it leaves out the extra text, so counts and times fit 80 columns."""
+    wide = err_console.width >= WIDE_COLUMNS
+    columns = [
         TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("robot {task.fields[robot_time]:7.1f} s"),
-        TextColumn("speed {task.fields[speed]:+7.1f} mm/s"),
-        TextColumn("{task.fields[extra]}"),
+        BarColumn(bar_width=None if wide else 10),
+        TextColumn("{task.fields[count]}"),
+        TextColumn("robot {task.fields[robot_time]:.1f} s"),
+        TextColumn("{task.fields[rate]}"),
+        *([TextColumn("{task.fields[extra]}")] if wide else []),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        console=err_console,
-        disable=not (progress_enabled() if enabled is None else enabled),
-    )
+    ]
+    progress = Progress(*columns, console=err_console, disable=not (progress_enabled() if enabled is None else enabled))
     task = None
 
     def update(info: dict) -> None:
         nonlocal task
+        info = {"total": total, **info}
+        fraction, count = budget_text(info)
+        fields = dict(count=count, robot_time=info.get("robot_time_s", 0.0), rate=rate_text(info), extra=info.get("extra", ""))
         if task is None:
             progress.start()
-            task = progress.add_task(description, total=info.get("total", total), robot_time=0.0, speed=0.0, extra="")
-        progress.update(
-            task,
-            completed=info["done"],
-            robot_time=info.get("robot_time_s", 0.0),
-            speed=info.get("speed_mm_s", 0.0),
-            extra=info.get("extra", ""),
-        )
+            task = progress.add_task(description, total=BAR_STEPS, completed=round(fraction * BAR_STEPS), **fields)
+        progress.update(task, completed=round(fraction * BAR_STEPS), **fields)
 
     try:
         yield update

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from modelac_cli.errors import InputError
 
-RESUME_TAKES = ("steps",)
-"""The one setting --resume accepts: a new step budget (extending a finished run)."""
+RESUME_TAKES = ("steps", "minutes")
+"""The settings --resume accepts: new step and robot-time budgets (extending a run)."""
 
 
 def _flag(name: str) -> str:
@@ -14,7 +14,7 @@ def _flag(name: str) -> str:
 
 
 def check_resume_replay(resume: bool, replay: bool, config_file: bool, given: dict) -> None:
-    """Refuse --resume with --replay or --config, and --resume with settings other than --steps."""
+    """Refuse --resume with --replay or --config, and --resume with settings other than --steps and --minutes."""
     if resume and replay:
         raise InputError("--replay and --resume do not go together")
     if config_file:
@@ -22,4 +22,4 @@ def check_resume_replay(resume: bool, replay: bool, config_file: bool, given: di
     if resume:
         extra = [_flag(k) for k in given if k not in RESUME_TAKES]
         if extra:
-            raise InputError(f"--resume continues with the run's stored settings; it takes --steps N (to extend the run) but not {', '.join(extra)}")
+            raise InputError(f"--resume continues with the run's stored settings; it takes --steps N and --minutes M (to raise its budgets) but not {', '.join(extra)}")

@@ -58,6 +58,13 @@ def check_config(config: CollectConfig) -> None:
         check_settings(config.video)
 
 
+def collect_measure(config: CollectConfig) -> str:
+    """What collect's forward speed and reward per second measured: this run's steps as they came."""
+    resets = f"a reset every {config.episode_steps} steps" if config.episode_steps else "one episode"
+    return (f"over all {config.steps} steps of this run of policy {config.policy} from the robot's reset ({resets}, no warm-up poses, "
+            "every pose offered); evaluate measures trials after random warm-up poses, so its figures differ")
+
+
 def collect(config: CollectConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
     """Run the policy for `config.steps` decision steps and write (or append to) the log.
 
@@ -103,6 +110,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
         "policy": config.policy,
         "seed": config.seed,
         **stats.summary(),
+        "speeds_measured": collect_measure(config),
         "n_steps_in_log": total,
         **video,
         "wall_time_s": round(wall, 3),

@@ -111,4 +111,7 @@ def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: Pro
         results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy, spec, config.held_pose)[0], config, on_progress)
         info = {"policy": str(Path(config.snapshot)), "n_states": snap.n_states, "greedy": use_greedy, "stage": snap.attrs.get("stage")}
     video = {k: v for k, v in results[0].items() if k.startswith("video")}
-    return {**info, "robot": spec.name, **summarise(results), **video, "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}
+    measured = (f"forward speed (mm/s along the reset heading) of the {'greedy' if info['greedy'] else 'sampled'} policy, mean over "
+                f"{config.trials} trials of {config.steps} steps, each after {config.warmup_steps} random warm-up poses, "
+                + ("every pose offered (random policy)" if config.snapshot == "random" else f"held pose {config.held_pose}"))
+    return {**info, "robot": spec.name, **summarise(results), "speeds_measured": measured, **video, "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}

@@ -149,8 +149,9 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
         "final_greedy": greedy,
         "curve": curve,
         "train": {"steps": summary["steps"], "robot_time_s": summary["robot_time_s"], "n_states": summary["n_states"],
-                  "speed_mm_s": summary["forward_speed_mm_s"], "final_window_mm_s": summary["final_window_speed_mm_s"]},
-        "train_curve": [{k: r[k] for k in ("step", "robot_time_s", "speed_window_mm_s")} for r in rows],
+                  "reward_per_s": summary["train_reward_per_s"], "reward_per_s_last_window": summary["train_reward_per_s_last_window"],
+                  "forward_speed_mm_s": summary["train_forward_speed_mm_s"]},
+        "train_curve": [{k: r[k] for k in ("step", "robot_time_s", "reward_per_s_window")} for r in rows],
     }
 
 

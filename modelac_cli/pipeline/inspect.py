@@ -25,13 +25,13 @@ def inspector(kind: str):
     return register
 
 
-def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
-    """Speed along each episode's initial heading from the logged body poses (the measure of
-    `collect` and `evaluate`; the first step of an episode, whose start pose is not logged, is
-    left out), or reward per second where the robot cannot know its pose (real4leg)."""
+def forward_speed(steps: dict) -> float | None:
+    """mm/s along each episode's initial heading from the logged body poses (the first step of an
+    episode, whose start pose is not logged, is left out), or None where the log holds no poses
+    (a robot that cannot know its pose, real4leg) or no step to measure."""
     pose = steps["body_pose"]
     if not len(pose) or not np.isfinite(pose).all():
-        return reward / robot_time if robot_time > 0 else 0.0
+        return None
     x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     episode = steps["episode"]
@@ -42,6 +42,16 @@ def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
     travel = 1000.0 * (d[:, 0] * np.cos(heading) + d[:, 1] * np.sin(heading))
     time_s = float(steps["duration_s"][~first].sum())
     return float(travel[~first].sum()) / time_s if time_s > 0 else 0.0
+
+
+def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
+    """Speed along each episode's initial heading from the logged body poses (the measure of
+    `collect` and `evaluate`; forward_speed), or reward per second where the robot cannot know
+    its pose (real4leg)."""
+    speed = forward_speed(steps)
+    if speed is None:
+        return reward / robot_time if robot_time > 0 else 0.0
+    return speed
 
 
 @inspector(schema.LOG_KIND)

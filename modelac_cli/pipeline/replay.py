@@ -84,7 +84,7 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     for start in range(0, n, chunk):
         replay_steps(run, log.steps, start, min(n, start + chunk), check_actions=same_run)
         if on_progress is not None:
-            on_progress({"done": min(n, start + chunk), "total": n, "robot_time_s": run.curve.robot_time, "speed_mm_s": run.curve.window_speed,
+            on_progress({"done": min(n, start + chunk), "total": n, "robot_time_s": run.curve.robot_time, "reward_per_s": run.curve.window_speed,
                          "extra": f"{run.n_states} states"})
     folder.mkdir(exist_ok=True)
     write_config(folder, tcfg, command_line)

@@ -14,7 +14,9 @@ from modelac_cli.backends.spec import END_REASONS, N_TOUCH, RobotSpec
 from modelac_cli.store.episode_log import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 
 ProgressFn = Callable[[dict], None]
-"""Progress callback: receives {done, total, robot_time_s, speed_mm_s, ...} after every step."""
+"""Progress callback: receives {done, total, robot_time_s, ...} after every step, with the rate
+named by what it measures: speed_mm_s (forward speed) or reward_per_s (the reward's rate), and
+robot_time_budget_s when a robot-time budget may end the work (cli.render.step_progress)."""
 
 
 def open_log(path, spec: RobotSpec, run: dict, *, append: bool = False, flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S) -> LogWriter:

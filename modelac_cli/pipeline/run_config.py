@@ -1,5 +1,5 @@
 """Train settings from files, and extending a finished run: `train --config FILE` and
-`train --resume --steps N`.
+`train --resume --steps N --minutes M`.
 
 `--config` reads a run's config.json (`{"config": {...}, "command_line": ...}`) or a TOML file
 (TrainConfig's fields as top-level keys, or in a [train] table). It is generic over
@@ -16,6 +16,7 @@ import typing
 from dataclasses import asdict, fields, replace
 from pathlib import Path
 
+from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.train_config import PRESETS, TrainConfig, config_from_dict, config_from_table, train_config, with_options
 from modelac_cli.store.atomic import write_text_atomic
@@ -89,17 +90,42 @@ def load_train_config(path: str | Path, *, preset: str | None = None, **given) -
     return with_options(base, given, asked=given if stored_run else {**data, **given})  # a stored run's settings were not asked for
 
 
-def extended_config(folder: Path, stored: TrainConfig, steps: int | None, done: int, robot_time_s: float) -> TrainConfig:
-    """The config a resumed run continues with: the stored one, its step budget raised to `steps`
-    when given. Refuses a budget below the steps already run, and extending a run whose robot-time
-    budget (--minutes) is used up, where more steps would run nothing."""
-    if steps is None or steps == stored.steps:
-        return stored
-    if steps < done:
-        raise InputError(f"{folder}: the run already has {done} steps; --steps {steps} cannot shrink it (give at least {done})")
-    if stored.minutes is not None and robot_time_s >= stored.minutes * 60.0:
-        raise InputError(f"{folder}: the run stopped at its --minutes {stored.minutes:g} budget of robot time; more --steps would run none")
-    return replace(stored, steps=steps)
+def budget_left(config: TrainConfig, done: int, robot_time_s: float) -> bool:
+    """Whether a run that has taken `done` steps over `robot_time_s` of robot time would take
+    another under `config`'s budgets (the loop's own rule: below `steps`, and below `minutes`)."""
+    return done < config.steps and (config.minutes is None or robot_time_s < config.minutes * 60.0)
+
+
+def extended_config(folder: Path, stored: TrainConfig, done: int, robot_time_s: float, *, steps: int | None = None,
+                    minutes: float | None = None) -> TrainConfig:
+    """The config a resumed run continues with: the stored one, its step budget set to `steps`
+    and its robot-time budget to `minutes` when given. Refuses a budget below what the run has
+    used, a --minutes budget added to a run that had none (it would change the run's temperature
+    schedule from steps to robot time), and a new budget that would run nothing because the
+    other one ended the run. The first `done` steps of a run whose budget is raised are those an
+    uninterrupted run with the raised budget takes (with a constant temperature: a
+    --temperature-end schedule spans the budget)."""
+    config = stored
+    if steps is not None and steps != stored.steps:
+        checks.integer("--steps", steps, low=1)
+        if steps < done:
+            raise InputError(f"{folder}: the run already has {done} steps; --steps {steps} cannot shrink it (give at least {done})")
+        config = replace(config, steps=steps)
+    if minutes is not None and minutes != stored.minutes:
+        checks.number("--minutes", minutes, above=0)
+        if stored.minutes is None:
+            raise InputError(f"{folder}: the run has no --minutes budget (only --steps {stored.steps} limits it); --resume can raise a budget the run has, not add one")
+        if minutes * 60.0 < robot_time_s:
+            raise InputError(f"{folder}: the run already used {robot_time_s / 60.0:.4g} robot-minutes; --minutes {minutes:g} cannot shrink it "
+                             f"(give at least {robot_time_s / 60.0:.4g})")
+        config = replace(config, minutes=minutes)
+    if config != stored and not budget_left(config, done, robot_time_s):
+        asked = " ".join(f"--{name} {value:g}" for name, value in (("steps", steps), ("minutes", minutes)) if value is not None)
+        if config.minutes is not None and robot_time_s >= config.minutes * 60.0:
+            raise InputError(f"{folder}: the run stopped at its --minutes {config.minutes:g} budget of robot time; {asked} would run none "
+                             f"(give --minutes above {config.minutes:g})")
+        raise InputError(f"{folder}: the run has taken its --steps {config.steps} budget of steps; {asked} would run none (give --steps above {config.steps})")
+    return config
 
 
 def record_extension(folder: Path, config: TrainConfig, command_line: str) -> None:

@@ -3,11 +3,15 @@
 Two sources, each a list of `RunCurve`:
 - a `train` folder (config.json + curve.csv): one curve, the reward per second of robot time of
   every window of `curve_every` steps while training (kind `window`; the reward is forward travel
-  in mm, minus the crawler's turning penalty); its states are the fixed count of a --freeze-states run,
-  else "online" (the representation grew during the run, so seeds end with different counts);
+  in mm, minus the crawler's turning penalty: not a forward speed); its states are the fixed count
+  of a --freeze-states run, else "online" (the representation grew during the run, so seeds end
+  with different counts);
 - an `experiment` folder (experiment.json + trials/*/result.json): one curve per training
-  trial, either the evaluated checkpoints (kind `eval`: fresh robots, the numbers of the
-  experiment's figures) or the training windows stored with it (kind `window`).
+  trial, either the evaluated checkpoints (kind `eval`: forward speed on fresh robots, the numbers
+  of the experiment's figures) or the training windows stored with it (kind `window`).
+
+Every curve carries the settings of its run but the seed (`settings`): runs are seeds of one
+group only when those are equal.
 """
 
 from __future__ import annotations
@@ -19,14 +23,20 @@ from pathlib import Path
 import numpy as np
 
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline.curve import read_curve
+from modelac_cli.pipeline.curve import read_curve, renamed
 
 CURVE_KINDS = ("eval", "window")
+QUANTITY = {"eval": "forward_speed_mm_s", "window": "reward_per_s"}
+"""What a curve of each kind measures: forward speed evaluated on fresh robots, or the reward per
+second of robot time of the training windows."""
+NOT_SETTINGS = ("seed", "out", "gui", "port", "id", "kind")
+"""Fields of a run's config (or a trial's payload) that do not make it another run than its seeds."""
 
 
 @dataclass(frozen=True)
 class RunCurve:
-    """One run's curve. minutes: (K,) robot time in minutes; speed: (K,) mm/s of robot time."""
+    """One run's curve. minutes: (K,) robot time in minutes; speed: (K,) per second of robot time,
+    forward speed in mm/s (kind eval) or reward per second (kind window, QUANTITY)."""
 
     method: str
     states: int | None
@@ -39,11 +49,20 @@ class RunCurve:
     source: str
     preset: str = "default"
     """The train preset the run's settings started from (train --preset)."""
+    settings: tuple = ()
+    """(name, value) of every setting of the run but its seed (NOT_SETTINGS), sorted: runs whose
+    settings are equal are seeds of one group."""
 
-    def group(self, with_preset: bool = False) -> str:
-        """`method, N states` (and the preset when runs of several presets are plotted together)."""
-        label = f"{self.method}, {self.states} states" if self.states is not None else f"{self.method}, states grown online"
-        return f"{label}, {self.preset} preset" if with_preset else label
+    def base_label(self) -> str:
+        """`method, N states` (or states grown online)."""
+        return f"{self.method}, {self.states} states" if self.states is not None else f"{self.method}, states grown online"
+
+
+def settings_of(config: dict) -> tuple:
+    """A run's settings as a sorted tuple of (name, value) for grouping: its config but
+    NOT_SETTINGS; values made hashable (JSON text for lists and tables)."""
+    items = {k: v for k, v in config.items() if k not in NOT_SETTINGS}
+    return tuple(sorted((k, v if isinstance(v, (str, int, float, bool, type(None))) else json.dumps(v, sort_keys=True)) for k, v in items.items()))
 
 
 def _json(path: Path) -> dict:
@@ -65,10 +84,11 @@ def from_train_folder(folder: Path) -> list[RunCurve]:
     if not rows:
         return []
     states = int(rows[-1]["n_states"]) if config.get("freeze_states") else None
+    preset = str(config.get("preset", "paper"))
     return [RunCurve(method=str(config.get("method", "?")), states=states, seed=int(config.get("seed", 0)),
                      robot=str(config.get("robot", "crawler")), kind="window",
-                     minutes=np.array([r["robot_time_s"] for r in rows]) / 60.0, speed=np.array([r["speed_window_mm_s"] for r in rows]),
-                     source=str(folder), preset=str(config.get("preset", "paper")))]
+                     minutes=np.array([r["robot_time_s"] for r in rows]) / 60.0, speed=np.array([r["reward_per_s_window"] for r in rows]),
+                     source=str(folder), preset=preset, settings=settings_of({**config, "preset": preset, "states": states}))]
 
 
 def from_experiment_folder(folder: Path, kind: str) -> list[RunCurve]:
@@ -79,14 +99,17 @@ def from_experiment_folder(folder: Path, kind: str) -> list[RunCurve]:
         payload, result = trial.get("payload", {}), trial.get("result", {})
         if payload.get("kind") != "train":
             continue
-        points = result.get("curve", []) if kind == "eval" else result.get("train_curve", [])
-        key = "speed_mm_s" if kind == "eval" else "speed_window_mm_s"
+        points = result.get("curve", []) if kind == "eval" else [renamed(p) for p in result.get("train_curve", [])]
+        key = "speed_mm_s" if kind == "eval" else "reward_per_s_window"
         if not points:
             continue
+        train = payload.get("train", {})
+        preset = str(train.get("preset", "default"))
+        settings = {k: v for k, v in payload.items() if k != "train"}
         curves.append(RunCurve(method=str(payload["method"]), states=int(payload["states"]), seed=int(payload["seed"]), robot=robot,
                                kind=kind, minutes=np.array([p["robot_time_s"] for p in points]) / 60.0,
                                speed=np.array([p[key] for p in points]), source=str(path.parent),
-                               preset=str(payload.get("train", {}).get("preset", "default"))))
+                               preset=preset, settings=settings_of({**settings, **train, "preset": preset})))
     return curves
 
 

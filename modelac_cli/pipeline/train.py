@@ -18,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from modelac_cli import checks
 from modelac_cli.backends.base import FALLEN, Robot
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.replay import replay_steps
+from modelac_cli.pipeline.run_config import budget_left, extended_config, record_extension
 from modelac_cli.pipeline.rollout import ProgressFn, RolloutStats, log_step, next_episode, open_log, start_episode
 from modelac_cli.pipeline.sb3_policy import SB3_METHODS
 from modelac_cli.pipeline.train_config import (  # noqa: F401  (train's settings, importable from here)
@@ -40,11 +42,16 @@ from modelac_cli.store.episode_log import ExperienceLog, read_log
 
 
 def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False,
-          extend_to: int | None = None) -> dict:
+          budgets: dict | None = None) -> dict:
     """Train on a robot; with resume, continue the run in `config.out` (its stored config wins,
-    but for `extend_to`: a new step budget, see run_config.extended_config)."""
+    but for `budgets`: a new `steps` and/or `minutes` budget, see run_config.extended_config).
+    Resuming a run that has nothing left to run changes no file."""
     started = time.perf_counter()
     folder = Path(config.out)
+    if budgets and "steps" in budgets:
+        checks.integer("--steps", budgets["steps"], low=1)
+    if budgets and "minutes" in budgets:
+        checks.number("--minutes", budgets["minutes"], above=0)
     if resume:
         config = replace(read_run_config(folder), out=config.out, port=config.port, gui=config.gui)
     check_config(config)
@@ -54,12 +61,14 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         return train_sb3(config, command_line=command_line, on_progress=on_progress, resume=resume)
     spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
     if resume:
-        run, log = _resumed(folder, config, spec, command_line, extend_to)
+        run, log = _resumed(folder, config, spec, command_line, budgets or {})
         config = run.config
+        if not budget_left(config, run.step, run.curve.robot_time) and (folder / "snapshot.h5").is_file():
+            return run.summary({"n_steps": 0, "note": "nothing left to run"}, time.perf_counter() - started)
     else:
         prepare_folder(folder)
         run, log = TrainRun.start(config, spec, command_line=command_line, folder=folder), None
-    if run.step >= config.steps:
+    if not budget_left(config, run.step, run.curve.robot_time):  # killed before its snapshot was written
         return run.finish({"n_steps": 0, "note": "nothing left to run"}, time.perf_counter() - started)
     # the robot before the folder: one that cannot be reached leaves nothing behind to block a rerun
     robot = open_robot(spec, seed=config.seed, gui=config.gui, port=config.port)
@@ -101,12 +110,13 @@ def _learn(run: TrainRun, robot: Robot, obs: np.ndarray, on_progress: ProgressFn
             if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
                 _, obs = next_episode(robot, ctrl, config.seed, ctrl.episode, config.reset_warmup)
             if on_progress is not None:
-                on_progress({"done": stats.steps, "total": config.steps - first, "robot_time_s": stats.robot_time_s,
-                             "speed_mm_s": run.curve.window_speed or stats.speed, "extra": f"{run.n_states} states"})
+                on_progress({"done": run.step, "total": config.steps, "robot_time_s": run.curve.robot_time,
+                             "robot_time_budget_s": None if config.minutes is None else budget_s,
+                             "reward_per_s": run.curve.window_speed if run.curve.rows else stats.reward_rate, "extra": f"{run.n_states} states"})
     return stats
 
 
-def _resumed(folder: Path, config: TrainConfig, spec: RobotSpec, command_line: str, extend_to: int | None) -> tuple[TrainRun, ExperienceLog]:
+def _resumed(folder: Path, config: TrainConfig, spec: RobotSpec, command_line: str, budgets: dict) -> tuple[TrainRun, ExperienceLog]:
     """The run in `folder` as it was at its last logged step: the newest checkpoint, then the
     log's steps after it replayed through the learner (checked against the actions logged)."""
     log_path = folder / "log.h5"
@@ -121,10 +131,10 @@ def _resumed(folder: Path, config: TrainConfig, spec: RobotSpec, command_line: s
     replay_steps(run, log.steps, run.step, log.n_steps, check_actions=True)
     if log.n_steps:
         run.episode = run.controller.episode = int(log.steps["episode"][-1])  # the checkpoint may sit on the last logged step
-    if extend_to is not None and extend_to != config.steps:
-        from modelac_cli.pipeline.run_config import extended_config, record_extension
-
-        run.config = extended_config(folder, config, extend_to, log.n_steps, run.curve.robot_time)
+    extended = extended_config(folder, config, log.n_steps, run.curve.robot_time, **budgets)
+    if extended != config:
+        check_config(extended)
+        run.config = extended
         record_extension(folder, run.config, command_line)
     return run, log
 

@@ -18,10 +18,12 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HeldPose, LearningController
 from modelac_cli.pipeline.curve import CurveRecorder, plot_curve
+from modelac_cli.pipeline.inspect import forward_speed
 from modelac_cli.pipeline.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation
 from modelac_cli.pipeline.train_config import TrainConfig, config_from_dict, temperature_at
 from modelac_cli.store.atomic import write_text_atomic
+from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.h5io import check_writable_folder
 
 
@@ -118,6 +120,12 @@ class TrainRun:
         return finish_run(self.folder, self.config, self.spec, self.curve, steps=self.step, n_states=self.n_states, save=self.save,
                           session=session, wall_time_s=wall_time_s)
 
+    def summary(self, session: dict, wall_time_s: float) -> dict:
+        """The summary of a finished run as its folder holds it, writing nothing."""
+        png = self.folder / "curve.png"
+        return run_summary(self.folder, self.config, self.curve, steps=self.step, n_states=self.n_states, session=session,
+                           wall_time_s=wall_time_s, curve_png=png if png.is_file() else None)
+
 
 def finish_run(folder: Path, config: TrainConfig, spec: RobotSpec, curve: CurveRecorder, *, steps: int, n_states: int, save,
                session: dict, wall_time_s: float) -> dict:
@@ -125,18 +133,47 @@ def finish_run(folder: Path, config: TrainConfig, spec: RobotSpec, curve: CurveR
     `save(path)`) and curve.png; returns the run's summary."""
     curve.write_csv(folder / "curve.csv")
     save(folder / "snapshot.h5")
-    plotted = plot_curve(curve.rows, folder / "curve.png", f"{config.method} on {spec.name}, seed {config.seed}")
+    plotted = plot_curve(curve.rows, folder / "curve.png", f"{config.method} on {spec.name}, seed {config.seed}", window_steps=config.curve_every, reward_unit=spec.reward.unit)
+    return run_summary(folder, config, curve, steps=steps, n_states=n_states, session=session, wall_time_s=wall_time_s,
+                       curve_png=folder / "curve.png" if plotted else None)
+
+
+SPEEDS_MEASURED = ("train_*: over the training steps (the learning policy sampling, as it learned), forward speed from the logged body "
+                   "poses, reward per second in the robot's reward unit; last_window: the curve's last window of train_window_steps steps. "
+                   "For the learned policy on fresh robots: modelac evaluate SNAPSHOT")
+"""What the speeds of train's summary measured (the summary says so next to them)."""
+
+
+def run_summary(folder: Path, config: TrainConfig, curve: CurveRecorder, *, steps: int, n_states: int, session: dict,
+                wall_time_s: float, curve_png: Path | None) -> dict:
+    """A train run's summary. It leads with the forward speed over the last curve window of
+    training (the figure to hold against `evaluate`'s, which measures the stored policy on fresh
+    robots), then the reward per second of that window and both over the whole run; reward per
+    second (the learning signal, the learning curve's quantity) and forward speed (travel along
+    the reset heading per second) are different figures with different keys."""
+    window = config.curve_every
+    last_row = int(curve.rows[-1]["step"]) if curve.rows else 0
+    log_path = folder / "log.h5"
+    whole = last = None
+    if log_path.is_file():
+        log = read_log(log_path)
+        whole = forward_speed(log.steps)
+        last = forward_speed({k: v[max(0, last_row - window):last_row] for k, v in log.steps.items()}) if last_row else None
     return {
         "out": str(folder),
         "method": config.method,
         "seed": config.seed,
+        "train_forward_speed_mm_s_last_window": last,
+        "train_reward_per_s_last_window": curve.window_speed if curve.rows else None,
+        "train_window_steps": window,
+        "train_forward_speed_mm_s": whole,
+        "train_reward_per_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
+        "speeds_measured": SPEEDS_MEASURED,
         "steps": steps,
         "robot_time_s": curve.robot_time,
         "n_states": n_states,
-        "forward_speed_mm_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
-        "final_window_speed_mm_s": curve.window_speed,
         "snapshot": str(folder / "snapshot.h5"),
-        "curve_png": str(folder / "curve.png") if plotted else None,
+        "curve_png": str(curve_png) if curve_png is not None else None,
         "this_session": session,
         "wall_time_s": round(wall_time_s, 3),
     }

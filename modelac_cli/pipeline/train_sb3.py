@@ -127,8 +127,8 @@ def _callback(run: SB3Run, recorder: Recorder, budget_s: float | None, on_progre
             if recorder.steps % config.checkpoint_every == 0:
                 run.checkpoint()
             if on_progress is not None:
-                on_progress({"done": recorder.steps, "total": config.steps, "step": recorder.steps, "robot_time_total_s": recorder.robot_time_s,
-                             "robot_time_s": recorder.robot_time_s, "speed_mm_s": run.curve.window_speed or run.curve.travel / max(run.curve.robot_time, 1e-9),
+                on_progress({"done": recorder.steps, "total": config.steps, "step": recorder.steps, "robot_time_budget_s": budget_s,
+                             "robot_time_s": recorder.robot_time_s, "reward_per_s": run.curve.window_speed if run.curve.rows else run.curve.travel / max(run.curve.robot_time, 1e-9),
                              "extra": config.method})
             if recorder.steps >= config.steps:
                 return False
