@@ -43,6 +43,24 @@ def _accepts(value, hint) -> bool:
     return isinstance(value, origin)
 
 
+def _kind(hint) -> str:
+    """A field's type in a user's words."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " or ".join(_kind(h) for h in typing.get_args(hint))
+    return {bool: "true or false", float: "a number", int: "a whole number", str: "a string", type(None): "null"}.get(hint, getattr(hint, "__name__", str(hint)))
+
+
+def check_stored(data, path: Path) -> None:
+    """Refuse a run's stored settings (config.json's "config") that are no table, or hold a value
+    of the wrong type for its field: `PATH: damaged run config (KEY must be ..., got ...)`."""
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: damaged run config (\"config\" must be a table of train settings, got {data!r})")
+    hints = typing.get_type_hints(TrainConfig)
+    for key, value in data.items():
+        if key in hints and not _accepts(value, hints[key]):
+            raise InputError(f"{path}: damaged run config ({key} must be {_kind(hints[key])}, got {value!r})")
+
+
 def _read(path: Path) -> tuple[dict, bool]:
     """The file's settings, and whether it is a run's stored config (not a user's file)."""
     if not path.is_file():

@@ -54,6 +54,10 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         checks.number("--minutes", budgets["minutes"], above=0)
     if resume:
         config = replace(read_run_config(folder), out=config.out, port=config.port, gui=config.gui)
+        try:
+            check_config(config)
+        except InputError as exc:  # the user gave none of these settings: the file holds them
+            raise InputError(f"{folder / 'config.json'}: damaged run config ({exc})") from None
     check_config(config)
     if config.method in SB3_METHODS:  # Stable-Baselines3 learners: their own loop (train_sb3)
         from modelac_cli.pipeline.train_sb3 import train_sb3
@@ -80,7 +84,8 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         stats = _learn(run, robot, obs, on_progress, append=resume)
     finally:
         robot.close()
-    return run.finish(stats.summary(), time.perf_counter() - started)
+    session = {k: v for k, v in stats.summary().items() if k not in ("forward_speed_mm_s", "reward_per_s")}  # the run's own speeds lead the summary
+    return run.finish(session, time.perf_counter() - started)
 
 
 def _learn(run: TrainRun, robot: Robot, obs: np.ndarray, on_progress: ProgressFn | None, *, append: bool) -> RolloutStats:

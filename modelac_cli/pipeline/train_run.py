@@ -138,9 +138,8 @@ def finish_run(folder: Path, config: TrainConfig, spec: RobotSpec, curve: CurveR
                        curve_png=folder / "curve.png" if plotted else None)
 
 
-SPEEDS_MEASURED = ("train_*: over the training steps (the learning policy sampling, as it learned), forward speed from the logged body "
-                   "poses, reward per second in the robot's reward unit; last_window: the curve's last window of train_window_steps steps. "
-                   "For the learned policy on fresh robots: modelac evaluate SNAPSHOT")
+SPEEDS_MEASURED = ("during training (the policy sampling as it learned); forward speed from the logged body poses; "
+                   "last_window: the last train_window_steps steps; `modelac evaluate` measures the learned policy")
 """What the speeds of train's summary measured (the summary says so next to them)."""
 
 
@@ -203,9 +202,17 @@ def read_run_config(folder: Path) -> TrainConfig:
     path = folder / "config.json"
     if not path.is_file():
         raise InputError(f"{folder}: not a train run folder (no config.json)")
+    from modelac_cli.pipeline.run_config import check_stored
+
     try:
-        return config_from_dict(json.loads(path.read_text())["config"])
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        data = json.loads(path.read_text())
+        stored = data["config"]
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: damaged run config ({exc})") from None
+    check_stored(stored, path)
+    try:
+        return config_from_dict(stored)
+    except (TypeError, ValueError) as exc:
         raise InputError(f"{path}: damaged run config ({exc})") from None
 
 
