@@ -26,7 +26,7 @@ def write_experiment(folder, speeds, preset="default"):
         trial.mkdir()
         curve = [{"fraction": (k + 1) / 3, "step": 100 * (k + 1), "robot_time_s": 20.0 * (k + 1) + seed, "speed_mm_s": v}
                  for k, v in enumerate(values)]
-        window = [{"step": 50 * k, "robot_time_s": 10.0 * k, "speed_window_mm_s": float(k)} for k in range(1, 7)]
+        window = [{"step": 50 * k, "robot_time_s": 10.0 * k, "speed_window_mm_s": float(k)} for k in range(1, 7)]  # the name results stored before the rename
         payload = {"kind": "train", "method": method, "states": states, "seed": seed, "id": trial.name, "train": {"preset": preset}}
         (trial / "result.json").write_text(json.dumps({"payload": payload, "result": {"curve": curve, "train_curve": window}}))
     other = folder / "trials" / "random-s0"

@@ -42,7 +42,7 @@ def test_a_short_ppo_run_writes_a_log_inspect_reads(ppo_run):
     st = log.steps
     np.testing.assert_array_equal(st["next_obs"][:-1], st["obs"][1:])  # one unbroken episode: every step is there
     assert summary["robot_time_s"] == pytest.approx(st["duration_s"].sum())
-    assert summary["forward_speed_mm_s"] == pytest.approx(st["reward"].sum() / st["duration_s"].sum())
+    assert summary["train_reward_per_s"] == pytest.approx(st["reward"].sum() / st["duration_s"].sum())
     snap = snapshots.read(out / "snapshot.h5")
     assert int(snap.groups["model"]["n"].sum()) == 300  # the counted model holds every logged step
     assert snap.groups["sb3"]["algo"] == "ppo"
