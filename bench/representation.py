@@ -36,6 +36,7 @@ from modelac_cli.pipeline import snapshots  # noqa: E402
 from modelac_cli.pipeline.collect import CollectConfig, collect  # noqa: E402
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate  # noqa: E402
 from modelac_cli.pipeline.fit_model import FitConfig, concat_steps, fit_model, observation_sequence, read_logs  # noqa: E402
+from modelac_cli.pipeline.inspect import forward_speed  # noqa: E402
 from modelac_cli.pipeline.plan import PlanConfig, plan  # noqa: E402
 from modelac_cli.pipeline.split import SplitConfig, split  # noqa: E402
 
@@ -84,7 +85,8 @@ def run_trial(k: int, args, folder: Path, names: list[str], scores: list[str]) -
 
     adj_rep = snapshots.load_representation(snapshots.read(models["Adj"]))
     reference = nearest_labels(adj_rep.quantizer.points, adj_rep.scaled(Z))
-    out = {"seed": k, "random_speed_mm_s": float(steps["reward"].sum() / steps["duration_s"].sum()), "stages": {}}
+    out = {"seed": k, "random_reward_per_s": float(steps["reward"].sum() / steps["duration_s"].sum()),
+           "random_forward_speed_mm_s": forward_speed(logs[0].steps), "stages": {}}
     for name in names:
         planned = folder / f"plan-{name.replace(' ', '_')}-{k}.h5"
         p = plan(PlanConfig(model=str(models[name]), out=str(planned)))
@@ -135,7 +137,9 @@ def plot(trials: list[dict], names: list[str], path: Path, title: str) -> None:
                 label="min / max")
     for j in range(speeds.shape[1]):
         ax.plot(x, speeds[:, j], "o", ms=3, color="#333333", alpha=0.6, label="trials" if j == 0 else None)
-    ax.axhline(np.mean([t["random_speed_mm_s"] for t in trials]), color="#c66", ls="--", lw=1, label="random poses")
+    random_speeds = [t["random_forward_speed_mm_s"] for t in trials if t.get("random_forward_speed_mm_s") is not None]
+    if random_speeds:  # a forward speed on the forward-speed axis (the data's reward per second is another figure)
+        ax.axhline(np.mean(random_speeds), color="#c66", ls="--", lw=1, label="random poses (the data's forward speed)")
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_ylabel("greedy forward speed (mm/s)")
     ax.set_title(title)
