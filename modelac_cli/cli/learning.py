@@ -125,7 +125,8 @@ def run_train_command(*, out, config=None, resume=False, replay=None, json=False
     else:
         settings = train_config(preset or "default", out=str(out), gui=gui, port=port, **given)
     with step_progress(f"train {settings.method}", settings.steps) as progress:
-        summary = run_train(settings, command_line=command_line(), on_progress=progress, resume=resume, extend_to=given.get("steps") if resume else None)
+        summary = run_train(settings, command_line=command_line(), on_progress=progress, resume=resume,
+                            budgets={k: given[k] for k in ("steps", "minutes") if k in given} if resume else None)
     _show(summary, json, f"trained {summary['method']} -> {out}")
 
 

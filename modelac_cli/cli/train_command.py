@@ -35,7 +35,7 @@ LAB_PANEL_MORE = "More settings"
 
 COMMAND_ONLY = {
     "config": (Optional[Path], "--config", "Settings from a run's config.json or a TOML file (any setting, the lab's too); options given win."),
-    "resume": (bool, "--resume", "Continue the run in --out from its last checkpoint, with its stored settings."),
+    "resume": (bool, "--resume", "Continue the run in --out from its last checkpoint, with its stored settings; --steps and --minutes raise its budgets."),
     "replay": (Optional[Path], "--replay", "Offline: feed this log's steps through the learner, no robot."),
     "json": (bool, "--json", "Print the result as JSON on stdout."),
 }
