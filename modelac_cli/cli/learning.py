@@ -10,6 +10,7 @@ import typer
 from modelac_cli.cli.app import app, command_line
 from modelac_cli.cli.options import ROBOT_HELP, GuiOpt, PosesOpt, complete_robot, HeldPose, JsonOpt, Method, PortOpt, RobotName, SeedOpt, Share, FlipTrialMode, TdScale, TrainPreset, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
+from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY
 
 UntriedOpt = Annotated[
     Untried,
@@ -61,17 +62,40 @@ def plan(
     temperature: Annotated[float, typer.Option("--temperature", help="Softmax temperature of the written actor.")] = 1.0,
     greedy_prob: Annotated[float, typer.Option("--greedy-prob", help="Probability the written actor gives each state's planned action.")] = 0.7,
     untried: Annotated[Optional[Untried], typer.Option("--untried", help="Override the model's rule for untried pairs.")] = None,
+    conservative: Annotated[bool, typer.Option("--conservative", help="Plan only on what the logged data support: untried pairs are never chosen, each pair's reward is lowered by --penalty / sqrt(its visits), states without a supported action are halts of value 0; prints per state the visits and supported actions it stands on (docs/guide/offline.md).", rich_help_panel="Conservative planning")] = False,
+    penalty: Annotated[float, typer.Option("--penalty", help="With --conservative: uncertainty penalty K in reward units per step (mm): a pair seen N times loses K / sqrt(N).", rich_help_panel="Conservative planning")] = CONSERVATIVE_PENALTY,
+    min_visits: Annotated[int, typer.Option("--min-visits", help="With --conservative: a pair needs this many logged visits to be chosen.", rich_help_panel="Conservative planning")] = 1,
+    min_share: Annotated[float, typer.Option("--min-share", help="With --conservative: ... and the logged behaviour must have taken it in at least this share of its state's visits (0 = any).", rich_help_panel="Conservative planning")] = 0.0,
     json_out: JsonOpt = False,
 ) -> None:
     """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that
     `train --init-policy` starts from the plan and revises only what the model got wrong.
+    With --conservative, a policy from stored experience that trusts only what the counts support.
 
     Example: modelac plan runs/m13/model.h5 --out runs/m13/plan.h5
     """
     from modelac_cli.pipeline.plan import PlanConfig, plan as run
 
-    config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried)
-    _show(run(config, command_line=command_line()), json_out, f"plan -> {out}")
+    config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried,
+                        conservative=conservative, penalty=penalty, min_visits=min_visits, min_share=min_share)
+    summary = run(config, command_line=command_line())
+    if conservative and not json_out:
+        _show_support(summary)
+    _show(summary, json_out, f"plan -> {out}")
+
+
+def _show_support(summary: dict) -> None:
+    """plan --conservative: per state the data it stands on and what the plan does there."""
+    from rich.table import Table
+
+    table = Table(title="data per state (halt: no supported action, the plan makes no promise there)", title_justify="left")
+    for column in ("state", "visits", "supported actions (visits)", "action", "V", "penalty"):
+        table.add_column(column, justify="left" if column.startswith("supported") else "right")
+    for row in summary["states"]:
+        supported = " ".join(f"{a}({n})" for a, n in zip(row["supported"], row["supported_visits"])) or "-"
+        action = "halt" if row["action"] is None else str(row["action"])
+        table.add_row(str(row["state"]), str(row["visits"]), supported, action, f"{row['V']:.1f}", f"{row['penalty']:.2f}")
+    out_console.print(table)
 
 
 @app.command()

@@ -9,9 +9,15 @@ import numpy as np
 
 from modelac_cli import checks
 from modelac_cli.core import UNTRIED_RULES, greedy_policy, theta_from_q, value_iteration
+from modelac_cli.core.conservative import ConservativePlan, conservative_theta, conservative_value_iteration, support_mask
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.store.h5io import check_output_path
+
+
+CONSERVATIVE_PENALTY = 0.0
+"""Default --penalty of --conservative (docs/lab/offline-planning.md)."""
+CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share"}
 
 
 @dataclass(frozen=True)
@@ -30,6 +36,15 @@ class PlanConfig:
     """Probability the written actor gives the planned action in each state with data."""
     untried: str | None = None
     """Override the model's rule for untried pairs (optimistic, self-loop, prior)."""
+    conservative: bool = False
+    """Plan only on what the counts support (core/conservative): untried pairs excluded, rewards
+    minus penalty / sqrt(N(s, a)), states without a supported action halts of value 0."""
+    penalty: float = CONSERVATIVE_PENALTY
+    """--conservative: uncertainty penalty K (reward unit per step): a pair seen N times loses K / sqrt(N)."""
+    min_visits: int = 1
+    """--conservative: a pair is supported only with at least this many visits."""
+    min_share: float = 0.0
+    """--conservative: ... and only if the logged behaviour took it in at least this share of the state's visits."""
 
 
 def model_speed(model, pi: np.ndarray) -> float:
@@ -62,6 +77,15 @@ def check_config(config: PlanConfig) -> None:
     checks.number("--greedy-prob", config.greedy_prob, above=0, below=1)
     if config.untried is not None:
         checks.choice("--untried", config.untried, UNTRIED_RULES)
+    checks.number("--penalty", config.penalty, low=0)
+    checks.integer("--min-visits", config.min_visits, low=1)
+    checks.number("--min-share", config.min_share, low=0, high=1)
+    if not config.conservative:
+        given = [flag for key, flag in CONSERVATIVE_OPTIONS.items() if getattr(config, key) != getattr(PlanConfig, key)]
+        if given:
+            raise InputError(f"{given[0]} is a setting of --conservative planning; add --conservative")
+    elif config.untried is not None:
+        raise InputError("--untried does not apply with --conservative: untried pairs are never planned on")
 
 
 def plan(config: PlanConfig, *, command_line: str = "") -> dict:
@@ -73,6 +97,8 @@ def plan(config: PlanConfig, *, command_line: str = "") -> dict:
     spec = snapshots.robot_of(snap)
     if config.greedy_prob < 1.0 / snap.n_actions:
         raise InputError(f"--greedy-prob must be at least 1/{snap.n_actions} (uniform over the {snap.n_actions} poses), got {config.greedy_prob:g}")
+    if config.conservative:
+        return _plan_conservative(config, snap, spec, out, command_line)
     model = snapshots.load_model(snap, untried=config.untried)
     V, Q = value_iteration(model, config.gamma)
     greedy = greedy_policy(Q)
@@ -103,3 +129,71 @@ def plan(config: PlanConfig, *, command_line: str = "") -> dict:
         "V_max": float(V.max()),
         "model_speed_mm_s": model_speed(model, pi),
     }
+
+
+def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -> dict:
+    """plan --conservative: conservative value iteration on the counts; refuses where the counts
+    support no action at all. Stores the plan with the data it stands on (group `support`)."""
+    model = snapshots.load_model(snap, untried="self-loop")  # the rule is unused by the plan; self-loop for model_speed
+    visits = model.visits()
+    if visits.sum() == 0:
+        raise InputError(f"{config.model}: the model holds no transitions: no data to plan on")
+    supported = support_mask(visits, config.min_visits, config.min_share)
+    if not supported.any():
+        raise InputError(f"{config.model}: no state has an action with at least {config.min_visits} visits"
+                         + (f" and a share of {config.min_share:g}" if config.min_share else "") + ": the data support no policy (lower --min-visits or --min-share)")
+    result = conservative_value_iteration(model, config.gamma, penalty=config.penalty, min_visits=config.min_visits, min_share=config.min_share)
+    theta = conservative_theta(result, config.temperature, greedy_prob=config.greedy_prob)
+    groups = {
+        "representation": snap.groups["representation"],
+        "model": snap.groups["model"],
+        "policy": {"theta": theta, "temperature": config.temperature, "source": "plan-conservative", "greedy_default": 1},
+        "values": {"V": result.V, "Q": result.Q, "greedy": result.greedy, "gamma": config.gamma},
+        "support": {"visits": result.visits.astype(np.int64), "supported": result.supported.astype(np.uint8),
+                    "penalty_applied": result.penalty_applied, "penalty": config.penalty, "min_visits": config.min_visits,
+                    "min_share": config.min_share},
+    }
+    snapshots.save(out, stage="plan", spec=spec, config=config, seed=-1, command_line=command_line,
+                   inputs=[snapshots.input_record(config.model)], groups=groups)
+    pi = np.full(visits.shape, 1.0 / visits.shape[1])  # halts: uniform
+    planned = result.greedy >= 0
+    pi[planned] = 0.0
+    pi[np.flatnonzero(planned), result.greedy[planned]] = 1.0
+    per_state = state_support(result)
+    state_n = visits.sum(axis=1)
+    return {
+        "out": str(out),
+        "conservative": True,
+        "penalty": config.penalty,
+        "min_visits": config.min_visits,
+        "min_share": config.min_share,
+        "n_states": int(visits.shape[0]),
+        "states_planned": int(planned.sum()),
+        "states_halted": int((~planned).sum()),
+        "visits_in_planned_states": float(state_n[planned].sum() / state_n.sum()),
+        "supported_pairs": int(result.supported.sum()),
+        "greedy_actions": result.greedy.tolist(),
+        "V_mean": float(result.V.mean()),
+        "V_max": float(result.V.max()),
+        "model_speed_mm_s": model_speed(model, pi),
+        "states": per_state,
+    }
+
+
+def state_support(result: ConservativePlan) -> list[dict]:
+    """Per state: the data it stands on (visits, supported actions with their visits), the planned
+    action (None at a halt), its value and the penalty paid on it."""
+    rows = []
+    for s in range(result.visits.shape[0]):
+        ok = np.flatnonzero(result.supported[s])
+        a = int(result.greedy[s])
+        rows.append({
+            "state": s,
+            "visits": int(result.visits[s].sum()),
+            "supported": ok.tolist(),
+            "supported_visits": result.visits[s, ok].astype(int).tolist(),
+            "action": None if a < 0 else a,
+            "V": float(result.V[s]),
+            "penalty": 0.0 if a < 0 else float(result.penalty_applied[s, a]),
+        })
+    return rows

@@ -152,6 +152,14 @@ SNAPSHOT_GROUPS = {
         "greedy": array(1, "iu", "(S,) int64 greedy action of Q (plan)"),
         "gamma": attr("number", "discount the values were computed with (plan)"),
     }),
+    "support": GroupLayout("the data a conservative plan stands on (plan --conservative)", {
+        "visits": array(2, "iu", "(S, A) int64 N(s, a): logged transitions from s under a", required=True),
+        "supported": array(2, "iu", "(S, A) uint8 1: the plan may choose a in s", required=True),
+        "penalty_applied": array(2, "f", "(S, A) float64 penalty / sqrt(N(s, a)) on supported pairs, reward_unit"),
+        "penalty": attr("number", "uncertainty penalty K, reward_unit per step"),
+        "min_visits": attr("step", "visits a pair needs to be supported"),
+        "min_share": attr("number", "share of its state's visits a pair needs to be supported"),
+    }),
     "learner": GroupLayout("the learner's state_dict for train --resume (a population's too): arrays are datasets, the rest attributes", {}, open=True),
     "progress": GroupLayout("where a train run stood: train --resume continues from it", {
         "step": attr("step", "decision steps taken", required=True),

@@ -199,5 +199,9 @@ def _check(snap: Snapshot) -> None:
     for key, shape in (("V", (n_states,)), ("Q", (n_states, n_actions)), ("greedy", (n_states,))):
         if key in values and values[key].shape != shape:
             raise InputError(f"{path}: values/{key} is not of shape {shape}")
+    support = snap.groups.get("support", {})
+    for key in ("visits", "supported", "penalty_applied"):
+        if key in support and support[key].shape != (n_states, n_actions):
+            raise InputError(f"{path}: support/{key} is not of shape {(n_states, n_actions)}")
     for key in ("config", "inputs"):
         json_attr(snap.attrs, key, path, None)

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 
 from tests.conftest import assert_one_line_error, run_modelac
@@ -107,6 +108,16 @@ BAD = [
     ("plan {log} --out {dir}/n.h5", "experience-log"),
     ("plan {model_n_states_text} --out {dir}/n.h5", "n_states"),
     ("plan {model_bad_json} --out {dir}/n.h5", "inputs"),
+    # plan --conservative
+    ("plan {model} --penalty 1 --out {dir}/n.h5", "add --conservative"),
+    ("plan {model} --min-visits 3 --out {dir}/n.h5", "add --conservative"),
+    ("plan {model} --conservative --untried self-loop --out {dir}/n.h5", "--untried"),
+    ("plan {model} --conservative --penalty -1 --out {dir}/n.h5", "--penalty"),
+    ("plan {model} --conservative --penalty nan --out {dir}/n.h5", "--penalty"),
+    ("plan {model} --conservative --min-visits 0 --out {dir}/n.h5", "--min-visits"),
+    ("plan {model} --conservative --min-share 1.5 --out {dir}/n.h5", "--min-share"),
+    ("plan {model} --conservative --min-visits 100000 --out {dir}/n.h5", "support no policy"),
+    ("plan {model_no_counts} --conservative --out {dir}/n.h5", "no transitions"),
     # train
     ("train --seed -1 --out {dir}/t", "--seed"),
     ("train --out {log}/t", "is not a folder"),
@@ -271,6 +282,14 @@ def files(tmp_path_factory) -> dict[str, str]:
     out["log_obs_dim_text"] = _edit(log, d / "log-obs-text.h5", lambda f: f.attrs.__setitem__("obs_dim", "twelve"))
     out["model_n_states_text"] = _edit(model, d / "model-states-text.h5", lambda f: f["model"].attrs.__setitem__("n_states", "many"))
     out["model_bad_json"] = _edit(model, d / "model-bad-json.h5", lambda f: f.attrs.__setitem__("inputs", "[{"))
+
+    def no_counts(f):
+        for key in ("s", "a", "s2", "n", "reward_sum", "duration_sum"):
+            dtype = f["model"][key].dtype
+            del f["model"][key]
+            f["model"].create_dataset(key, data=np.zeros(0, dtype=dtype))
+
+    out["model_no_counts"] = _edit(model, d / "model-no-counts.h5", no_counts)
     for name, text in GRIDS.items():
         (d / f"{name}.toml").write_text(text)
         out[name] = str(d / f"{name}.toml")

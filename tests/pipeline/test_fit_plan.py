@@ -198,3 +198,55 @@ def test_plan_greedy_actions_are_argmax_q(plan13):
     np.testing.assert_allclose(pi[np.arange(len(greedy)), greedy], 0.7)  # --greedy-prob default
     info = json.loads(run_modelac("inspect", out, "--json").stdout)
     assert info["has_policy"] is True and info["greedy_actions"] == greedy.tolist()
+
+
+def conservative_values_by_hand(counts, rsum, gamma, penalty, min_visits):
+    """Conservative value iteration written out on dense arrays: supported pairs N >= min_visits,
+    rewards rsum / N - penalty / sqrt(N), states with no supported pair of value 0."""
+    N = counts.sum(axis=2)
+    ok = N >= min_visits
+    P = np.divide(counts, N[:, :, None], out=np.zeros(counts.shape), where=N[:, :, None] > 0)
+    r = np.divide(rsum.sum(axis=2), N, out=np.zeros(N.shape), where=N > 0) - penalty / np.sqrt(np.maximum(N, 1))
+    V = np.zeros(N.shape[0])
+    for _ in range(2000):
+        Q = np.where(ok, r + gamma * P @ V, -np.inf)
+        V = np.where(ok.any(axis=1), Q.max(axis=1), 0.0)
+    return V, np.where(ok.any(axis=1), Q.argmax(axis=1), -1), ok
+
+
+@pytest.mark.parametrize("penalty, min_visits", [(0.0, 1), (3.0, 1), (2.0, 5)])
+def test_conservative_plan_equals_a_hand_computation_on_the_counts_and_states_its_data(model13, tmp_path, penalty, min_visits):
+    out = tmp_path / "cons.h5"
+    result = run_modelac("plan", model13, "--conservative", "--penalty", str(penalty), "--min-visits", str(min_visits), "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    m = read_snapshot(model13).groups["model"]
+    counts, rsum = np.zeros((13, A, 13)), np.zeros((13, A, 13))
+    np.add.at(counts, (m["s"], m["a"], m["s2"]), m["n"])
+    np.add.at(rsum, (m["s"], m["a"], m["s2"]), m["reward_sum"])
+    V, greedy, ok = conservative_values_by_hand(counts, rsum, 0.9, penalty, min_visits)
+    snap = read_snapshot(out)
+    np.testing.assert_allclose(snap.groups["values"]["V"], V, atol=1e-6)
+    np.testing.assert_array_equal(snap.groups["values"]["greedy"], greedy)
+    np.testing.assert_array_equal(snap.groups["support"]["visits"], counts.sum(axis=2))
+    np.testing.assert_array_equal(snap.groups["support"]["supported"].astype(bool), ok)
+    assert snap.groups["policy"]["source"] == "plan-conservative"
+    for row in summary["states"]:  # what each state stands on, as printed
+        s = row["state"]
+        assert row["visits"] == counts[s].sum()
+        assert row["supported"] == np.flatnonzero(ok[s]).tolist()
+        assert row["supported_visits"] == counts[s].sum(axis=1)[ok[s]].astype(int).tolist()
+        assert row["action"] == (None if greedy[s] < 0 else greedy[s])
+        if row["action"] is not None:
+            assert row["penalty"] == pytest.approx(penalty / np.sqrt(counts[s, greedy[s]].sum()))
+    assert summary["states_planned"] == int((greedy >= 0).sum())
+    # the greedy evaluation follows the plan: theta's argmax is the planned action where one is
+    theta = snap.groups["policy"]["theta"]
+    planned = greedy >= 0
+    np.testing.assert_array_equal(theta[planned].argmax(axis=1), greedy[planned])
+
+
+def test_conservative_plan_prints_the_data_per_state(model13, tmp_path):
+    result = run_modelac("plan", model13, "--conservative", "--min-visits", "40", "--out", tmp_path / "c.h5")
+    assert result.returncode == 0, result.stderr
+    assert "data per state" in result.stdout and "halt" in result.stdout and "states_planned" in result.stdout
