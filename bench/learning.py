@@ -5,6 +5,19 @@ methods (--freeze-states); each method trains for a budget of simulated robot ti
 final policy is evaluated on fresh robots. Prints a markdown table of forward speed (mean, min,
 max over seeds) and writes per-run JSON next to it.
 
+Sample efficiency (issue 27, DESIGN 9): every run is also evaluated at checkpoints, every
+--checkpoint-minutes of robot time (default 1; 0 = none): the learner as it stood at the first
+step at or after k minutes, rebuilt offline by replaying the run's own log through a fresh learner
+(train --replay's exact replay: the training run itself is untouched, so its numbers are those of a
+run without checkpoints), evaluated on fresh robots with the protocol of the final evaluation
+(`evaluate_run`: 3 trials, seeds 10000 + seed + k, --eval-steps each) under the policy
+--curve-policy (sampled by default; rnd-dp always greedy). SB3 methods cannot be replayed: they
+write a checkpoint every SB3_CHECKPOINT_STEPS steps and the first one at or after k minutes is
+taken. Per method it reports the robot-minutes to reach a quarter and half of the best gait
+(`minutes_to`), the median over seeds with runs that never get there counted beyond the budget
+(">15"), in sample-efficiency.json / .md, and draws sample-efficiency.png (median and
+inter-quartile band per method, the best gait and random as lines).
+
     .venv/bin/python bench/learning.py [--robot crawler|a1|PATH] [--minutes 15] [--seeds 5] [--jobs 2] [--out bench/out/learning]
 """
 
@@ -26,6 +39,10 @@ from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.train import TrainConfig, train, train_config
 
 METHODS = ("modelac", "ac", "rnd-dp")
+SB3_METHODS = ("ppo", "dqn", "a2c")
+SB3_CHECKPOINT_STEPS = 10
+"""Checkpoint spacing of SB3 runs in the benchmark (decision steps): the curve's point at k minutes
+is the first checkpoint at or after them, at most this many steps late."""
 
 
 def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler", adjust: int = 0) -> Path:
@@ -88,6 +105,15 @@ def check_folders(jobs: list[dict]) -> None:
 
 
 def trial(job: dict) -> dict:
+    """One training run and its final evaluation (reused when stored), then its evaluation curve
+    at checkpoints when job["curve"] asks for one (reused when stored with the same settings)."""
+    result = train_and_evaluate(job)
+    if job.get("curve"):
+        result = {**result, "curve": evaluation_curve(run_folder(job), job, result)}
+    return result
+
+
+def train_and_evaluate(job: dict) -> dict:
     started = time.perf_counter()
     out = run_folder(job)
     asked, stored = stored_job(job)  # a stored result counts only for the same run
@@ -99,7 +125,7 @@ def trial(job: dict) -> dict:
         shutil.rmtree(out)
     cfg = train_config(
         job.get("preset", "default"), robot=job.get("robot", "crawler"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
-        model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=10**6, **job.get("overrides", {}),
+        model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=job.get("checkpoint_every", 10**6), **job.get("overrides", {}),
     )
     summary = train(cfg)
     result = {"method": job["method"], "seed": job["seed"], "train_steps": summary["steps"], "train_robot_min": summary["robot_time_s"] / 60,
@@ -111,6 +137,203 @@ def trial(job: dict) -> dict:
     result["job"] = asked
     (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+def checkpoint_bounds(budget_min: float, every_min: float) -> list[float]:
+    """Robot-minutes of the checkpoints: 0, every, 2 every, ... up to the budget (included)."""
+    if every_min <= 0:
+        return []
+    n = int(np.floor(budget_min / every_min + 1e-9))
+    return [k * every_min for k in range(n + 1)]
+
+
+def replayed_checkpoints(out: Path, minutes: list[float]) -> list[tuple[float, Path, int, float]]:
+    """Snapshots of a run of modelac's learners at each of `minutes` (robot time), rebuilt by
+    replaying its log through a fresh learner of its config (replay.replay_steps, actions checked
+    against the log, so the rebuilt learner is the one that ran): at minute m, the learner after
+    the first step whose robot time reaches m (minute 0: before any step). Returns (minute,
+    snapshot, steps, robot time s) for the minutes the run reached; written to out/minutes/."""
+    from modelac_cli.pipeline.replay import replay_steps
+    from modelac_cli.pipeline.train_run import TrainRun, read_run_config
+    from modelac_cli.store.episode_log import read_log
+
+    config = read_run_config(out)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    log = read_log(out / "log.h5", obs_dim=spec.obs_dim, n_actions=spec.poses.n_actions)
+    folder = out / "minutes"
+    folder.mkdir(exist_ok=True)
+    run = TrainRun.start(config, spec, command_line="bench/learning.py checkpoint replay", folder=folder)
+    found, pending, i = [], list(minutes), 0
+    while pending:
+        if run.curve.robot_time >= pending[0] * 60.0:
+            run.follow_schedule()  # the policy at the temperature of this point of the run (as finish does)
+            path = folder / f"minute-{pending[0]:06.2f}.h5"
+            run.save(path)
+            found.append((pending.pop(0), path, run.step, run.curve.robot_time))
+            continue
+        if i >= log.n_steps:
+            break
+        replay_steps(run, log.steps, i, i + 1, check_actions=True)
+        i += 1
+    return found
+
+
+def sb3_checkpoints(out: Path, minutes: list[float]) -> list[tuple[float, Path, int, float]]:
+    """An SB3 run's checkpoints (every SB3_CHECKPOINT_STEPS steps) nearest after each of
+    `minutes`; minute 0 is not stored (SB3's initial network)."""
+    from modelac_cli.pipeline import snapshots
+
+    stored = []
+    for path in sorted((out / "checkpoints").glob("step-*.h5")):
+        progress = snapshots.read(path).groups["progress"]
+        stored.append((float(progress["robot_time_s"]), int(progress["step"]), path))
+    stored.append((None, None, out / "snapshot.h5"))
+    found = []
+    for m in minutes:
+        if m == 0:
+            continue
+        for t, step, path in stored:
+            if t is None:
+                final = snapshots.read(path).groups["progress"]
+                t, step = float(final["robot_time_s"]), int(final["step"])
+            if t >= m * 60.0:
+                found.append((m, path, step, t))
+                break
+    return found
+
+
+def evaluation_curve(out: Path, job: dict, result: dict) -> dict:
+    """The run's evaluated speed at checkpoints (module docstring), stored in out/eval-curve.json
+    and reused while job["curve"] is unchanged."""
+    settings = {**job["curve"], "eval_steps": job["eval_steps"]}
+    path = out / "eval-curve.json"
+    if path.exists():
+        stored = json.loads(path.read_text())
+        if stored.get("settings") == settings:
+            return stored
+    minutes = checkpoint_bounds(job["minutes"], settings["every_min"])
+    sb3 = job["method"] in SB3_METHODS
+    points = (sb3_checkpoints if sb3 else replayed_checkpoints)(out, minutes)
+    greedy = True if job["method"] == "rnd-dp" else settings["policy"] == "greedy"
+    rows = []
+    for minute, snapshot, step, robot_s in points:
+        ev = evaluate_run(snapshot, job["seed"], greedy, job["eval_steps"])
+        rows.append({"minute": minute, "step": step, "robot_time_s": robot_s, "speed_mm_s": ev["forward_speed_mm_s"]})
+    curve = {"settings": settings, "greedy": greedy, "points": rows}
+    path.write_text(json.dumps(curve, indent=2))
+    return curve
+
+
+def minutes_to(minutes, speeds, threshold: float) -> float:
+    """Robot-minutes at which an evaluated curve first reaches `threshold` (mm/s): the first
+    checkpoint's minute if it starts there; else linear interpolation between the last checkpoint
+    below and the first at or above it; inf if it never gets there."""
+    minutes, speeds = np.asarray(minutes, dtype=np.float64), np.asarray(speeds, dtype=np.float64)
+    if speeds.size == 0:
+        return float("inf")
+    if speeds[0] >= threshold:
+        return float(minutes[0])
+    for k in range(1, speeds.size):
+        if speeds[k] >= threshold:
+            lo, hi = speeds[k - 1], speeds[k]
+            return float(minutes[k - 1] + (threshold - lo) / (hi - lo) * (minutes[k] - minutes[k - 1]))
+    return float("inf")
+
+
+def median_minutes(values) -> float:
+    """The median of per-seed minutes, runs that never got there (inf) counted beyond every
+    finite one: inf when they are half or more."""
+    return float(np.median(np.asarray(values, dtype=np.float64))) if len(values) else float("inf")
+
+
+def shown_minutes(value: float, budget: float) -> str:
+    return f">{budget:g}" if not np.isfinite(value) else f"{value:.1f}"
+
+
+def efficiency(results: list[dict], best: float, budget: float) -> dict:
+    """Per method: the minutes to 0.25 and 0.5 of the best gait per seed and their median, and the
+    evaluated speed at each checkpoint minute (median, quartiles, min, max over seeds). Random
+    (no learning) is one constant row: its evaluation at every minute."""
+    out = {}
+    for method in dict.fromkeys(r["method"] for r in results):
+        rows = [r for r in results if r["method"] == method]
+        if method == "random":
+            v = np.array([r["stochastic_mm_s"] for r in rows])
+            per_seed = {str(r["seed"]): {"to_quarter": 0.0 if r["stochastic_mm_s"] >= 0.25 * best else float("inf"),
+                                         "to_half": 0.0 if r["stochastic_mm_s"] >= 0.5 * best else float("inf")} for r in rows}
+            curve = {"minutes": [0.0, budget], "median": [float(np.median(v))] * 2, "q25": [float(np.percentile(v, 25))] * 2,
+                     "q75": [float(np.percentile(v, 75))] * 2, "min": [float(v.min())] * 2, "max": [float(v.max())] * 2}
+        else:
+            rows = [r for r in rows if r.get("curve", {}).get("points")]
+            if not rows:
+                continue
+            per_seed = {}
+            for r in rows:
+                m = [p["minute"] for p in r["curve"]["points"]]
+                s = [p["speed_mm_s"] for p in r["curve"]["points"]]
+                per_seed[str(r["seed"])] = {"to_quarter": minutes_to(m, s, 0.25 * best), "to_half": minutes_to(m, s, 0.5 * best)}
+            grid = sorted({p["minute"] for r in rows for p in r["curve"]["points"]})
+            table = np.array([[next((p["speed_mm_s"] for p in r["curve"]["points"] if p["minute"] == g), np.nan) for g in grid] for r in rows])
+            curve = {"minutes": grid, **{k: [float(x) for x in f(table)] for k, f in (
+                ("median", lambda a: np.nanmedian(a, axis=0)), ("q25", lambda a: np.nanpercentile(a, 25, axis=0)),
+                ("q75", lambda a: np.nanpercentile(a, 75, axis=0)), ("min", lambda a: np.nanmin(a, axis=0)), ("max", lambda a: np.nanmax(a, axis=0)))}}
+            curve["seeds_per_minute"] = [int(x) for x in np.isfinite(table).sum(axis=0)]
+        out[method] = {"seeds": len(rows), "per_seed": per_seed,
+                       "to_quarter_median": median_minutes([p["to_quarter"] for p in per_seed.values()]),
+                       "to_half_median": median_minutes([p["to_half"] for p in per_seed.values()]),
+                       "curve": curve}
+    return out
+
+
+def efficiency_table(eff: dict, best: float, budget: float, policy: str) -> str:
+    """Markdown: per method the median robot-minutes to 0.25 and 0.5 of the best gait (">budget":
+    not reached by half the seeds or more), the seeds that reached each, the median evaluated
+    speed at 5 minutes and at the budget, and every seed's minutes to 0.5."""
+    lines = [f"robot-minutes to reach a quarter ({0.25 * best:.1f} mm/s) and half ({0.5 * best:.1f} mm/s) of the best open-loop gait "
+             f"({best:.1f} mm/s); evaluated {policy} (rnd-dp greedy) on fresh robots at every checkpoint; median over seeds, runs that "
+             f"never get there counted beyond the budget ({budget:g} min)", "",
+             "| method | seeds | min to 0.25 gait | reached | min to 0.5 gait | reached | median mm/s at 5 min | at budget | per seed min to 0.5 |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for method, e in eff.items():
+        c = e["curve"]
+        at = {m: v for m, v in zip(c["minutes"], c["median"])}
+        five = at.get(5.0, at[c["minutes"][-1]] if method == "random" else None)
+        q = [p["to_quarter"] for p in e["per_seed"].values()]
+        h = [p["to_half"] for p in e["per_seed"].values()]
+        lines.append(f"| {method} | {e['seeds']} | {shown_minutes(e['to_quarter_median'], budget)} | {sum(np.isfinite(q))}/{len(q)} | "
+                     f"{shown_minutes(e['to_half_median'], budget)} | {sum(np.isfinite(h))}/{len(h)} | "
+                     f"{'n/a' if five is None else f'{five:.1f}'} | {c['median'][-1]:.1f} | {' '.join(shown_minutes(x, budget) for x in h)} |")
+    return "\n".join(lines)
+
+
+def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: str) -> bool:
+    """Evaluated speed against robot-minutes: per method the median over seeds and the
+    inter-quartile band; the best gait and half of it as horizontal lines; random as a line."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for method, e in eff.items():
+        c = e["curve"]
+        style = {"color": "0.4", "linestyle": ":"} if method == "random" else {}
+        line, = ax.plot(c["minutes"], c["median"], label=f"{method} (median of {e['seeds']})", marker="" if method == "random" else ".", **style)
+        ax.fill_between(c["minutes"], c["q25"], c["q75"], color=line.get_color(), alpha=0.15, linewidth=0)
+    ax.axhline(best, color="k", linestyle="--", linewidth=1, label=f"best open-loop gait {best:.0f} mm/s")
+    ax.axhline(0.5 * best, color="k", linestyle=":", linewidth=0.8, label="half of it")
+    ax.set_xlim(0, budget)
+    ax.set_xlabel("robot-minutes of training")
+    ax.set_ylabel("evaluated forward speed, mm/s")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
 
 
 def random_trial(job: dict) -> dict:
@@ -170,6 +393,8 @@ def main() -> None:
     p.add_argument("--own-data", action="store_true", help="the README's pipeline: every seed k collects its own random log "
                    "(seed 2000 + k), fits --states on it, and trains with states allowed to grow (no --freeze-states)")
     p.add_argument("--adjust", type=int, default=0, help="fit-model --adjust K for the representation(s): K rounds of Adj")
+    p.add_argument("--checkpoint-minutes", type=float, default=1.0, help="evaluate every run at every this many robot-minutes (0 = only at the end)")
+    p.add_argument("--curve-policy", choices=("sampled", "greedy"), default="sampled", help="policy evaluated at the checkpoints (rnd-dp: always greedy)")
     p.add_argument("--out", default="bench/out/learning")
     args = p.parse_args()
     folder = Path(args.out)
@@ -185,19 +410,36 @@ def main() -> None:
          "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot}
         for s in seeds for m in args.methods.split(",")
     ]
+    for job in jobs:
+        if job["method"] in SB3_METHODS and args.checkpoint_minutes > 0:
+            job["checkpoint_every"] = SB3_CHECKPOINT_STEPS  # SB3 cannot be replayed: checkpoints as it goes
+        if args.checkpoint_minutes > 0:
+            job["curve"] = {"every_min": args.checkpoint_minutes, "policy": args.curve_policy}
     check_folders(jobs)
     started = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(trial, jobs))
         results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps, "robot": args.robot} for s in seeds]))
     for r in results:
-        print(json.dumps(r))
+        print(json.dumps({k: v for k, v in r.items() if k != "curve"}))
     print()
     data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
     adj = f", Adj {args.adjust} rounds" if args.adjust else ""
     print(f"{load_robot(args.robot).name}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results, args.states, args.robot))
+    if args.checkpoint_minutes > 0:
+        best, _ = references(args.states, args.robot)
+        eff = efficiency(results, best, args.minutes)
+        title = f"{load_robot(args.robot).name}, {args.states} {data}, preset {args.preset}, seeds {seeds.start}-{seeds.stop - 1}"
+        text = efficiency_table(eff, best, args.minutes, args.curve_policy)
+        (folder / "sample-efficiency.json").write_text(json.dumps({"title": title, "best_gait_mm_s": best, "budget_min": args.minutes,
+                                                                   "policy": args.curve_policy, "band": "inter-quartile", "methods": eff}, indent=2))
+        (folder / "sample-efficiency.md").write_text(f"{title}\n\n{text}\n")
+        drawn = efficiency_figure(eff, best, args.minutes, folder / "sample-efficiency.png", title)
+        print()
+        print(text)
+        print(f"\nwrote {folder / 'sample-efficiency.json'}, .md" + (", .png (median and inter-quartile band)" if drawn else ""))
 
 
 if __name__ == "__main__":

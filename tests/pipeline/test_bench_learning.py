@@ -37,3 +37,126 @@ def test_an_adjusted_representation_is_fitted_with_adj_and_kept_apart(tmp_path):
     pa, pb = a.groups["representation"]["points"], b.groups["representation"]["points"]
     assert pa.shape == pb.shape == (10, pa.shape[1])  # the same data, the same number of states
     assert not np.allclose(pa, pb)  # Adj moved the points
+
+
+# ---------------------------------------------------------------- sample efficiency (issue 27)
+
+import math
+
+
+@pytest.mark.parametrize("speeds, threshold, expected", [
+    ([0.0, 50.0, 150.0, 200.0], 100.0, 1.5),  # crosses between minutes 1 and 2: 1 + (100 - 50) / (150 - 50)
+    ([-20.0, 10.0, 40.0, 90.0], 100.0, math.inf),  # never
+    ([120.0, 10.0, 200.0, 0.0], 100.0, 0.0),  # starts above
+    ([0.0, 100.0, 0.0, 0.0], 100.0, 1.0),  # reaches it exactly at a checkpoint
+    ([0.0, 120.0, 50.0, 300.0], 100.0, 1 / 1.2),  # the first crossing counts, not a later one: 100 / 120 of the first minute
+])
+def test_minutes_to_a_threshold_by_hand(speeds, threshold, expected):
+    bench = load_bench("learning")
+    assert bench.minutes_to([0, 1, 2, 3], speeds, threshold) == pytest.approx(expected)
+
+
+def test_minutes_between_checkpoints_of_other_spacing():
+    bench = load_bench("learning")
+    assert bench.minutes_to([0, 2.5, 5.0], [0.0, 30.0, 90.0], 60.0) == pytest.approx(2.5 + 2.5 * 30 / 60)
+
+
+def test_runs_that_never_get_there_count_beyond_the_budget():
+    bench = load_bench("learning")
+    assert bench.median_minutes([1.0, 2.0, math.inf]) == 2.0
+    assert bench.median_minutes([1.0, math.inf, math.inf]) == math.inf
+    assert bench.median_minutes([1.0, 3.0, math.inf, math.inf]) == math.inf  # the middle two: 3 and beyond
+    assert bench.median_minutes([1.0, 3.0, 4.0, math.inf]) == 3.5
+    assert bench.shown_minutes(math.inf, 15) == ">15" and bench.shown_minutes(2.25, 15) == "2.2"
+
+
+def test_checkpoints_every_minute_up_to_the_budget():
+    bench = load_bench("learning")
+    assert bench.checkpoint_bounds(15, 1) == list(range(16))
+    assert bench.checkpoint_bounds(5, 2) == [0, 2, 4]
+    assert bench.checkpoint_bounds(0.3, 0.1) == pytest.approx([0, 0.1, 0.2, 0.3])
+    assert bench.checkpoint_bounds(15, 0) == []
+
+
+def test_efficiency_reads_per_seed_curves_and_random_as_a_constant_row():
+    bench = load_bench("learning")
+    pts = lambda speeds: {"points": [{"minute": m, "speed_mm_s": v} for m, v in zip([0, 1, 2], speeds)]}
+    results = [
+        {"method": "ac", "seed": 0, "curve": pts([0, 100, 300])},  # 0.25 of 400 = 100 at 1.0; 0.5 = 200 at 1.5
+        {"method": "ac", "seed": 1, "curve": pts([0, 0, 150])},  # 100 at 1 + 100/150; 200 never
+        {"method": "ac", "seed": 2, "curve": pts([250, 0, 0])},  # both at 0
+        {"method": "random", "seed": 0, "stochastic_mm_s": -5.0},
+        {"method": "random", "seed": 1, "stochastic_mm_s": 5.0},
+    ]
+    eff = bench.efficiency(results, best=400.0, budget=2.0)
+    ac = eff["ac"]
+    assert [ac["per_seed"][s]["to_half"] for s in "012"] == pytest.approx([1.5, math.inf, 0.0])
+    assert ac["to_quarter_median"] == pytest.approx(1.0) and ac["to_half_median"] == pytest.approx(1.5)
+    assert ac["curve"]["median"] == [0.0, 0.0, 150.0] and ac["curve"]["q75"] == [125.0, 50.0, 225.0]
+    assert eff["random"]["curve"]["median"] == [0.0, 0.0] and eff["random"]["to_half_median"] == math.inf
+    text = bench.efficiency_table(eff, 400.0, 2.0, "sampled")
+    assert "| ac | 3 | 1.0 | 3/3 | 1.5 | 2/3 |" in text and "| random | 2 | >2 | 0/2 | >2 | 0/2 |" in text
+
+
+@pytest.fixture(scope="module")
+def short_runs(tmp_path_factory):
+    """Two benchmark trials of ac on the crawler, 0.3 robot-minutes, a tiny evaluation: one with
+    the evaluation curve every 0.1 minutes, one without."""
+    bench = load_bench("learning")
+    d = tmp_path_factory.mktemp("bench-curve")
+    model = bench.shared_model(d / "data", 300, 13, data_seed=7)
+    job = {"method": "ac", "seed": 1, "minutes": 0.3, "model": str(model), "eval_steps": 20, "overrides": {}, "preset": "default",
+           "freeze": True, "robot": "crawler"}
+    (d / "plain").mkdir()
+    (d / "curved").mkdir()
+    plain = bench.trial({**job, "folder": str(d / "plain")})
+    curved = bench.trial({**job, "folder": str(d / "curved"), "curve": {"every_min": 0.1, "policy": "sampled"}})
+    return bench, plain, curved, d
+
+
+def test_checkpoints_do_not_change_the_run_or_its_final_evaluation(short_runs):
+    bench, plain, curved, d = short_runs
+    keys = ("train_steps", "train_robot_min", "train_speed_mm_s", "final_window_mm_s", "greedy_mm_s", "stochastic_mm_s")
+    assert {k: curved[k] for k in keys} == {k: plain[k] for k in keys}
+    assert (d / "curved" / "ac-s1" / "log.h5").read_bytes() != b""  # the run is there
+    from tests.h5data import datasets
+
+    a, b = datasets(d / "plain" / "ac-s1" / "snapshot.h5"), datasets(d / "curved" / "ac-s1" / "snapshot.h5")
+    np.testing.assert_array_equal(a["policy/theta"], b["policy/theta"])
+
+
+def test_a_checkpoint_is_the_learner_after_the_first_step_reaching_its_minute(short_runs):
+    from modelac_cli.store.episode_log import read_log
+    from tests.h5data import datasets
+
+    bench, plain, curved, d = short_runs
+    run = d / "curved" / "ac-s1"
+    points = curved["curve"]["points"]
+    assert [p["minute"] for p in points] == pytest.approx([0, 0.1, 0.2, 0.3])
+    durations = read_log(run / "log.h5").steps["duration_s"]
+    t, elapsed = 0.0, []
+    for dur in durations:  # robot time after each step, summed in order as the run sums it
+        t += float(dur)
+        elapsed.append(t)
+    for p in points[1:]:
+        n = next(i + 1 for i, x in enumerate(elapsed) if x >= p["minute"] * 60.0)
+        assert p["step"] == n and p["robot_time_s"] == pytest.approx(elapsed[n - 1])
+    assert points[0]["step"] == 0
+    assert points[-1]["step"] == curved["train_steps"]  # the budget's checkpoint is where the run stopped ...
+    last = datasets(sorted((run / "minutes").glob("minute-*.h5"))[-1])
+    final = datasets(run / "snapshot.h5")
+    np.testing.assert_array_equal(last["policy/theta"], final["policy/theta"])  # ... the final learner
+    assert points[-1]["speed_mm_s"] == curved["stochastic_mm_s"]  # evaluated as the final one is
+    first = datasets(run / "minutes" / "minute-000.00.h5")
+    assert not np.any(first["policy/theta"])  # minute 0: the untrained actor
+
+
+def test_a_stored_curve_is_reused_and_a_changed_one_recomputed(short_runs):
+    bench, plain, curved, d = short_runs
+    job = {"method": "ac", "seed": 1, "minutes": 0.3, "model": str(next((d / "data").glob("model-13.h5"))), "eval_steps": 20, "overrides": {},
+           "preset": "default", "freeze": True, "robot": "crawler", "folder": str(d / "curved")}
+    again = bench.trial({**job, "curve": {"every_min": 0.1, "policy": "sampled"}})
+    assert again["curve"] == curved["curve"]
+    coarser = bench.trial({**job, "curve": {"every_min": 0.15, "policy": "sampled"}})
+    assert [p["minute"] for p in coarser["curve"]["points"]] == pytest.approx([0, 0.15, 0.3])
+    assert coarser["curve"]["points"][-1]["speed_mm_s"] == curved["curve"]["points"][-1]["speed_mm_s"]
