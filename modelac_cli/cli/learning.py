@@ -38,6 +38,7 @@ def fit_model(
     init: Annotated[str, typer.Option("--init", help="Initial points: poses (the action poses), none, or a TOML file of [[point]] u=[...] touch=[...].")] = "poses",
     untried: UntriedOpt = "optimistic",
     adjust: Annotated[int, typer.Option("--adjust", help="Rounds of moving every point to the centre of gravity of its observations (Adj).")] = 0,
+    prev_pose: Annotated[bool, typer.Option("--prev-pose", help="States are the points times the pose commanded last, as train --prev-pose(-bias) counts them (A + 1 states per point), so a plan can follow a cycle of poses (docs/guide/offline.md).")] = False,
     json_out: JsonOpt = False,
 ) -> None:
     """Quantise stored experience into states and count a transition model.
@@ -50,7 +51,8 @@ def fit_model(
     """
     from modelac_cli.pipeline.fit_model import FitConfig, fit_model as run
 
-    config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust)
+    config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust,
+                       prev_pose=prev_pose)
     _show(run(config, command_line=command_line()), json_out, f"model -> {out}")
 
 
@@ -66,6 +68,7 @@ def plan(
     penalty: Annotated[float, typer.Option("--penalty", help="With --conservative: uncertainty penalty K in reward units per step (mm): a pair seen N times loses K / sqrt(N).", rich_help_panel="Conservative planning")] = CONSERVATIVE_PENALTY,
     min_visits: Annotated[int, typer.Option("--min-visits", help="With --conservative: a pair needs this many logged visits to be chosen.", rich_help_panel="Conservative planning")] = 1,
     min_share: Annotated[float, typer.Option("--min-share", help="With --conservative: ... and the logged behaviour must have taken it in at least this share of its state's visits (0 = any).", rich_help_panel="Conservative planning")] = 0.0,
+    speed_reward: Annotated[float, typer.Option("--speed-reward", help="With --conservative: plan on each step's reward times D / max(its duration, D) (D in s), the reward train --speed-reward pays its learner, so slow steps stop paying (0 = the reward as logged).", rich_help_panel="Conservative planning")] = 0.0,
     json_out: JsonOpt = False,
 ) -> None:
     """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that
@@ -77,7 +80,8 @@ def plan(
     from modelac_cli.pipeline.plan import PlanConfig, plan as run
 
     config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried,
-                        conservative=conservative, penalty=penalty, min_visits=min_visits, min_share=min_share)
+                        conservative=conservative, penalty=penalty, min_visits=min_visits, min_share=min_share,
+                        speed_reward=speed_reward)
     summary = run(config, command_line=command_line())
     if conservative and not json_out:
         _show_support(summary)

@@ -15,7 +15,8 @@ From the counts n(s, a, s') of a `TransitionModel` (its untried-pair rule is *no
   V(s)     = max over supported a of Q(s, a);  V(s) = 0 where no action is supported
 
 A state without a supported action is a halt: the plan makes no promise there and counts nothing
-from it (value 0, the speed of standing still). Unsupported pairs are never chosen; their stored Q
+from it (value 0, the speed of standing still); its actor follows the logged behaviour
+(`conservative_theta`). Unsupported pairs are never chosen; their stored Q
 is `unsupported_q` (below every supported value of the plan), so argmax ignores them.
 
 Units: rewards in the model's reward unit per decision step (mm of forward travel on the crawler);
@@ -72,10 +73,12 @@ def support_mask(visits, min_visits: int = 1, min_share: float = 0.0) -> np.ndar
 
 
 def conservative_value_iteration(model, gamma: float, *, penalty: float = 0.0, min_visits: int = 1, min_share: float = 0.0,
-                                 tol: float = 1e-8, max_iter: int = DEFAULT_MAX_SWEEPS) -> ConservativePlan:
+                                 reward_sums=None, tol: float = 1e-8, max_iter: int = DEFAULT_MAX_SWEEPS) -> ConservativePlan:
     """Value iteration on the supported pairs of `model` with rewards penalised by
     penalty / sqrt(N(s, a)) (module docstring). Stops when gamma / (1 - gamma) max|V_k+1 - V_k|
-    <= tol (so |V - V*| <= tol). gamma: discount per decision step in [0, 1); penalty >= 0."""
+    <= tol (so |V - V*| <= tol). gamma: discount per decision step in [0, 1); penalty >= 0;
+    reward_sums: (S*A,) summed reward per pair, rows s * A + a, in place of the model's (e.g.
+    `model.speed_row_sums(D)`, the learners' speed reward)."""
     if not 0.0 <= gamma < 1.0:
         raise ValueError(f"gamma must be in [0, 1), got {gamma}")
     if not penalty >= 0.0:
@@ -86,7 +89,9 @@ def conservative_value_iteration(model, gamma: float, *, penalty: float = 0.0, m
     n = visits.reshape(-1).astype(np.float64)
     ok = supported.reshape(-1)
     counts = model.count_matrix()  # (S*A, S) CSR of n(s, a, s')
-    rsum = _row_reward_sums(model)
+    rsum = _row_reward_sums(model) if reward_sums is None else np.asarray(reward_sums, dtype=np.float64).reshape(-1)
+    if rsum.shape != (S * A,):
+        raise ValueError(f"reward_sums must be (S*A,) = ({S * A},), got {rsum.shape}")
     inv_n = np.divide(1.0, n, out=np.zeros_like(n), where=ok)
     pen = np.where(ok, penalty * np.sqrt(inv_n), 0.0)
     reward = np.where(ok, rsum * inv_n - pen, 0.0)
@@ -123,12 +128,17 @@ def conservative_theta(plan: ConservativePlan, tau: float, greedy_prob: float = 
     planned action has probability greedy_prob and the other supported ones share the rest
     evenly; unsupported actions sit `unsupported_logit` x tau below the supported ones (probability
     about e^-20: never sampled in practice, and never the greedy choice while a supported action is
-    offered). Halts (no supported action) stay uniform: the plan has no opinion there."""
+    offered). At a halt (no supported action) the plan has no opinion and the actor follows the
+    logged behaviour, Laplace-smoothed: pi(a|s) = (N(s, a) + 1) / (N(s) + A) (uniform where the
+    state was never visited; greedy: its most logged action)."""
     S, A = plan.Q.shape
-    theta = np.zeros((S, A))
+    n = plan.visits.astype(np.float64)
+    theta = tau * np.log((n + 1.0) / (n.sum(axis=1, keepdims=True) + A))
+    theta -= theta.max(axis=1, keepdims=True)
     for s in np.flatnonzero(plan.greedy >= 0):
         ok = plan.supported[s]
         k = int(ok.sum())
+        theta[s] = 0.0
         theta[s, ~ok] = -unsupported_logit * tau
         # ties among the other supported actions broken by Q (a shift of at most TIE_BREAK tau):
         # where the planned pose is not offered (the pose held), greedy takes the next best

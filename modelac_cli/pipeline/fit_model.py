@@ -40,6 +40,9 @@ class FitConfig:
     """Rule for untried state-action pairs: optimistic, self-loop or prior."""
     adjust: int = 0
     """Rounds of moving every point to the centre of gravity of its observations."""
+    prev_pose: bool = False
+    """States are the points times the pose commanded last (as train --prev-pose counts them):
+    state s * (A + 1) + p, p the previous step's action in the episode, A at its first step."""
 
 
 STEP_KEYS = ("obs", "next_obs", "action", "reward", "duration_s", "episode")
@@ -147,8 +150,27 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
     if config.adjust > 0:
         rep = adjust_representation(rep, steps, config.adjust)
         s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"], grow=False)
-    model = build_model(rep.quantizer.n_states, spec.poses.n_actions, s, steps["action"], s2, steps["reward"], steps["duration_s"], config.untried)
+    n_states = rep.quantizer.n_states
+    if config.prev_pose:
+        s, s2 = prev_pose_states(s, s2, steps["action"], steps["episode"], spec.poses.n_actions)
+        n_states *= spec.poses.n_actions + 1
+        rep = replace(rep, prev_pose=True)
+    model = build_model(n_states, spec.poses.n_actions, s, steps["action"], s2, steps["reward"], steps["duration_s"], config.untried)
     return rep, model, s, s2
+
+
+def prev_pose_states(s, s2, action, episode, n_actions: int) -> tuple[np.ndarray, np.ndarray]:
+    """Point states (N,) of each step and its next observation -> states with the previous pose,
+    as a train --prev-pose learner meets them: x = s (A + 1) + p, p the action of the step before
+    in the same episode (A at an episode's first step); the next state carries this step's action."""
+    action = np.asarray(action, dtype=np.int64)
+    episode = np.asarray(episode)
+    prev = np.full(len(action), n_actions, dtype=np.int64)
+    if len(action) > 1:
+        same = episode[1:] == episode[:-1]
+        prev[1:] = np.where(same, action[:-1], n_actions)
+    P = n_actions + 1
+    return np.asarray(s, dtype=np.int64) * P + prev, np.asarray(s2, dtype=np.int64) * P + action
 
 
 def check_config(config: FitConfig) -> None:
@@ -165,10 +187,11 @@ def check_config(config: FitConfig) -> None:
 
 
 def model_summary(rep: Representation, model: TransitionModel, s, a, s2) -> dict:
-    visits = np.bincount(s, minlength=rep.quantizer.n_states)
+    visits = np.bincount(s, minlength=model.n_states)
     ll = model.log_likelihood(s, a, s2) if len(s) else 0.0
     return {
-        "n_states": rep.quantizer.n_states,
+        "n_states": model.n_states,
+        "n_points": rep.quantizer.n_states,
         "n_actions": model.n_actions,
         "threshold": rep.quantizer.threshold,
         "n_transitions": int(len(s)),

@@ -17,7 +17,7 @@ from modelac_cli.store.h5io import check_output_path
 
 CONSERVATIVE_PENALTY = 0.0
 """Default --penalty of --conservative (docs/lab/offline-planning.md)."""
-CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share"}
+CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share", "speed_reward": "--speed-reward"}
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,9 @@ class PlanConfig:
     """--conservative: a pair is supported only with at least this many visits."""
     min_share: float = 0.0
     """--conservative: ... and only if the logged behaviour took it in at least this share of the state's visits."""
+    speed_reward: float = 0.0
+    """--conservative: D (s) > 0 plans on each step's reward times D / max(duration, D), the reward
+    train --speed-reward pays its learner (time beyond D costs), from the model's sums; 0: reward as logged."""
 
 
 def model_speed(model, pi: np.ndarray) -> float:
@@ -80,6 +83,7 @@ def check_config(config: PlanConfig) -> None:
     checks.number("--penalty", config.penalty, low=0)
     checks.integer("--min-visits", config.min_visits, low=1)
     checks.number("--min-share", config.min_share, low=0, high=1)
+    checks.number("--speed-reward", config.speed_reward, low=0)
     if not config.conservative:
         given = [flag for key, flag in CONSERVATIVE_OPTIONS.items() if getattr(config, key) != getattr(PlanConfig, key)]
         if given:
@@ -142,7 +146,9 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
     if not supported.any():
         raise InputError(f"{config.model}: no state has an action with at least {config.min_visits} visits"
                          + (f" and a share of {config.min_share:g}" if config.min_share else "") + ": the data support no policy (lower --min-visits or --min-share)")
-    result = conservative_value_iteration(model, config.gamma, penalty=config.penalty, min_visits=config.min_visits, min_share=config.min_share)
+    sums = model.speed_row_sums(config.speed_reward) if config.speed_reward else None
+    result = conservative_value_iteration(model, config.gamma, penalty=config.penalty, min_visits=config.min_visits, min_share=config.min_share,
+                                          reward_sums=sums)
     theta = conservative_theta(result, config.temperature, greedy_prob=config.greedy_prob)
     groups = {
         "representation": snap.groups["representation"],
@@ -167,6 +173,7 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
         "penalty": config.penalty,
         "min_visits": config.min_visits,
         "min_share": config.min_share,
+        "speed_reward": config.speed_reward,
         "n_states": int(visits.shape[0]),
         "states_planned": int(planned.sum()),
         "states_halted": int((~planned).sum()),

@@ -108,7 +108,7 @@ def test_theta_follows_the_plan_among_supported_actions_and_never_the_unsupporte
     assert pi[0, 1] == pytest.approx(0.7, abs=1e-5)  # the planned action
     assert pi[0, 0] == pytest.approx(0.15, abs=1e-5) and pi[0, 2] == pytest.approx(0.15, abs=1e-5)  # the other supported ones share the rest
     assert pi[0, 3] < 1e-8  # never tried
-    assert pi[1].tolist() == pytest.approx([0.25] * 4)  # a halt: no opinion
+    assert pi[1].tolist() == pytest.approx([0.25] * 4)  # a halt never visited: no opinion
     # without the planned action (the pose held), greedy takes the next best by Q: action 0 (Q 10) before 2 (Q 9 - ...)
     assert np.where([True, False, True, True], theta[0], -np.inf).argmax() == 0
 
@@ -123,3 +123,13 @@ def test_no_support_anywhere_gives_only_halts():
 def test_bad_settings_are_refused(kwargs):
     with pytest.raises(ValueError):
         conservative_value_iteration(trap_world(), GAMMA, **kwargs)
+
+
+def test_at_a_halt_the_actor_follows_the_logged_behaviour_laplace_smoothed():
+    """min_visits 5: state 0's pairs (4 and 1 visits) are all unsupported, a halt; its actor is the
+    behaviour (N + 1) / (N(s) + A) = (5, 2) / 7; state 1 (never visited) stays uniform."""
+    plan = conservative_value_iteration(trap_world(), GAMMA, min_visits=5)
+    assert plan.greedy.tolist() == [-1, -1]
+    pi = softmax_rows(conservative_theta(plan, tau=0.5), 0.5)
+    assert pi[0].tolist() == pytest.approx([5 / 7, 2 / 7])
+    assert pi[1].tolist() == pytest.approx([0.5, 0.5])

@@ -250,3 +250,33 @@ def test_conservative_plan_prints_the_data_per_state(model13, tmp_path):
     result = run_modelac("plan", model13, "--conservative", "--min-visits", "40", "--out", tmp_path / "c.h5")
     assert result.returncode == 0, result.stderr
     assert "data per state" in result.stdout and "halt" in result.stdout and "states_planned" in result.stdout
+
+
+def test_prev_pose_states_by_hand():
+    from modelac_cli.pipeline.fit_model import prev_pose_states
+
+    # two episodes: actions 3 5 2 | 1 4; A = 8, so P = 9 and "no pose yet" is 8
+    x, x2 = prev_pose_states([0, 1, 2, 0, 1], [1, 2, 0, 1, 2], [3, 5, 2, 1, 4], [0, 0, 0, 1, 1], 8)
+    assert x.tolist() == [0 * 9 + 8, 1 * 9 + 3, 2 * 9 + 5, 0 * 9 + 8, 1 * 9 + 1]
+    assert x2.tolist() == [1 * 9 + 3, 2 * 9 + 5, 0 * 9 + 2, 1 * 9 + 1, 2 * 9 + 4]
+
+
+def test_fit_model_prev_pose_counts_sum_over_the_previous_pose_to_the_plain_counts(random_log, model13, tmp_path):
+    out = tmp_path / "m13p.h5"
+    summary = fit_model(FitConfig(logs=(str(random_log),), out=str(out), states=13, prev_pose=True))
+    assert summary["n_states"] == 13 * (A + 1) and summary["n_points"] == 13
+    snap = read_snapshot(out)
+    assert int(snap.groups["representation"]["prev_pose"]) == 1
+    np.testing.assert_array_equal(snap.groups["representation"]["points"], read_snapshot(model13).groups["representation"]["points"])
+
+    def dense(path, n):
+        m = read_snapshot(path).groups["model"]
+        c = np.zeros((n, A, n), dtype=np.int64)
+        np.add.at(c, (m["s"], m["a"], m["s2"]), m["n"])
+        return c
+
+    plain, prev = dense(model13, 13), dense(out, 13 * (A + 1))
+    np.testing.assert_array_equal(prev.reshape(13, A + 1, A, 13, A + 1).sum(axis=(1, 4)), plain)
+    # a next state carries the action just taken as its previous pose
+    s, a, s2 = np.nonzero(prev)
+    assert np.all(s2 % (A + 1) == a)
