@@ -144,7 +144,7 @@ def checkpoint_bounds(budget_min: float, every_min: float) -> list[float]:
     if every_min <= 0:
         return []
     n = int(np.floor(budget_min / every_min + 1e-9))
-    return [k * every_min for k in range(n + 1)]
+    return [round(k * every_min, 9) for k in range(n + 1)]
 
 
 def replayed_checkpoints(out: Path, minutes: list[float]) -> list[tuple[float, Path, int, float]]:

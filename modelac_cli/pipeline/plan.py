@@ -15,7 +15,7 @@ from modelac_cli.pipeline import snapshots
 from modelac_cli.store.h5io import check_output_path
 
 
-CONSERVATIVE_PENALTY = 0.0
+CONSERVATIVE_PENALTY = 20.0
 """Default --penalty of --conservative (docs/lab/offline-planning.md)."""
 CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share", "speed_reward": "--speed-reward"}
 
