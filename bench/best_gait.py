@@ -6,7 +6,8 @@ A cycle is a sequence of pose indices repeated from the reset posture. Cycles th
 pose just held (a repeat, also across the wrap-around) are left out, and so are rotations of the
 same cycle (kept once, smallest rotation first) and repetitions of a shorter cycle (6,7,6,7 is
 6,7): 728 cycles for 8 poses. By default every cycle runs --steps decision steps from the reset
-posture (2-4 minutes on 2 cores). A quicker screen (--screen-steps 100 --finalists 30) runs
+posture (2-4 minutes on 2 cores for the crawler; a progress line on stderr
+every 10 s says how far it got and how long the rest will take). A quicker screen (--screen-steps 100 --finalists 30) runs
 every cycle for fewer steps and only the fastest for --steps, but the first ~100 steps are a
 transient (cycle:6,7 makes 229 mm/s over 100 steps and 371 over 300), so it can miss the best. Prints the top 10 with forward speeds (mm/s of robot time). --write stores the
 fastest as best_gait.json in the robot's folder (robots/crawler/best_gait.json): the reference
@@ -16,7 +17,6 @@ fastest as best_gait.json in the robot's folder (robots/crawler/best_gait.json):
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import sys
 import time
@@ -27,44 +27,43 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import load_robot  # noqa: E402
-from modelac_cli.pipeline.controllers import CyclePolicy  # noqa: E402
-from modelac_cli.pipeline.rollout import rollout  # noqa: E402
+from modelac_cli.pipeline.gait_search import canonical, cycles, is_primitive, run_cycle  # noqa: E402,F401
 
 SEED = 0
+PROGRESS_EVERY_S = 10.0
+"""Wall seconds between two progress lines on stderr."""
+
+_robot = None
+"""The robot of this worker process, opened once (run_cycle resets it for every cycle, so its
+numbers are those of a fresh robot)."""
 
 
-def canonical(cycle: tuple[int, ...]) -> tuple[int, ...]:
-    """The smallest rotation of the cycle."""
-    return min(cycle[i:] + cycle[:i] for i in range(len(cycle)))
+def _open(robot_ref: str) -> None:
+    global _robot
+    _robot = open_robot(load_robot(robot_ref), seed=SEED)
 
 
-def is_primitive(cycle: tuple[int, ...]) -> bool:
-    """Not a repetition of a shorter cycle."""
-    n = len(cycle)
-    return not any(n % d == 0 and cycle == cycle[:d] * (n // d) for d in range(1, n))
-
-
-def cycles(n_poses: int, max_length: int) -> list[tuple[int, ...]]:
-    """Every cycle of 2..max_length poses without a repeated consecutive pose, one per rotation."""
-    found = set()
-    for length in range(2, max_length + 1):
-        for c in itertools.product(range(n_poses), repeat=length):
-            if any(c[i] == c[(i + 1) % length] for i in range(length)) or not is_primitive(c):
-                continue
-            found.add(canonical(c))
-    return sorted(found, key=lambda c: (len(c), c))
-
-
-def speed(job: tuple[str, tuple[int, ...], int]) -> tuple[tuple[int, ...], float, float]:
+def speed(job: tuple[tuple[int, ...], int]) -> tuple[tuple[int, ...], float, float]:
     """(cycle, forward speed mm/s, robot time s) of `steps` decision steps from the reset posture."""
-    robot_ref, cycle, steps = job
-    spec = load_robot(robot_ref)
-    robot = open_robot(spec, seed=SEED)
-    try:
-        stats = rollout(robot, CyclePolicy(list(cycle)), steps, seed=SEED)
-    finally:
-        robot.close()
-    return cycle, stats.speed, stats.robot_time_s
+    cycle, steps = job
+    run = run_cycle(_robot, cycle, steps, seed=SEED)
+    return cycle, run.speed_mm_s, run.robot_time_s
+
+
+def measure(pool, jobs: list, label: str, started: float) -> list:
+    """Every job's result, in order, with a progress line on stderr every PROGRESS_EVERY_S seconds:
+    cycles done, wall time, and the time left at the rate so far."""
+    out, last, phase = [], time.perf_counter(), time.perf_counter()
+    for result in pool.map(speed, jobs, chunksize=4):
+        out.append(result)
+        now = time.perf_counter()
+        if now - last >= PROGRESS_EVERY_S or len(out) == len(jobs):
+            last = now
+            left = (now - phase) / len(out) * (len(jobs) - len(out))
+            best = max(out, key=lambda r: r[1])
+            print(f"{label}: {len(out)}/{len(jobs)} cycles, {now - started:.0f} s wall, about {left:.0f} s left;"
+                  f" best so far cycle:{','.join(map(str, best[0]))} {best[1]:.1f} mm/s", file=sys.stderr, flush=True)
+    return out
 
 
 def main() -> None:
@@ -82,13 +81,16 @@ def main() -> None:
     n_poses = spec.poses.n_actions
     candidates = cycles(n_poses, args.max_length)
     screen_steps = args.screen_steps or args.steps
-    with ProcessPoolExecutor(args.jobs) as pool:
-        screened = list(pool.map(speed, [(args.robot, c, screen_steps) for c in candidates], chunksize=8))
+    steps_total = len(candidates) * screen_steps + (0 if screen_steps == args.steps else min(args.finalists, len(candidates)) * args.steps)
+    print(f"{spec.name}: {len(candidates)} cycles, {steps_total} decision steps on {args.jobs} process(es);"
+          f" the first progress line estimates the time", file=sys.stderr, flush=True)
+    with ProcessPoolExecutor(args.jobs, initializer=_open, initargs=(args.robot,)) as pool:
+        screened = measure(pool, [(c, screen_steps) for c in candidates], "screen" if screen_steps != args.steps else "search", started)
         screened.sort(key=lambda r: -r[1])
         if screen_steps == args.steps:
             finals = screened
         else:
-            finals = list(pool.map(speed, [(args.robot, c, args.steps) for c, _, _ in screened[: args.finalists]]))
+            finals = measure(pool, [(c, args.steps) for c, _, _ in screened[: args.finalists]], "finalists", started)
     finals.sort(key=lambda r: -r[1])
     wall = time.perf_counter() - started
     how = (f"every one over {args.steps} steps" if screen_steps == args.steps else

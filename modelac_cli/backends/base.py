@@ -80,3 +80,20 @@ class RobotLifecycle:
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(f"this {type(self).__name__} is closed")
+
+
+class Probe(Protocol):
+    """What a simulated robot can also tell (`modelac check-robot`): measurements no real robot of
+    the paper's kind has. A backend offers these or none of them."""
+
+    def foot_positions(self) -> np.ndarray:
+        """(4, 3) foot positions (m) in the body's frame: x forward, y left, z up; FL, FR, BL, BR."""
+
+    def foot_forces(self) -> np.ndarray:
+        """(4,) normal force (N) of the ground on each foot, FL, FR, BL, BR."""
+
+    def raw_touch(self) -> int:
+        """The touch bitmask before debouncing (bit k = foot k)."""
+
+    def base_contact_force(self) -> float:
+        """Normal force (N) of the ground on the body's base link."""

@@ -209,6 +209,28 @@ class PybulletRobot(RobotLifecycle):
             cost += rules.net_turn_penalty_mm_per_rad * abs(self._net_turn) * (1.0 - keep)
         return cost
 
+    # ------------------------------------------------- probes (check-robot)
+
+    def foot_positions(self) -> np.ndarray:
+        """(4, 3) foot link positions (m) in the body's frame (x forward, y left, z up), FL, FR, BL, BR."""
+        self._check_open()
+        return self.world.foot_positions()
+
+    def foot_forces(self) -> np.ndarray:
+        """(4,) normal force (N) of the ground on each foot now, FL, FR, BL, BR."""
+        self._check_open()
+        return np.array(self.world.foot_forces(), dtype=np.float64)
+
+    def raw_touch(self) -> int:
+        """The touch bitmask of this substep before debouncing (bit k = foot k)."""
+        self._check_open()
+        return self.world.touch()
+
+    def base_contact_force(self) -> float:
+        """Normal force (N) of the ground on the base link now."""
+        self._check_open()
+        return self.world.base_contact_force()
+
     def frame(self, width: int = 320, height: int = 240) -> np.ndarray:
         """An RGB picture (height, width, 3) uint8 from a camera following the body (backends/camera.py)."""
         self._check_open()

@@ -161,15 +161,20 @@ class PybulletWorld:
         """Per joint (J,) pybullet's state tuple: [0] the angle in rad, [1] the speed in rad/s."""
         return pb.getJointStates(self.body, self.joints, physicsClientId=self.client)
 
-    def touch(self) -> int:
-        """Raw touch bitmask (bit k = foot k): summed normal force of foot-ground contacts above
-        `touch_force_threshold_n`."""
+    def foot_forces(self) -> list[float]:
+        """(4,) summed normal force (N) of the ground on each foot link, order FL, FR, BL, BR."""
         force = [0.0] * N_TOUCH
         slot = self.foot_slot
         for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client):
             k = slot.get(cp[3])
             if k is not None:
                 force[k] += cp[9]
+        return force
+
+    def touch(self) -> int:
+        """Raw touch bitmask (bit k = foot k): summed normal force of foot-ground contacts above
+        `touch_force_threshold_n`."""
+        force = self.foot_forces()
         th = self.physics.touch_force_threshold_n
         raw = 0
         for k, f in enumerate(force):  # a loop, not sum(): this runs once per substep
@@ -191,6 +196,19 @@ class PybulletWorld:
         pos, orn = self.base_pose()
         m = pb.getMatrixFromQuaternion(orn)
         return pos, (m[0], m[3], m[6]), (m[1], m[4], m[7])
+
+    def foot_positions(self) -> np.ndarray:
+        """(4, 3) position (m) of each foot link's frame in the base's frame (x forward, y left,
+        z up of the body), order FL, FR, BL, BR: where the legs put the feet, whatever the body does."""
+        c = self.client
+        pos, orn = self.base_pose()
+        inv_pos, inv_orn = pb.invertTransform(pos, orn)
+        feet = sorted(self.foot_slot, key=self.foot_slot.get)
+        out = np.empty((len(feet), 3))
+        for k, link in enumerate(feet):
+            world = pb.getLinkState(self.body, link, computeForwardKinematics=1, physicsClientId=c)[4]
+            out[k] = pb.multiplyTransforms(inv_pos, inv_orn, world, (0.0, 0.0, 0.0, 1.0))[0]
+        return out
 
     def frame(self, width: int, height: int) -> np.ndarray:
         """An RGB picture (height, width, 3) uint8 from a camera following the base (backends/camera.py)."""

@@ -23,7 +23,8 @@ from typing import Optional
 
 import typer
 
-from modelac_cli.cli import collect as _collect  # noqa: F401  (registers the command)
+from modelac_cli.cli import check_robot as _check_robot  # noqa: F401  (registers the command)
+from modelac_cli.cli import collect as _collect  # noqa: F401
 from modelac_cli.cli import emulate as _emulate  # noqa: F401
 from modelac_cli.cli import experiment as _experiment  # noqa: F401
 from modelac_cli.cli import inspect as _inspect  # noqa: F401

@@ -49,6 +49,8 @@ def step_progress(description: str, total: int, *, enabled: bool | None = None):
         if task is None:
             progress.start()
             task = progress.add_task(description, total=info.get("total", total), robot_time=0.0, speed=0.0, extra="")
+        if "description" in info:  # a run of several stages names the one it is in
+            progress.update(task, description=info["description"], total=info.get("total", total))
         progress.update(
             task,
             completed=info["done"],
