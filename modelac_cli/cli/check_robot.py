@@ -10,7 +10,7 @@ from modelac_cli.cli.app import app, command_line
 from modelac_cli.cli.options import ROBOT_HELP, JsonOpt, PosesOpt, SeedOpt, complete_robot
 
 BUDGET = "Budgets (how long the check takes)"
-VERDICT_STYLE = {"ok": "green", "warn": "yellow", "fail": "bold red"}
+VERDICT_STYLE = {"skip": "dim", "ok": "green", "warn": "yellow", "fail": "bold red"}
 
 
 @app.command("check-robot")
@@ -58,6 +58,8 @@ def check_robot(
         table.add_row(f["check"], f"[{style}]{f['verdict']}[/{style}]", f["cause"], f["setting"])
     out_console.print(table)
     gait = next(f for f in result["checks"] if f["check"] == "gait screen")["details"]
+    if "best" not in gait:
+        return exit_code(result)
     cycles = Table(title=f"best cycles ({gait['cycles_screened']} of 2..{gait['max_length']} poses screened over {gait['screen_steps']} steps)",
                    title_justify="left")
     for column in ("cycle", "poses", f"mm/s over {gait['final_steps']} steps", "body lengths/s", "turn deg/m", "falls"):

@@ -41,7 +41,8 @@ from modelac_cli.pipeline.gait_search import CycleRun, cycles, run_cycle
 from modelac_cli.pipeline.rollout import ProgressFn
 from modelac_cli.store.atomic import write_text_atomic
 
-VERDICTS = ("ok", "warn", "fail")
+VERDICTS = ("skip", "ok", "warn", "fail")
+"""In rising order of severity; "skip": not measured (the start pose falls, so nothing that moves from it can be)."""
 CHECKS = ("directions", "start pose", "falls", "touch force", "touch flicker", "step ends", "gait screen", "turning")
 LEGS = ("FL", "FR", "BL", "BR")
 
@@ -196,10 +197,11 @@ def judge_touch_force(spec: RobotSpec, st: probes.Stance) -> dict:
     forces = st.forces_n
     details = {"standing_force_n": [round(float(f), 3) for f in forces], "touch_force_threshold_n": th}
     setting = "[physics] touch_force_threshold_n"
-    k = int(np.argmin(forces))
-    f_min, f_mean = float(forces[k]), float(np.mean(forces))
-    if f_mean <= 0.0:
+    loaded = np.flatnonzero(forces > 0.0)
+    if not len(loaded):
         return finding("touch force", "fail", "no foot carries weight in the start pose", "[physics] start_u, foot_links", **details)
+    k = int(loaded[np.argmin(forces[loaded])])
+    f_min, f_mean = float(forces[k]), float(np.mean(forces[loaded]))
     suggest = f"about {f_min / 3:.3g} N"
     if th >= f_min:
         return finding("touch force", "fail", f"touch_force_threshold_n = {th:g} N is above the {f_min:.3g} N a standing {LEGS[k]} foot carries: "
@@ -332,6 +334,37 @@ def _run_cycles(robot, spec: RobotSpec, jobs: list, n_jobs: int, on_cycle) -> li
     return out
 
 
+def _motion_checks(robot, spec: RobotSpec, st: probes.Stance, config: CheckConfig, candidates: list, n_final: int, done: dict,
+                   report, findings: dict) -> list[CycleRun]:
+    """The checks that move the robot away from its start pose (random poses, then the gait
+    screen), into `findings`; returns the finalists, fastest first."""
+
+    def on_random(info: dict) -> None:
+        done["robot_time_s"] = info["robot_time_s"]
+        report("random poses", extra=f"{info['speed_mm_s']:+.0f} mm/s")
+
+    run = probes.random_run(robot, spec, steps=config.random_steps, seed=config.seed, on_step=on_random)
+    findings.update({"falls": judge_falls(spec, run), "touch force": judge_touch_force(spec, st), "touch flicker": judge_flicker(spec, run),
+                     "step ends": judge_step_ends(spec, run)})
+
+    def on_cycle(stage: str):
+        def tick(r: CycleRun) -> None:
+            done["robot_time_s"] += r.robot_time_s
+            done["best"] = r.speed_mm_s if done["best"] is None else max(done["best"], r.speed_mm_s)
+            report(stage, r.steps, f"cycle:{','.join(map(str, r.cycle))} {r.speed_mm_s:+.0f} mm/s")
+        return tick
+
+    screened = _run_cycles(robot, spec, [(c, config.screen_steps, config.seed) for c in candidates], config.jobs, on_cycle("gait screen"))
+    order = sorted(range(len(screened)), key=lambda i: -screened[i].speed_mm_s)
+    done["best"] = None
+    finals = _run_cycles(robot, spec, [(screened[i].cycle, config.final_steps, config.seed) for i in order[:n_final]], config.jobs,
+                         on_cycle("finalists"))
+    finals.sort(key=lambda r: -r.speed_mm_s)
+    findings["gait screen"] = judge_gait(spec, finals, run.speed_mm_s, len(candidates), config)
+    findings["turning"] = judge_turning(spec, finals)
+    return finals
+
+
 def check_robot(config: CheckConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
     """Measure the robot and judge it. Returns {robot, folder, seed, verdict, checks: [finding...],
     wall_time_s} and, with `write`, the path of the best_gait.json written."""
@@ -354,42 +387,26 @@ def check_robot(config: CheckConfig, *, command_line: str = "", on_progress: Pro
             on_progress({"done": min(done["steps"], total), "total": total, "robot_time_s": done["robot_time_s"],
                          "speed_mm_s": done["best"] or 0.0, "description": stage, "extra": extra})
 
-    findings = []
+    findings = {}
     robot = open_robot(spec, seed=config.seed)
     try:
+        st = probes.stance(robot, spec, hold_s=config.hold_s, seed=config.seed, tick=lambda: report("start pose", 0))
+        findings["start pose"] = judge_stance(spec, st)
         margin = spec.poses.margin
         travel = probes.foot_travel(robot, spec, low=margin, high=1.0 - margin, seed=config.seed, tick=lambda: report("joint directions"))
-        findings.append(judge_directions(spec, travel))
-        st = probes.stance(robot, spec, hold_s=config.hold_s, seed=config.seed, tick=lambda: report("start pose", 0))
-        findings.append(judge_stance(spec, st))
-
-        def on_random(info: dict) -> None:
-            done["robot_time_s"] = info["robot_time_s"]
-            report("random poses", extra=f"{info['speed_mm_s']:+.0f} mm/s")
-
-        run = probes.random_run(robot, spec, steps=config.random_steps, seed=config.seed, on_step=on_random)
-        findings += [judge_falls(spec, run), judge_touch_force(spec, st), judge_flicker(spec, run), judge_step_ends(spec, run)]
-
-        def on_cycle(stage: str):
-            def tick(r: CycleRun) -> None:
-                done["robot_time_s"] += r.robot_time_s
-                done["best"] = r.speed_mm_s if done["best"] is None else max(done["best"], r.speed_mm_s)
-                report(stage, r.steps, f"cycle:{','.join(map(str, r.cycle))} {r.speed_mm_s:+.0f} mm/s")
-            return tick
-
-        screened = _run_cycles(robot, spec, [(c, config.screen_steps, config.seed) for c in candidates], config.jobs, on_cycle("gait screen"))
-        order = sorted(range(len(screened)), key=lambda i: -screened[i].speed_mm_s)
-        done["best"] = None
-        finals = _run_cycles(robot, spec, [(screened[i].cycle, config.final_steps, config.seed) for i in order[:n_final]], config.jobs,
-                             on_cycle("finalists"))
-        finals.sort(key=lambda r: -r.speed_mm_s)
+        findings["directions"] = judge_directions(spec, travel)
+        finals = []
+        if st.fallen:  # every random pose and every cycle would start from a fall
+            for name in CHECKS:
+                findings.setdefault(name, finding(name, "skip", "not measured: the start pose falls", "[physics] start_u, start_height_m"))
+        else:
+            finals = _motion_checks(robot, spec, st, config, candidates, n_final, done, report, findings)
     finally:
         robot.close()
-    findings.append(judge_gait(spec, finals, run.speed_mm_s, len(candidates), config))
-    findings.append(judge_turning(spec, finals))
+    findings = [findings[name] for name in CHECKS]
     result = {"robot": spec.name, "folder": str(spec.folder), "seed": config.seed, "verdict": worst(f["verdict"] for f in findings),
               "checks": findings, "config": asdict(config), "wall_time_s": round(time.perf_counter() - started, 3)}
-    if config.write:
+    if config.write and finals:
         result["wrote"] = str(write_reference(spec, finals[0], len(candidates), config, command_line))
     return result
 
