@@ -225,6 +225,17 @@ BAD = [
     ("emulate --die-after-frames -1", "--die-after-frames"),
     ("emulate --seed -1", "--seed"),
     ("emulate --robot crawler", "serial"),
+    # check-robot
+    ("check-robot nosuch", "nosuch"),
+    ("check-robot {dir}", "robot.toml"),
+    ("check-robot real4leg", "serial"),
+    ("check-robot crawler --random-steps 0", "--random-steps"),
+    ("check-robot crawler --max-length 5", "--max-length"),
+    ("check-robot crawler --screen-steps 0", "--screen-steps"),
+    ("check-robot crawler --jobs 0", "--jobs"),
+    ("check-robot crawler --hold nan", "--hold"),
+    ("check-robot crawler --seed -1", "--seed"),
+    ("check-robot crawler --poses {dir}/nosuch.toml", "nosuch.toml"),
     ("bogus-command", "bogus-command"),
 ]
 
