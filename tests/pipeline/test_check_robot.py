@@ -171,3 +171,16 @@ def test_the_screen_searches_the_cycles_best_gait_searched():
     from modelac_cli.pipeline.gait_search import cycles
 
     assert len(cycles(8, 4)) == 728 and len(cycles(8, 3)) == 140 and len(cycles(8, 2)) == 28
+
+
+def test_the_gait_screen_gives_the_same_numbers_in_two_processes():
+    from modelac_cli.pipeline.check_robot import _run_cycles
+
+    spec = load_robot("crawler")
+    jobs = [(c, 6, 0) for c in [(6, 7), (0, 1), (2, 3, 4), (6, 7)]]
+    with open_robot(spec) as robot:
+        alone = _run_cycles(robot, spec, jobs, 1, lambda run: None)
+        seen = []
+        pooled = _run_cycles(robot, spec, jobs, 2, seen.append)
+    assert alone == pooled and seen == pooled
+    assert alone[0] == alone[3]  # a reused robot walks a cycle as a fresh one does
