@@ -145,15 +145,17 @@ def judge_directions(spec: RobotSpec, travel: np.ndarray) -> dict:
         side = np.array([1.0, -1.0, 1.0, -1.0])
         outward = travel[s::per_leg, 1] * side
         if np.any(outward > MIN_FOOT_TRAVEL_MM) and np.any(outward < -MIN_FOOT_TRAVEL_MM):
-            odd = [names[k * per_leg + s] for k in range(N_TOUCH) if np.sign(outward[k]) != np.sign(np.median(outward))]
-            problems.append((odd[0], f"u=1 of {', '.join(odd)} moves the foot {'inward' if np.median(outward) > 0 else 'outward'}, unlike the other legs"))
+            # the odd legs are the minority; on a tie, those where u = 1 moves the foot inward (the A1's rule: u = 1 spreads the leg)
+            majority = 1.0 if np.sum(outward > 0) >= np.sum(outward < 0) else -1.0
+            odd = [names[k * per_leg + s] for k in range(N_TOUCH) if np.sign(outward[k]) != majority]
+            problems.append((odd[0], f"u=1 of {', '.join(odd)} moves the foot {'inward' if majority > 0 else 'outward'}, unlike the other legs"))
     details = {"foot_travel_mm": {names[j]: [round(float(v), 1) for v in travel[j]] for j in range(spec.n_joints)},
                "swing_joints": [names[k * per_leg + swing] for k in range(N_TOUCH)] if swing is not None else [],
                "lift_joints": [names[k * per_leg + lift] for k in range(N_TOUCH)]}
     if problems:
         joints = ", ".join(dict.fromkeys(j for j, _ in problems))
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        return finding("directions", "fail", problems[0][1] + more, f"[joints] u0/u1 of {joints}: swap them", **details)
+        return finding("directions", "fail", problems[0][1] + more, f"[joints] u0/u1 of {joints}: swap them (or negate both)", **details)
     if weak:
         return finding("directions", "warn", f"{weak[0]}: too little to tell the direction", "[joints] u0/u1 (a wider range)", **details)
     return finding("directions", "ok", "on every leg u=1 of the swing joint moves the foot backward and u=1 of the lift joint lifts it", **details)

@@ -74,7 +74,7 @@ def test_a_reversed_hip_sign_is_caught(tmp_path, crawler_report):
     assert found["verdict"] == "fail" and crawler_report["directions"]["verdict"] == "ok"
     one_line(found)
     assert "fl_hip" in found["cause"] and "forward" in found["cause"]
-    assert found["setting"] == "[joints] u0/u1 of fl_hip: swap them"
+    assert found["setting"].startswith("[joints] u0/u1 of fl_hip: swap them")
 
 
 def test_a_start_pose_that_falls_is_caught(tmp_path):
@@ -135,6 +135,20 @@ def test_directions_on_a_hand_made_leg():
     travel[7, 2] = -80.0
     found = judge_directions(spec, travel)
     assert found["verdict"] == "fail" and "br_knee" in found["cause"] and "lowers" in found["cause"]
+
+
+def test_an_abduction_of_another_meaning_on_the_right_legs_is_named():
+    """Laikago's first folder: u = 1 of every abduction moved the foot to +y, outward on the left
+    legs and inward on the right ones; the right legs are the ones to change."""
+    spec = load_robot("a1")
+    travel = np.zeros((12, 3))
+    travel[1::3, 0], travel[2::3, 2] = -80.0, 80.0
+    travel[0::3, 1] = 80.0  # +y on every leg
+    found = judge_directions(spec, travel)
+    assert found["verdict"] == "fail" and "FR_hip_joint, RR_hip_joint moves the foot inward" in found["cause"]
+    assert "FR_hip_joint" in found["setting"] and "FL_hip_joint" not in found["setting"]
+    travel[3::6, 1] = -80.0  # the right legs mirrored: outward everywhere
+    assert judge_directions(spec, travel)["verdict"] == "ok"
 
 
 def _tree(folder: Path) -> dict:
