@@ -91,6 +91,8 @@ def step_progress(description: str, total: int, *, enabled: bool | None = None):
         if task is None:
             progress.start()
             task = progress.add_task(description, total=BAR_STEPS, completed=round(fraction * BAR_STEPS), **fields)
+        if "description" in info:  # a run of several stages names the one it is in
+            progress.update(task, description=info["description"])
         progress.update(task, completed=round(fraction * BAR_STEPS), **fields)
 
     try:
