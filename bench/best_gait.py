@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from modelac_cli.backends.registry import open_robot  # noqa: E402
 from modelac_cli.backends.spec import load_robot  # noqa: E402
-from modelac_cli.pipeline.gait_search import canonical, cycles, is_primitive, run_cycle  # noqa: E402,F401
+from modelac_cli.pipeline.robot_check.gait_search import canonical, cycles, is_primitive, run_cycle  # noqa: E402,F401
 
 SEED = 0
 PROGRESS_EVERY_S = 10.0

@@ -98,7 +98,7 @@ def test_pybullet_is_imported_by_the_world_object_only():
 
 
 PIPELINE = PACKAGE / "pipeline"
-PARTS = ("train", "experiment", "interop", "pictures")
+PARTS = ("train", "experiment", "interop", "pictures", "robot_check")
 """pipeline/'s subpackages by role; its flat modules are the stages every part shares (collect,
 fit-model, plan, evaluate, the decision loop, snapshots)."""
 IMPORTED_BY = {"train": {"experiment"}, "experiment": set()}

@@ -41,7 +41,7 @@ def check_robot(
     from rich.table import Table
 
     from modelac_cli.cli.render import out_console, print_json, step_progress
-    from modelac_cli.pipeline.check_robot import CheckConfig, check_robot as run, exit_code
+    from modelac_cli.pipeline.robot_check.check import CheckConfig, check_robot as run, exit_code
 
     config = CheckConfig(robot=robot, poses=str(poses) if poses else None, seed=seed, random_steps=random_steps, hold_s=hold,
                          max_length=max_length, screen_steps=screen_steps, finalists=finalists, final_steps=final_steps, jobs=jobs, write=write)

@@ -16,8 +16,8 @@ import pytest
 
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import load_robot
-from modelac_cli.pipeline import robot_probes
-from modelac_cli.pipeline.check_robot import CHECKS, CheckConfig, check_robot, judge_directions, judge_stance
+from modelac_cli.pipeline.robot_check import probes as robot_probes
+from modelac_cli.pipeline.robot_check.check import CHECKS, CheckConfig, check_robot, judge_directions, judge_stance
 from tests.conftest import REPO, run_modelac
 
 QUICK = dict(random_steps=60, hold_s=0.5, max_length=2, screen_steps=8, finalists=1, final_steps=16)
@@ -182,13 +182,13 @@ def test_write_stores_the_best_cycle_and_exit_0_when_nothing_fails(tmp_path):
 
 
 def test_the_screen_searches_the_cycles_best_gait_searched():
-    from modelac_cli.pipeline.gait_search import cycles
+    from modelac_cli.pipeline.robot_check.gait_search import cycles
 
     assert len(cycles(8, 4)) == 728 and len(cycles(8, 3)) == 140 and len(cycles(8, 2)) == 28
 
 
 def test_the_gait_screen_gives_the_same_numbers_in_two_processes():
-    from modelac_cli.pipeline.check_robot import _run_cycles
+    from modelac_cli.pipeline.robot_check.check import _run_cycles
 
     spec = load_robot("crawler")
     jobs = [(c, 6, 0) for c in [(6, 7), (0, 1), (2, 3, 4), (6, 7)]]

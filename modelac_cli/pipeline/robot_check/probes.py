@@ -1,6 +1,6 @@
 """Measurements of a simulated robot for `modelac check-robot`: where the feet go when one joint
 moves, how the start pose stands and what its feet carry, and what random poses do (falls, step
-ends, touch flicker). Each returns plain numbers; pipeline/check_robot.py turns them into verdicts.
+ends, touch flicker). Each returns plain numbers; pipeline/robot_check/check.py turns them into verdicts.
 
 Every measurement starts from a reset seeded `seed`; the physics is deterministic, so the numbers
 depend on the robot folder, the seed and the budgets only.

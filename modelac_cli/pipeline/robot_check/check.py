@@ -36,8 +36,8 @@ from modelac_cli import checks
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
 from modelac_cli.errors import InputError
-from modelac_cli.pipeline import robot_probes as probes
-from modelac_cli.pipeline.gait_search import CycleRun, cycles, run_cycle
+from modelac_cli.pipeline.robot_check import probes
+from modelac_cli.pipeline.robot_check.gait_search import CycleRun, cycles, run_cycle
 from modelac_cli.pipeline.rollout import ProgressFn
 from modelac_cli.store.atomic import write_text_atomic
 
