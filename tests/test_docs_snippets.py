@@ -1,4 +1,4 @@
-"""The python snippets of docs/robots.md run as written (issue 30): each ```python block is
+"""The python snippets of docs/guide/robots.md run as written (issue 30): each ```python block is
 extracted and run in a fresh interpreter from a scratch folder, and must exit 0 and print."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-GUIDE = REPO / "docs" / "robots.md"
+GUIDE = REPO / "docs" / "guide" / "robots.md"
 
 
 def snippets(path: Path) -> list[str]:
