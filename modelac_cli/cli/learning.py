@@ -10,7 +10,9 @@ import typer
 from modelac_cli.cli.app import app, command_line
 from modelac_cli.cli.options import ROBOT_HELP, force_option, complete_robot, HeldPose, JsonOpt, PortOpt, RobotName, SeedOpt, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
-from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY
+
+CONSERVATIVE_PENALTY = 20.0
+"""plan's default --penalty (pipeline/plan.py's), spelled here so that --help loads no numpy (test_conventions checks)."""
 
 UntriedOpt = Annotated[
     Untried,

@@ -79,7 +79,7 @@ def files_in(folder):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--robot", "nosuchbot"], "unknown robot 'nosuchbot' (known: a1, crawler, real4leg"),
+        (["--robot", "nosuchbot"], "unknown robot 'nosuchbot' (known: a1, crawler, laikago, mini_cheetah, real4leg"),
         (["--steps", "0"], "--steps must be positive"),
         (["--steps", "-5"], "--steps must be positive"),
         (["--policy", "cycle:1,99"], "out of range"),

@@ -57,6 +57,10 @@ def test_choice_tuples_match_the_pipeline():
 
     assert show.FORMATS == show_pipeline.FORMATS and show.EDGE_RULES == state_graph.EDGE_RULES
     assert plot.CURVE_KINDS == run_curves.CURVE_KINDS
+    from modelac_cli.cli import learning
+    from modelac_cli.pipeline import plan
+
+    assert learning.CONSERVATIVE_PENALTY == plan.CONSERVATIVE_PENALTY
 
 
 def test_help_loads_no_numpy():

@@ -15,7 +15,7 @@ from modelac_cli.cli.main import app
 from tests.conftest import assert_one_line_error, run_modelac
 
 REPO = Path(__file__).resolve().parents[2]
-FOLDER_OUTPUTS = {"train", "experiment"}
+FOLDER_OUTPUTS = {"train", "lab train", "experiment"}
 """Commands whose --out is a run folder: continued (--resume, running again), never replaced."""
 FILE_OPTIONS = ("--out", "--video", "--record")
 

@@ -115,10 +115,10 @@ def test_a_bad_robot_folder_is_one_line_naming_the_file_and_the_key(tmp_path, wh
 
 def test_an_unknown_robot_name_is_one_line_naming_the_known_ones(tmp_path):
     assert_one_line_error(run_modelac("collect", "--out", "l.h5", "--robot", "hexapod", cwd=tmp_path),
-                          "unknown robot 'hexapod'", "a1, crawler, real4leg", "path of a robot folder")
+                          "unknown robot 'hexapod'", "a1, crawler, laikago, mini_cheetah, real4leg", "path of a robot folder")
     assert list(tmp_path.iterdir()) == []
     help_text = run_modelac("collect", "--help", env={"COLUMNS": "200"}).stdout
-    assert "a1, crawler, real4leg" in help_text
+    assert "a1, crawler, laikago, mini_cheetah, real4leg" in help_text
 
 
 def test_a_poses_file_given_to_collect_is_recorded_and_used_again_by_fit_model(tmp_path):

@@ -116,7 +116,7 @@ def short_runs(tmp_path_factory):
 
 def test_checkpoints_do_not_change_the_run_or_its_final_evaluation(short_runs):
     bench, plain, curved, d = short_runs
-    keys = ("train_steps", "train_robot_min", "train_speed_mm_s", "final_window_mm_s", "greedy_mm_s", "stochastic_mm_s")
+    keys = ("train_steps", "train_robot_min", "train_reward_per_s", "train_reward_per_s_last_window", "greedy_mm_s", "stochastic_mm_s")
     assert {k: curved[k] for k in keys} == {k: plain[k] for k in keys}
     assert (d / "curved" / "ac-s1" / "log.h5").read_bytes() != b""  # the run is there
     from tests.h5data import datasets

@@ -58,7 +58,7 @@ NORMALIZE_REWARD = True
 def in_checkout() -> bool:
     """True when modelac runs from a source checkout (its Makefile and pyproject.toml beside the
     package), False from an installed wheel."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     return (root / "Makefile").is_file() and (root / "pyproject.toml").is_file()
 
 
