@@ -78,8 +78,15 @@ def test_a_reversed_hip_sign_is_caught(tmp_path, crawler_report):
 
 
 def test_a_start_pose_that_falls_is_caught(tmp_path):
-    """The A1 with its calves over-extended (u = -1.5) topples at reset; its own start pose stands."""
-    folder = variant(tmp_path, "a1", "start_u", "[0.1, 0.7, -1.5, 0.1, 0.7, -1.5, 0.1, 0.7, -1.5, 0.1, 0.7, -1.5]")
+    """The A1 with its front legs folded and its hind legs stretched leans 20 deg at reset, beyond
+    a fall limit of 10 deg: the start pose counts as fallen; its own start pose stands. (start_u
+    stays in [0, 1], as robot.toml's check requires: no pose inside the joints' ranges topples the
+    A1 at its own 60 deg limit.)"""
+    folder = variant(tmp_path, "a1", "start_u", "[0.1, 1.0, 1.0, 0.1, 1.0, 1.0, 0.1, 0.0, 0.0, 0.1, 0.0, 0.0]")
+    toml = folder / "robot.toml"
+    text, n = re.subn(r"(?m)^fallen_tilt_deg = [^#\n]*", "fallen_tilt_deg = 10.0  ", toml.read_text())
+    assert n == 1
+    toml.write_text(text)
     result = check_robot(CheckConfig(robot=str(folder), **QUICK))
     found = by_name(result)
     assert result["verdict"] == "fail"
