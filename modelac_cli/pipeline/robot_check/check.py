@@ -1,6 +1,6 @@
 """`modelac check-robot`: does a robot folder describe a robot that can learn, and if not, what to change.
 
-Like Gymnasium's `check_env` for an env author, for the author of a robot folder (docs/robots.md).
+Like Gymnasium's `check_env` for an env author, for the author of a robot folder (docs/guide/robots.md).
 The robot is loaded and measured in the simulator, and each check gives a verdict (ok, warn, fail),
 a one-line cause and the setting of robot.toml (or poses.toml) to change:
 
@@ -70,7 +70,7 @@ class CheckConfig:
     """Settings of one `check-robot` run (its budgets decide how long it takes)."""
 
     robot: str = "crawler"
-    """Robot: a name under robots/ or the path of a robot folder (docs/robots.md)."""
+    """Robot: a name under robots/ or the path of a robot folder (docs/guide/robots.md)."""
     poses: str | None = None
     """Poses file in place of the robot folder's poses.toml; None: the folder's."""
     seed: int = 0
