@@ -16,7 +16,7 @@ from functools import lru_cache
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
-from modelac_cli.lab import lab_fields, variants
+from modelac_cli.lab import variants
 
 METHODS = ("modelac", "ac", "rnd-dp")
 ACTOR_CRITICS = ("modelac", "ac")
