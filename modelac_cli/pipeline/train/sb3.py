@@ -38,7 +38,7 @@ from modelac_cli.pipeline.rollout import ProgressFn, open_log
 from modelac_cli.pipeline.interop.sb3_policy import (DQN_EXPLORATION_FRACTION, NORMALIZE_REWARD, SB3_METHODS, algo_class,
                                              import_sb3, sb3_group, sb3_settings)
 from modelac_cli.lab import variants
-from modelac_cli.pipeline.train.config import given_beyond_preset
+from modelac_cli.pipeline.train.config import flag_of, given_beyond_preset
 from modelac_cli.pipeline.train.run import finish_run, prepare_folder
 from modelac_cli.store.atomic import write_text_atomic
 
@@ -155,7 +155,7 @@ def check_sb3_config(config, resume: bool) -> None:
     given = given_beyond_preset(config, ("speed_reward", "temperature_end", "reset_warmup", "prev_pose_bias"))
     given += [fields(v.settings)[0].name for v in variants() if v.active(config)]
     if given:
-        raise InputError(f"--{given[0].replace('_', '-')} is an option of modelac's learners; --method {config.method} does not use it")
+        raise InputError(f"{flag_of(given[0])} is an option of modelac's learners; --method {config.method} does not use it")
 
 
 def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False) -> dict:
