@@ -115,10 +115,10 @@ def product_options() -> list[str]:
 
 def lab_panels() -> dict[str, tuple[str, ...]]:
     """lab train's panels: train's, the product settings train does not show, then one per variant."""
-    from modelac_cli.lab import variants
+    from modelac_cli.lab import lab_fields, variants
 
     config = _settings()
-    lab_owned = {f.name for v in variants() for f in fields(v.settings)}
+    lab_owned = lab_fields()
     shown = set(product_options())
     more = tuple(f.name for f in fields(config.TrainConfig) if f.name not in shown and f.name not in lab_owned)
     panels = {**PRODUCT, LAB_PANEL_MORE: more}
