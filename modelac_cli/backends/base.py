@@ -33,6 +33,10 @@ class StepResult:
     body_pose: (7,) x, y, z in metres and quaternion x, y, z, w; NaN where the robot cannot know it.
     robot_time_s: robot time since reset at the end of the step, seconds.
     substeps: physics or control ticks the step took.
+    start_pose: (7,) the body pose at the step's start, as body_pose; None where unknown.
+    heading: the episode's heading state at the step's start (tasks.Heading: reset_yaw rad,
+        net_turn rad); None where unknown. With the two poses it makes the step's reward for any
+        task computable later from the log (pipeline/relabel.py).
     """
 
     obs: np.ndarray
@@ -43,6 +47,8 @@ class StepResult:
     body_pose: np.ndarray
     robot_time_s: float
     substeps: int
+    start_pose: np.ndarray | None = None
+    heading: tuple[float, float] | None = None
 
 
 class Robot(Protocol):

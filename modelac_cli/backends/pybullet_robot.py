@@ -38,6 +38,7 @@ from modelac_cli.backends.pybullet_world import PybulletWorld
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.backends.step_end import StepEnd
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import Heading, Rules, score, yaw_of
 
 
 def build(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None = None) -> PybulletRobot:
@@ -47,20 +48,15 @@ def build(spec: RobotSpec, *, seed: int = 0, gui: bool = False, port: str | None
     return PybulletRobot(spec, seed=seed, gui=gui)
 
 
-def yaw_of(quaternion) -> float:
-    """Heading (rad) of a body orientation quaternion (x, y, z, w): its rotation about z."""
-    x, y, z, w = quaternion
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 class PybulletRobot(RobotLifecycle):
     """A simulated robot. Observation (J + 4,): joint angles in rad, then touch bits FL, FR, BL, BR.
 
-    Reward (mm): forward travel of the body base during a step along the heading it had at the
-    step's start (spec.reward.frame "step") or at reset ("reset"), minus
-    spec.reward.turn_penalty_mm_per_rad times the step's absolute change of heading, minus the
-    net-turn penalty (`_turn_cost`). Progress (mm):
-    the travel along the reset heading, the measure of reported speeds.
+    Reward: the robot's task (spec.task) scored on the body base's pose at the step's start and
+    end (tasks.score, the one definition logs are relabelled with): for forward, mm of travel
+    along the heading it had at the step's start (spec.reward.frame "step") or at reset ("reset"),
+    minus spec.reward.turn_penalty_mm_per_rad times the step's absolute change of heading, minus
+    the net-turn penalty. Progress: the task's measure of reported speeds (forward: mm along the
+    reset heading; tasks.py).
     `deterministic`: the same resets and commands reproduce the same observations bit for bit, so
     `train --resume` can bring a fresh robot back to a logged state by re-executing its actions.
     """
@@ -79,6 +75,7 @@ class PybulletRobot(RobotLifecycle):
         self._fallen_up_z = math.cos(math.radians(step.fallen_tilt_deg))
         self._start_q = spec.u_to_angle(np.asarray(spec.physics.start_u, dtype=np.float64))
         self._base_contact_counts = math.isfinite(step.fallen_base_contact_n)
+        self._rules = Rules.of(spec.reward)
 
         self.on_substep = None
         """Optional callable of no arguments, called after every physics substep of `execute`
@@ -110,9 +107,7 @@ class PybulletRobot(RobotLifecycle):
         self._touch = world.touch()
         self._q = [s[0] for s in world.joint_states()]
         self._time_s = 0.0
-        yaw = yaw_of(world.base_pose()[1])
-        self._heading = (math.cos(yaw), math.sin(yaw))
-        self._net_turn = 0.0  # rad, the fading sum of signed turns (net_turn_penalty_mm_per_rad)
+        self._heading = Heading(yaw_of(world.base_pose()[1]), 0.0)  # the task's episode state (tasks.score)
         return self._obs()
 
     def observe(self) -> np.ndarray:
@@ -170,44 +165,29 @@ class PybulletRobot(RobotLifecycle):
         self._touch = end.touch
         self._q = [s[0] for s in states]
         pos, orn = world.base_pose()
-        dx, dy = pos[0] - start_pos[0], pos[1] - start_pos[1]
-        hx, hy = self._heading
-        progress_mm = 1000.0 * (dx * hx + dy * hy)
-        yaw0, yaw1 = yaw_of(start_orn), yaw_of(orn)
-        if self.spec.reward.frame == "reset":
-            reward_mm = progress_mm
-        else:
-            reward_mm = 1000.0 * (dx * math.cos(yaw0) + dy * math.sin(yaw0))
-        turn = math.remainder(yaw1 - yaw0, math.tau)
         duration = n * self._dt
-        reward_mm -= self._turn_cost(turn, duration)
         x, y = orn[0], orn[1]
-        if (pos[2] < rules.fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z
-                or (self._base_contact_counts and world.base_contact_force() > rules.fallen_base_contact_n)):
-            reason, reward_mm, progress_mm = FALLEN, 0.0, 0.0
+        fell = (pos[2] < rules.fallen_below_m or 1.0 - 2.0 * (x * x + y * y) < self._fallen_up_z
+                or (self._base_contact_counts and world.base_contact_force() > rules.fallen_base_contact_n))
+        if fell:
+            reason = FALLEN
+        start_pose = (*start_pos, *start_orn)
+        end_pose = (*pos, *orn)
+        heading = self._heading
+        reward, progress, self._heading = score(self.spec.task, self._rules, start_pose, end_pose, duration, fell, heading)
         self._time_s += duration
         return StepResult(
             obs=self._obs(),
-            reward=reward_mm,
-            progress=progress_mm,
+            reward=reward,
+            progress=progress,
             duration_s=duration,
             end_reason=reason,
-            body_pose=np.array([*pos, *orn], dtype=np.float64),
+            body_pose=np.array(end_pose, dtype=np.float64),
             robot_time_s=self._time_s,
             substeps=n,
+            start_pose=np.array(start_pose, dtype=np.float64),
+            heading=heading,
         )
-
-    def _turn_cost(self, turn: float, duration: float) -> float:
-        """mm of reward a step that turned the body by `turn` rad (signed) in `duration` s costs:
-        the per-step penalty on |turn|, plus the net-turn penalty on the fading sum of signed
-        turns (spec.reward; the sum restarts at reset)."""
-        rules = self.spec.reward
-        cost = rules.turn_penalty_mm_per_rad * abs(turn)
-        if rules.net_turn_penalty_mm_per_rad:
-            keep = math.exp(-duration / rules.net_turn_window_s)
-            self._net_turn = keep * self._net_turn + turn
-            cost += rules.net_turn_penalty_mm_per_rad * abs(self._net_turn) * (1.0 - keep)
-        return cost
 
     # ------------------------------------------------- probes (check-robot)
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import DEFAULT_TASK, TASK_NAMES
 
 N_TOUCH = 4
 """Touch sensors of every robot (feet), in the order FL, FR, BL, BR."""
@@ -33,6 +34,7 @@ UNITS = {
     "N m": "newton metres",
     "m/s^2": "metres per second squared",
     "mm/rad": "millimetres of reward per radian of turning",
+    "mrad/mm": "milliradians of reward per millimetre of translation",
     "counts": "servo or encoder counts",
     "counts/rad": "servo counts per radian",
     "baud": "bits per second on the serial line",
@@ -111,6 +113,13 @@ class RewardSettings:
     and costs almost nothing, unlike under turn_penalty_mm_per_rad, which charges every swing."""
     net_turn_window_s: float = setting("s", 1.0, low=1e-3, high=3600.0)
     """Time constant of the net turn's fading (s): longer than a gait cycle, so the wobble cancels."""
+    task: str = setting("name", DEFAULT_TASK, choices=TASK_NAMES)
+    """What the robot is paid for (modelac_cli/tasks.py, docs/guide/tasks.md): forward (the rules
+    above), backward (the same, travel against the heading), turn-left or turn-right (mrad of
+    heading change per step minus the drift penalty). --task on a command wins over it."""
+    drift_penalty_mrad_per_mm: float = setting("mrad/mm", 1.0, low=0.0, high=1e6)
+    """The turn tasks' price of translation: mrad subtracted from a step's reward per mm the body
+    moved horizontally during it (1.0: a turn pays while its radius is under 1 m)."""
 
 
 # ---------------------------------------------------------- pybullet robots

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,7 @@ from modelac_cli.backends.settings import (
     parse_table,
 )
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import task_info
 
 __all__ = ["N_TOUCH", "END_REASONS", "PoseSet", "RobotSpec", "available_robots", "load_poses", "load_robot", "load_robot_folder",
            "load_robot_of", "robots_root"]
@@ -126,6 +127,23 @@ class RobotSpec:
         scale = np.concatenate([2.0 / (self.u1 - self.u0), np.ones(N_TOUCH)])
         return center, scale
 
+    @property
+    def task(self) -> str:
+        """The task the robot's rewards are paid for ([reward] task, or --task: with_task)."""
+        return self.reward.task
+
+    @property
+    def reward_unit(self) -> str:
+        """The unit of a step's reward under the robot's task (mm for forward and backward, mrad
+        for the turn tasks)."""
+        return task_info(self.task).reward_unit
+
+    def with_task(self, task: str | None) -> "RobotSpec":
+        """This robot paid for `task` (a name checked by the caller; None: its own)."""
+        if task is None or task == self.task:
+            return self
+        return replace(self, reward=replace(self.reward, task=task))
+
     def to_attrs(self) -> dict:
         """A flat description stored with every file this robot produced."""
         return {
@@ -133,11 +151,13 @@ class RobotSpec:
             "robot_folder": self.stored_folder,
             "robot_digest": self.digest,
             "joint_names": ",".join(self.joint_names),
-            "reward_unit": self.reward.unit,
+            "task": self.task,
+            "reward_unit": self.reward_unit,
             "reward_frame": self.reward.frame,
             "turn_penalty_mm_per_rad": self.reward.turn_penalty_mm_per_rad,
             "net_turn_penalty_mm_per_rad": self.reward.net_turn_penalty_mm_per_rad,
             "net_turn_window_s": self.reward.net_turn_window_s,
+            "drift_penalty_mrad_per_mm": self.reward.drift_penalty_mrad_per_mm,
             "poses": ",".join(self.poses.patterns()),
             "pose_names": ",".join(self.poses.names),
             "pose_margin": self.poses.margin,

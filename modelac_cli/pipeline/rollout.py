@@ -50,7 +50,13 @@ def log_step(writer: LogWriter, obs: np.ndarray, action: int, target_u: np.ndarr
         robot_time_s=result.robot_time_s,
         episode=episode,
         substeps=result.substeps,
+        start_pose=UNKNOWN_POSE if result.start_pose is None else result.start_pose,
+        heading=UNKNOWN_HEADING if result.heading is None else result.heading,
     )
+
+
+UNKNOWN_POSE = np.full(7, np.nan)
+UNKNOWN_HEADING = np.full(2, np.nan)
 
 
 class Controller(Protocol):

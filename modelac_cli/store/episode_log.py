@@ -19,6 +19,7 @@ import numpy as np
 
 from modelac_cli import __version__
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import task_of
 from modelac_cli.store import schema
 from modelac_cli.store.guard import checked_attrs, checked_read, probe, reading
 from modelac_cli.store.atomic import AtomicFile
@@ -85,6 +86,7 @@ class LogWriter:
         self.flush_interval_s = flush_interval_s
         self.fields = schema.step_fields(n_joints, obs_dim)
         self._buffer: dict[str, list] = {name: [] for name in self.fields}
+        self._unknown = {name: np.full(self.fields[name][0], np.nan) for name in schema.LATER_STEP_FIELDS}
         self._last_flush = time.monotonic()
         self.first_episode = 0
         base_attrs = {
@@ -104,6 +106,9 @@ class LogWriter:
                     raise InputError(
                         f"{self.path}: cannot append, the log's {key} is {old.attrs.get(key)!r}, this run's is {base_attrs[key]!r}"
                     )
+            if task_of(old.attrs) != task_of(base_attrs):
+                raise InputError(f"{self.path}: cannot append, the log's rewards are for the task {task_of(old.attrs)!r}, "
+                                 f"this run's for {task_of(base_attrs)!r}")
             run_entry["start_step"] = old.n_steps
             self.first_episode = int(old.steps["episode"].max()) + 1 if old.n_steps else 0
             attrs = dict(old.attrs)
@@ -149,9 +154,10 @@ class LogWriter:
             f[schema.COMMITTED][0] = n
 
     def add(self, **row) -> None:
-        """One decision step; keys are the step fields of schema.step_fields."""
+        """One decision step; keys are the step fields of schema.step_fields (those added later,
+        schema.LATER_STEP_FIELDS, may be left out: unknown, NaN)."""
         for name in self.fields:
-            self._buffer[name].append(row[name])
+            self._buffer[name].append(row[name] if name in row or name not in schema.LATER_STEP_FIELDS else self._unknown[name])
         if time.monotonic() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
@@ -161,7 +167,8 @@ class LogWriter:
         self.flush()
         n = len(columns["action"])
         if n:
-            self._write({name: columns[name] for name in self.fields}, n)
+            self._write({name: columns[name] if name in columns or name not in schema.LATER_STEP_FIELDS
+                         else np.broadcast_to(self._unknown[name], (n, *self._unknown[name].shape)) for name in self.fields}, n)
 
     def flush(self) -> None:
         """Write buffered rows, flush them to disk, then advance meta/n_committed and flush again."""
@@ -249,6 +256,9 @@ def _read_steps(f: h5py.File, path: Path, fields) -> tuple[dict, int, dict]:
     group = f[schema.STEPS_GROUP]
     for name, (shape, dtype, _) in schema.step_fields(n_joints, attrs["obs_dim"]).items():
         if wanted is not None and name not in wanted:
+            continue
+        if name in schema.LATER_STEP_FIELDS and name not in group:
+            steps[name] = np.full((n, *shape), np.nan, dtype=dtype)
             continue
         if name not in group or not isinstance(group[name], h5py.Dataset):
             raise InputError(f"{path}: experience log lacks steps/{name}")

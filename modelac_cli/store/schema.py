@@ -30,7 +30,7 @@ def step_fields(n_joints: int, obs_dim: int) -> dict[str, tuple[tuple[int, ...],
         "next_obs": ((obs_dim,), np.dtype("f8"), "raw observation after the step"),
         "action": ((), np.dtype("i4"), "index of the commanded pose in the pose set"),
         "target_u": ((n_joints,), np.dtype("f8"), "commanded pose in joint coordinates u in [0, 1]"),
-        "reward": ((), np.dtype("f8"), "forward travel during the step, in the file's reward_unit"),
+        "reward": ((), np.dtype("f8"), "the step's reward for the file's task, in the file's reward_unit"),
         "duration_s": ((), np.dtype("f8"), "robot time the step took, s"),
         "end_reason": ((), np.dtype("i1"), "why the step ended: index into attribute end_reasons"),
         "touch": ((4,), np.dtype("i1"), "debounced foot-touch bits after the step, 1 = touching"),
@@ -39,7 +39,15 @@ def step_fields(n_joints: int, obs_dim: int) -> dict[str, tuple[tuple[int, ...],
         "robot_time_s": ((), np.dtype("f8"), "robot time since the episode's reset at the end of the step, s"),
         "episode": ((), np.dtype("i4"), "episode id, counting from 0 over the whole file"),
         "substeps": ((), np.dtype("i4"), "physics or control ticks the step took"),
+        "start_pose": ((7,), np.dtype("f8"), "body x y z (m) and quaternion x y z w at the step's start; NaN if unknown"),
+        "heading": ((2,), np.dtype("f8"), "at the step's start: the body's heading at the episode's reset (rad) and the fading net "
+                                          "turn since then (rad, [reward] net_turn_window_s); NaN if unknown"),
     }
+
+
+LATER_STEP_FIELDS = ("start_pose", "heading")
+"""Step fields added after logs were first written: a log without them reads them as NaN (unknown),
+so its rewards cannot be scored for another task (pipeline/relabel.py)."""
 
 
 LOG_ATTRS = {
@@ -49,7 +57,8 @@ LOG_ATTRS = {
     "robot": "robot name (robots/<robot>/)",
     "robot_digest": "hash of robot.toml",
     "joint_names": "comma-separated joint order",
-    "reward_unit": "unit of `steps/reward`, mm by default",
+    "reward_unit": "unit of `steps/reward`: mm (forward, backward), mrad (turn-left, turn-right)",
+    "task": "the task `steps/reward` was paid for (modelac_cli/tasks.py); a log without it: forward",
     "poses": "comma-separated bit patterns of the pose set, in action order",
     "pose_names": "comma-separated pose names",
     "pose_margin": "u margin of the poses",

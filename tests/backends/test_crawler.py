@@ -14,6 +14,7 @@ import pytest
 
 from modelac_cli.backends.base import REACHED, STALL, TIMEOUT, TOUCH
 from modelac_cli.backends.pybullet_robot import PybulletRobot
+from modelac_cli import tasks
 from modelac_cli.backends.spec import load_robot
 
 SPEC = load_robot("crawler")
@@ -120,16 +121,30 @@ def test_net_turn_penalty_follows_its_definition_step_by_step_and_restarts_at_re
 
 
 def test_net_turn_penalty_charges_a_turn_once_per_radian_and_lets_wobble_cancel():
-    """On the cost rule alone (no physics): one 0.5 rad turn followed by straight steps pays 700 x
-    0.5 mm in all; a wobble of +-0.2 rad per 0.05 s step, which a per-step penalty of the same
-    700 mm/rad would charge 2 x 0.2 x 700 mm per cycle, pays well under a tenth of that as net turn
-    (its sum swings between +-0.2 / (1 + exp(-0.1)), about 0.1 rad: 14 mm a cycle)."""
-    with PybulletRobot(NET, seed=0) as robot:
-        costs = [robot._turn_cost(0.5, 0.05)] + [robot._turn_cost(0.0, 0.05) for _ in range(400)]
-        assert sum(costs) == pytest.approx(700.0 * 0.5, rel=1e-9)
-        robot.reset(0)
-        wobble = [robot._turn_cost(0.2 if k % 2 == 0 else -0.2, 0.05) for k in range(400)]
-        assert sum(wobble[200:]) / 100 < 0.1 * 2 * 0.2 * 700.0
+    """On the cost rule alone (no physics, tasks.score on poses turned in place): one 0.5 rad turn
+    followed by straight steps pays 700 x 0.5 mm in all; a wobble of +-0.2 rad per 0.05 s step,
+    which a per-step penalty of the same 700 mm/rad would charge 2 x 0.2 x 700 mm per cycle, pays
+    well under a tenth of that as net turn (its sum swings between +-0.2 / (1 + exp(-0.1)), about
+    0.1 rad: 14 mm a cycle)."""
+    rules = tasks.Rules.of(NET.reward)
+
+    def costs(turns):
+        heading, yaw, paid = tasks.Heading(0.0, 0.0), 0.0, []
+        for turn in turns:
+            start, end = pose_at(yaw), pose_at(yaw + turn)
+            reward, _, heading = tasks.score("forward", rules, start, end, 0.05, False, heading)
+            paid.append(-reward)
+            yaw += turn
+        return paid
+
+    assert sum(costs([0.5] + [0.0] * 400)) == pytest.approx(700.0 * 0.5, rel=1e-9)
+    wobble = costs([0.2 if k % 2 == 0 else -0.2 for k in range(400)])
+    assert sum(wobble[200:]) / 100 < 0.1 * 2 * 0.2 * 700.0
+
+
+def pose_at(yaw: float, x: float = 0.0, y: float = 0.0) -> tuple:
+    """A body pose (7,) at (x, y, 0.05 m) heading `yaw` rad, upright."""
+    return (x, y, 0.05, 0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
 
 
 def test_start_yaw_turns_the_reset_heading_and_progress_follows_it():

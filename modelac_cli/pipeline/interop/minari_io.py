@@ -45,6 +45,7 @@ from modelac_cli import __version__
 from modelac_cli.backends.base import FALLEN
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot, load_robot_of
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import check_task, task_of
 from modelac_cli.pipeline.interop.gym_env import observation_space
 from modelac_cli.pipeline.interop.gym_registration import env_id, register_envs
 from modelac_cli.pipeline.rollout import open_log
@@ -191,7 +192,7 @@ def episode_buffers(logs: list[ExperienceLog]):
 
 def _robot_metadata(logs: list[ExperienceLog], spec: RobotSpec) -> dict:
     attrs = logs[0].attrs
-    keep = ("robot", "robot_folder", "robot_digest", "joint_names", "reward_unit", "poses", "pose_names", "pose_margin", "poses_digest", "poses_file", "obs_dim", "n_actions", "end_reasons")
+    keep = ("robot", "robot_folder", "robot_digest", "joint_names", "task", "reward_unit", "poses", "pose_names", "pose_margin", "poses_digest", "poses_file", "obs_dim", "n_actions", "end_reasons")
     return {
         "modelac_robot": spec.name,
         "modelac_poses": str(attrs["poses"]).split(","),
@@ -350,6 +351,7 @@ def _episode_columns(ep, spec: RobotSpec, episode_default: int) -> dict:
         "body_pose": info("body_pose", [np.nan] * 7, np.float64), "wall_time": info("wall_time", 0.0, np.float64),
         "robot_time_s": info("robot_time_s", 0.0, np.float64), "episode": info("episode", episode_default, np.int64),
         "substeps": info("substeps", 0, np.int64),
+        "start_pose": info("start_pose", [np.nan] * 7, np.float64), "heading": info("heading", [np.nan] * 2, np.float64),
     }
 
 
@@ -358,9 +360,11 @@ def import_minari(config: ImportConfig, *, command_line: str = "") -> dict:
     out = check_outputs({"--out": config.out}, force=config.force)["--out"]
     dataset = _load_dataset(config.dataset_id)
     spec = _dataset_robot(dataset, config)
+    stored = json.loads(dataset.storage.metadata.get("modelac_robot_attrs", "{}") or "{}")
+    spec = spec.with_task(check_task(task_of(stored), f"dataset {config.dataset_id!r}'s task"))  # what its rewards were paid for
     unit = dataset.storage.metadata.get("modelac_reward_unit")
-    if unit is not None and unit != spec.reward.unit:
-        raise InputError(f"dataset {config.dataset_id!r} has rewards in {unit}, robot {spec.name!r} in {spec.reward.unit}")
+    if unit is not None and unit != spec.reward_unit:
+        raise InputError(f"dataset {config.dataset_id!r} has rewards in {unit}, robot {spec.name!r} in {spec.reward_unit}")
     with reading(_main_data(config.dataset_id), "Minari dataset file"):
         episodes = [_episode_columns(ep, spec, k) for k, ep in enumerate(dataset.iterate_episodes())]
     columns = {name: np.concatenate([e[name] for e in episodes]) for name in episodes[0]} if episodes else None
