@@ -44,7 +44,8 @@ class TaskInfo:
 
     reward_unit: unit of its reward per step; speed_key: the summary key of its speed figure (the
     rate of its progress over robot time, in speed_unit); speed_name: that figure's name in words;
-    speed_per_progress: speed_unit per (progress unit per second)."""
+    speed_per_progress: speed_unit per (progress unit per second); short: the speed's name in a
+    narrow progress bar."""
 
     name: str
     reward_unit: str
@@ -53,17 +54,18 @@ class TaskInfo:
     speed_unit: str
     speed_key: str
     speed_per_progress: float
+    short: str
     description: str
 
 
 TASKS = {
-    FORWARD: TaskInfo(FORWARD, "mm", "mm", "forward speed", "mm/s", "forward_speed_mm_s", 1.0,
+    FORWARD: TaskInfo(FORWARD, "mm", "mm", "forward speed", "mm/s", "forward_speed_mm_s", 1.0, "fwd",
                       "travel along the heading, minus the turn penalties"),
-    BACKWARD: TaskInfo(BACKWARD, "mm", "mm", "backward speed", "mm/s", "backward_speed_mm_s", 1.0,
+    BACKWARD: TaskInfo(BACKWARD, "mm", "mm", "backward speed", "mm/s", "backward_speed_mm_s", 1.0, "bwd",
                        "travel against the heading, minus the turn penalties"),
-    TURN_LEFT: TaskInfo(TURN_LEFT, "mrad", "mrad", "left turn rate", "deg/s", "left_turn_rate_deg_s", DEG_PER_MRAD,
+    TURN_LEFT: TaskInfo(TURN_LEFT, "mrad", "mrad", "left turn rate", "deg/s", "left_turn_rate_deg_s", DEG_PER_MRAD, "left",
                         "counter-clockwise heading change, minus the drift penalty"),
-    TURN_RIGHT: TaskInfo(TURN_RIGHT, "mrad", "mrad", "right turn rate", "deg/s", "right_turn_rate_deg_s", DEG_PER_MRAD,
+    TURN_RIGHT: TaskInfo(TURN_RIGHT, "mrad", "mrad", "right turn rate", "deg/s", "right_turn_rate_deg_s", DEG_PER_MRAD, "right",
                          "clockwise heading change, minus the drift penalty"),
 }
 """Task name -> what it pays and how its speed is named."""
@@ -173,3 +175,19 @@ def score(task: str, rules: Rules, start, end, duration_s: float, fell: bool, he
     turned = sign * 1000.0 * turn
     drift = rules.drift_penalty_mrad_per_mm * 1000.0 * math.hypot(dx, dy)
     return Outcome(turned - drift, turned, after)
+
+
+def wheel_score(task: str, rules: Rules, d_left_mm: float, d_right_mm: float, track_width_m: float) -> tuple[float, float]:
+    """(reward, progress) of one step of `task` measured by two wheels on the body (real4leg,
+    DESIGN 1): dL, dR the wheels' travel in mm, their mean m = (dL + dR) / 2 the travel, their
+    difference the turn (dR - dL) / track, rad, counter-clockwise positive. forward:
+    m - |dL - dR| (the paper's), progress m; backward: -m - |dL - dR|, progress -m; turn-left:
+    1000 turn - drift_penalty |m| (mrad), progress 1000 turn; turn-right: the turn's sign flipped.
+    No body pose: the wheels are the measure, and a log of them cannot be relabelled."""
+    travel = 0.5 * (d_left_mm + d_right_mm)
+    if task == FORWARD:
+        return travel - abs(d_left_mm - d_right_mm), travel
+    if task == BACKWARD:
+        return -travel - abs(d_left_mm - d_right_mm), -travel
+    turned = (1.0 if task == TURN_LEFT else -1.0) * (d_right_mm - d_left_mm) / track_width_m  # mrad: mm / m
+    return turned - rules.drift_penalty_mrad_per_mm * abs(travel), turned

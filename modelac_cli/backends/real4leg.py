@@ -10,7 +10,8 @@ time and ends the step by the rules of backends/step_end.py, in robot time of th
     2 STALL    not at target and every joint slower than `stall_velocity` for `stall_s`,
     3 TIMEOUT  `timeout_s` of robot time.
 Reward (DESIGN 1, real robot): with dL, dR the travel of the left and right measuring wheels during
-the step in mm, r = (dL + dR) / 2 - |dL - dR|. The body pose is unknown: NaN.
+the step in mm, r = (dL + dR) / 2 - |dL - dR| (task forward; the other tasks from the same wheels:
+tasks.wheel_score). The body pose is unknown: NaN.
 
 Safety (backends/serial_safety.py):
 - every target is clamped to the calibrated joint limits before it is encoded (`Calibration.safe_counts`);
@@ -38,6 +39,7 @@ from modelac_cli.backends.serial_safety import StopOnError, stop_at_exit
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec
 from modelac_cli.backends.step_end import StepEnd
 from modelac_cli.errors import InputError, RobotFault
+from modelac_cli.tasks import Rules, wheel_score
 
 log = logging.getLogger("modelac.real4leg")
 
@@ -62,6 +64,7 @@ class Real4LegRobot(RobotLifecycle):
         if spec.n_joints != P.N_JOINTS:
             raise InputError(f"robot {spec.name!r}: the protocol carries {P.N_JOINTS} joints, the spec has {spec.n_joints}")
         self.spec = spec
+        self._rules = Rules.of(spec.reward)
         self.seed = seed
         self.port = port
         self._cal = P.Calibration.from_settings(spec.serial.calibration, spec.serial.safety)
@@ -149,21 +152,21 @@ class Real4LegRobot(RobotLifecycle):
     def execute(self, target_u: np.ndarray) -> StepResult:
         """Drive the joints toward target_u (J,) until an event ends the step (module docstring).
 
-        reward: mm, mean of the two wheel travels minus their absolute difference."""
+        reward: the robot's task measured by the wheels (tasks.wheel_score); forward: mm, mean of
+        the two wheel travels minus their absolute difference."""
         self._check_open()
         s = self.spec.step
         start, end, reason, polls = self._run(target_u, min_s=s.min_step_s, timeout_s=s.timeout_s, use_touch=True)
         mm = self._cal.mm_per_wheel_count
         d_left = P.wrap_diff(end.wheel_left, start.wheel_left, 32) * mm
         d_right = P.wrap_diff(end.wheel_right, start.wheel_right, 32) * mm
-        travel = 0.5 * (d_left + d_right)
-        reward = travel - abs(d_left - d_right)
+        reward, progress = wheel_score(self.spec.task, self._rules, d_left, d_right, self.spec.serial.calibration.track_width_m)
         duration = P.wrap_diff(end.time_us, start.time_us, 32) / 1e6
         self._time_s += duration
         return StepResult(
             obs=self._obs(),
             reward=float(reward),
-            progress=float(travel),
+            progress=float(progress),
             duration_s=duration,
             end_reason=reason,
             body_pose=self.body_pose(),

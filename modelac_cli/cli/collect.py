@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import force_option, GuiOpt, JsonOpt, PortOpt, PosesOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import force_option, task_option, GuiOpt, JsonOpt, PortOpt, PosesOpt, RobotOpt, SeedOpt, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 
 
 @app.command()
@@ -30,6 +30,7 @@ def collect(
     video_fps: VideoFpsOpt = 10.0,
     video_every: VideoEveryOpt = None,
     force: force_option("the log (--out) and the video") = False,
+    task: task_option("robot.toml's [reward] task, forward") = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Run a fixed policy on the robot and store every decision step in an experience log.
@@ -44,7 +45,7 @@ def collect(
 
     config = CollectConfig(
         robot=robot, poses=str(poses) if poses else None, policy=policy, steps=steps, seed=seed, out=str(out), append=append, episode_steps=episode_steps, gui=gui, port=port,
-        video=video_settings(video, video_size, video_fps, video_every), force=force,
+        video=video_settings(video, video_size, video_fps, video_every), force=force, task=task,
     )
     with step_progress(f"collect {policy}", steps) as progress:
         summary = run_collect(config, command_line=command_line(), on_progress=progress)

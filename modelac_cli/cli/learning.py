@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
-from modelac_cli.cli.options import ROBOT_HELP, force_option, complete_robot, HeldPose, JsonOpt, PortOpt, RobotName, SeedOpt, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
+from modelac_cli.cli.options import ROBOT_HELP, force_option, task_option, complete_robot, HeldPose, JsonOpt, PortOpt, RobotName, SeedOpt, Untried, VideoEveryOpt, VideoFpsOpt, VideoOpt, VideoSizeOpt, video_settings
 from modelac_cli.cli.render import key_value_table, out_console, print_json, step_progress
 
 CONSERVATIVE_PENALTY = 20.0
@@ -42,6 +42,7 @@ def fit_model(
     adjust: Annotated[int, typer.Option("--adjust", help="Rounds of moving every point to the centre of gravity of its observations (Adj).")] = 0,
     force: force_option("the snapshot (--out)") = False,
     prev_pose: Annotated[bool, typer.Option("--prev-pose", help="States are the points times the pose commanded last, as train --prev-pose(-bias) counts them (A + 1 states per point), so a plan can follow a cycle of poses (docs/guide/offline.md).")] = False,
+    task: task_option("the task the logs were paid for; another is relabelled from their body poses") = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Quantise stored experience into states and count a transition model.
@@ -55,7 +56,7 @@ def fit_model(
     from modelac_cli.pipeline.fit_model import FitConfig, fit_model as run
 
     config = FitConfig(logs=tuple(str(p) for p in logs), out=str(out), threshold=threshold, states=states, init=init, untried=untried, adjust=adjust,
-                       prev_pose=prev_pose, force=force)
+                       prev_pose=prev_pose, task=task, force=force)
     _show(run(config, command_line=command_line()), json_out, f"model -> {out}")
 
 
@@ -85,7 +86,7 @@ def plan(
 
     config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried,
                         conservative=conservative, penalty=penalty, min_visits=min_visits, min_share=min_share,
-                        speed_reward=speed_reward, force=force)
+                        speed_reward=speed_reward, force=force, task=task)
     summary = run(config, command_line=command_line())
     if conservative and not json_out:
         _show_support(summary)
@@ -185,9 +186,11 @@ def evaluate(
     video_fps: VideoFpsOpt = 10.0,
     video_every: VideoEveryOpt = None,
     force: force_option("the video (--video)") = False,
+    task: task_option("the snapshot's task; robot.toml's for random") = None,
     json_out: JsonOpt = False,
 ) -> None:
-    """Forward speed of a stored policy: per trial and mean/min/max (mm/s of robot time).
+    """Speed of a stored policy at its task: per trial and mean/min/max (forward speed in mm/s of
+    robot time; backward speed in mm/s, a turn rate in deg/s: docs/guide/tasks.md).
 
     With --video, the first trial's measured steps (after the warm-up) are recorded.
 
@@ -200,7 +203,7 @@ def evaluate(
 
         raise InputError("--greedy and --stochastic choose how a snapshot's policy acts; the random policy has none")
     config = EvaluateConfig(snapshot=snapshot, robot=robot, steps=steps, trials=trials, seed=seed, greedy=greedy, warmup_steps=warmup_steps, held_pose=held_pose, port=port,
-                            video=video_settings(video, video_size, video_fps, video_every), force=force)
+                            video=video_settings(video, video_size, video_fps, video_every), force=force, task=task)
     with step_progress("evaluate", steps * trials) as progress:
         summary = run(config, command_line=command_line(), on_progress=progress)
     if json_out:

@@ -10,6 +10,7 @@ import typer
 # Fixed choices, spelled here so that `--help` needs no numpy import; tests/cli/test_conventions.py
 # checks them against the pipeline's own tuples. train's come from its settings (pipeline/train/config.py).
 from modelac_cli.pipeline.train.config import HELD_POSE_RULES, UNTRIED_RULES  # noqa: E402
+from modelac_cli.tasks import TASK_NAMES  # noqa: E402
 
 SPLIT_SCORES = ("heldout", "bic")
 PRESETS = ("paper", "defaults", "fig4", "fig5", "fig6", "fig7")
@@ -55,6 +56,17 @@ PortOpt = Annotated[
     Optional[str],
     typer.Option("--port", help="Serial link of a real robot: a device path (/dev/ttyUSB0) or a pyserial URL (socket://host:port)."),
 ]
+Task = one_of(TASK_NAMES)
+
+
+def task_option(default_text: str):
+    """--task of a command: what the rewards are paid for (docs/guide/tasks.md); `default_text`
+    says what it is when not given."""
+    return Annotated[Optional[Task], typer.Option(
+        "--task", help=f"Task the rewards are paid for: forward, backward (mm per step), turn-left, turn-right (mrad of "
+                       f"heading change per step minus a drift penalty); docs/guide/tasks.md [default: {default_text}].")]
+
+
 GuiOpt = Annotated[bool, typer.Option("--gui", help="Show the pybullet GUI (needs a screen).")]
 VideoOpt = Annotated[
     Optional[Path],

@@ -57,6 +57,9 @@ def rate_text(info: dict, compact: bool = False) -> str:
         return f"{'rew' if compact else 'reward'} {info['reward_per_s']:+.{digits}f}/s"
     if "speed_mm_s" in info:
         return f"fwd {info['speed_mm_s']:+.{digits}f} mm/s"
+    if "task_speed" in info:  # another task's speed (pipeline/rollout.rate_report)
+        name, short, value, unit = info["task_speed"]
+        return f"{short if compact else name} {value:+.{digits}f} {unit}"
     return ""
 
 

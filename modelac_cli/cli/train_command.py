@@ -19,8 +19,8 @@ import typer
 from modelac_cli.cli.options import complete_robot
 
 PRODUCT = {
-    "Run": ("robot", "method", "preset", "steps", "minutes", "seed", "out", "config", "resume", "replay"),
-    "Robot and model": ("poses", "model", "init_policy", "freeze_states", "untried", "port", "gui"),
+    "Run": ("robot", "task", "method", "preset", "steps", "minutes", "seed", "out", "config", "resume", "replay"),
+    "Robot and model": ("poses", "model", "init_policy", "freeze_states", "port", "gui"),
     "Learning": ("alpha", "gamma", "temperature", "temperature_end", "speed_reward", "episode_steps"),
     "Output": ("checkpoint_every", "json"),
 }

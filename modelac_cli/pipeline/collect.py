@@ -17,6 +17,7 @@ from modelac_cli.pipeline.rollout import ProgressFn, open_log, rollout
 from modelac_cli.pipeline.pictures.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.outputs import check_outputs, remove_replaced
+from modelac_cli.tasks import check_task, task_of
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,9 @@ class CollectConfig:
     """Record the whole run to a GIF or MP4 (simulated robots)."""
     force: bool = False
     """Replace an existing log (and video) instead of refusing it (docs/guide/outputs.md)."""
+    task: str | None = None
+    """Task the rewards are paid for (modelac_cli/tasks.py); None: robot.toml's [reward] task.
+    Recorded in the log (attribute task); --append adds only to a log of the same task."""
 
 
 def check_config(config: CollectConfig) -> None:
@@ -56,6 +60,8 @@ def check_config(config: CollectConfig) -> None:
     checks.integer("--episode-steps", config.episode_steps, low=0)
     checks.seed(config.seed)
     checks.number("flush interval", config.flush_interval_s, above=0)
+    if config.task is not None:
+        check_task(config.task)
     if config.video is not None:
         check_settings(config.video)
     if config.append and config.force:
@@ -63,7 +69,8 @@ def check_config(config: CollectConfig) -> None:
 
 
 def collect_measure(config: CollectConfig) -> str:
-    """What collect's forward speed and reward per second measured: this run's steps as they came."""
+    """What collect's speed (its task's: forward speed by default) and reward per second measured:
+    this run's steps as they came."""
     resets = f"a reset every {config.episode_steps} steps" if config.episode_steps else "one episode"
     return (f"over all {config.steps} steps of this run of policy {config.policy} from the robot's reset ({resets}, no warm-up poses, "
             "every pose offered); evaluate measures trials after random warm-up poses, so its figures differ")
@@ -84,12 +91,14 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
                   hints={"--out": "use --append to add to it, or --force to replace it, or choose another name",
                          **({"--video": "choose another name; --force, which would replace it, does not go with --append"} if config.append else {})},
                   appended=("--out",) if config.append else ())
-    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None).with_task(config.task)
     check_robot(config.video, spec)
     if config.append:
         old = read_log(out)
         if old.attrs.get("robot") != spec.name or old.attrs.get("poses") != ",".join(spec.poses.patterns()):
             raise InputError(f"{out}: cannot append, the log is of robot {old.attrs.get('robot')!r} with poses {old.attrs.get('poses')!r}")
+        if task_of(old.attrs) != spec.task:
+            raise InputError(f"{out}: cannot append, the log's rewards are for the task {task_of(old.attrs)}, this run's for {spec.task} (--task)")
     rng = np.random.default_rng(config.seed)
     policy = make_policy(config.policy, spec.poses.n_actions, rng, spec)
     started = time.perf_counter()
@@ -117,6 +126,7 @@ def collect(config: CollectConfig, *, command_line: str = "", on_progress: Progr
         "out": str(out),
         "robot": spec.name,
         "policy": config.policy,
+        "task": spec.task,
         "seed": config.seed,
         **stats.summary(),
         "speeds_measured": collect_measure(config),

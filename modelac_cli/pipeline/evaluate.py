@@ -1,4 +1,4 @@
-"""`modelac evaluate`: forward speed of a stored policy on a robot, over several trials."""
+"""`modelac evaluate`: the speed of a stored policy at its task (forward speed by default) on a robot, over several trials."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from modelac_cli.pipeline.controllers import HELD_POSE_RULES, RandomPolicy, make
 from modelac_cli.pipeline.rollout import ProgressFn, rollout
 from modelac_cli.pipeline.pictures.video import VideoSettings, check_robot, check_settings, recorded_rollout
 from modelac_cli.store.outputs import check_outputs
+from modelac_cli.tasks import BACKWARD, DEFAULT_TASK, FORWARD, TURN_LEFT, TURN_RIGHT, check_task, task_info, task_of
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,9 @@ class EvaluateConfig:
     """Record the first trial's measured steps (after the warm-up) to a GIF or MP4."""
     force: bool = False
     """Replace an existing output file instead of refusing it (docs/guide/outputs.md)."""
+    task: str | None = None
+    """Task whose speed is measured (tasks.py): None, the snapshot's (robot.toml's for random).
+    Another task than the snapshot's measures how its policy does at that task (nothing is learned)."""
 
 
 def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_progress: ProgressFn | None = None) -> list[dict]:
@@ -75,16 +79,25 @@ def run_trials(spec: RobotSpec, make_controller, config: EvaluateConfig, on_prog
     return results
 
 
-def summarise(results: list[dict]) -> dict:
-    speeds = np.array([r["forward_speed_mm_s"] for r in results])
+def summarise(results: list[dict], task: str = DEFAULT_TASK) -> dict:
+    """Mean, spread and per-trial values of the task's speed (forward: forward_speed_mm_s)."""
+    info = task_info(task)
+    speeds = np.array([r[info.speed_key] for r in results])
     return {
-        "forward_speed_mm_s": float(speeds.mean()),
+        info.speed_key: float(speeds.mean()),
         "min": float(speeds.min()),
         "max": float(speeds.max()),
         "std": float(speeds.std()),
         "trials": len(results),
-        "per_trial_mm_s": speeds.tolist(),
+        f"per_trial_{info.speed_unit.replace('/', '_')}": speeds.tolist(),
     }
+
+
+def speed_words(task: str) -> str:
+    """What a task's speed figure is, in words with its unit."""
+    return {FORWARD: "forward speed (mm/s along the reset heading)", BACKWARD: "backward speed (mm/s against the reset heading)",
+            TURN_LEFT: "left turn rate (deg/s of heading change, counter-clockwise)",
+            TURN_RIGHT: "right turn rate (deg/s of heading change, clockwise)"}[task]
 
 
 def check_config(config: EvaluateConfig) -> None:
@@ -94,6 +107,8 @@ def check_config(config: EvaluateConfig) -> None:
     checks.choice("--held-pose", config.held_pose, HELD_POSE_RULES)
     checks.seed(config.seed)
     checks.seed(config.seed + config.trials - 1, "--seed plus --trials")
+    if config.task is not None:
+        check_task(config.task)
     if config.video is not None:
         check_settings(config.video)
     check_outputs({"--video": config.video.path if config.video is not None else None}, force=config.force,
@@ -106,17 +121,20 @@ def evaluate(config: EvaluateConfig, *, command_line: str = "", on_progress: Pro
     if config.snapshot == "random":
         from modelac_cli.backends.spec import load_robot
 
-        spec = load_robot(config.robot or "crawler")
+        spec = load_robot(config.robot or "crawler").with_task(config.task)
         results = run_trials(spec, lambda rng: RandomPolicy(spec.poses.n_actions, rng), config, on_progress)
-        info = {"policy": "random", "n_states": 0, "greedy": False}
+        info, snap_task = {"policy": "random", "n_states": 0, "greedy": False}, None
     else:
         snap = snapshots.read(config.snapshot)
-        spec = snapshots.robot_of(snap, config.robot)
+        snap_task = task_of(snap.attrs)
+        spec = snapshots.robot_of(snap, config.robot).with_task(config.task)
         _, _, use_greedy = policy_of(snap, config.greedy)
         results = run_trials(spec, lambda rng: make_snapshot_policy(snap, rng, config.greedy, spec, config.held_pose)[0], config, on_progress)
         info = {"policy": str(Path(config.snapshot)), "n_states": snap.n_states, "greedy": use_greedy, "stage": snap.attrs.get("stage")}
     video = {k: v for k, v in results[0].items() if k.startswith("video")}
-    measured = (f"forward speed (mm/s along the reset heading) of the {'greedy' if info['greedy'] else 'sampled'} policy, mean over "
+    measured = (f"{speed_words(spec.task)} of the {'greedy' if info['greedy'] else 'sampled'} policy, mean over "
                 f"{config.trials} trials of {config.steps} steps, each after {config.warmup_steps} random warm-up poses, "
                 + ("every pose offered (random policy)" if config.snapshot == "random" else f"held pose {config.held_pose}"))
-    return {**info, "robot": spec.name, **summarise(results), "speeds_measured": measured, **video, "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}
+    if snap_task is not None and snap_task != spec.task:
+        measured += f"; the policy was learned for the task {snap_task}"
+    return {**info, "robot": spec.name, "task": spec.task, **summarise(results, spec.task), "speeds_measured": measured, **video, "steps": config.steps, "results": results, "wall_time_s": round(time.perf_counter() - started, 3)}

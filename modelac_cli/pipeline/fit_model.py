@@ -14,9 +14,11 @@ from modelac_cli.core import Quantizer, TransitionModel, UNTRIED_RULES, count_po
 from modelac_cli.core.refine import adjust_points
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.relabel import RELABEL_KEYS, check_relabel, rewards_for
 from modelac_cli.pipeline.representation import Representation, new_representation
 from modelac_cli.store.episode_log import ExperienceLog, read_log
 from modelac_cli.store.outputs import check_outputs
+from modelac_cli.tasks import check_task, task_of
 
 DEFAULT_THRESHOLD = 2.0
 """The paper's distance threshold for generating a new state."""
@@ -45,6 +47,9 @@ class FitConfig:
     prev_pose: bool = False
     """States are the points times the pose commanded last (as train --prev-pose counts them):
     state s * (A + 1) + p, p the previous step's action in the episode, A at its first step."""
+    task: str | None = None
+    """Task the model's rewards are for (modelac_cli/tasks.py); None: the task the logs were paid
+    for. Logs of another task are relabelled from their logged body poses (pipeline/relabel.py)."""
 
 
 STEP_KEYS = ("obs", "next_obs", "action", "reward", "duration_s", "episode")
@@ -69,6 +74,31 @@ def read_logs(paths, spec: RobotSpec | None = None, fields=None) -> tuple[RobotS
         if int(log.attrs["obs_dim"]) != spec.obs_dim:
             raise InputError(f"{log.path}: observations have {log.attrs['obs_dim']} dimensions, robot {spec.name!r} has {spec.obs_dim}")
     return spec, logs
+
+
+def logs_task(logs: list[ExperienceLog], asked: str | None) -> str:
+    """The task a model of these logs is for: `asked` (checked; logs of another task must allow
+    relabelling, pipeline/relabel.check_relabel), else the one task the logs were paid for."""
+    if asked is not None:
+        check_task(asked)
+        for log in logs:
+            check_relabel(log.path, log.attrs, log.steps, asked)
+        return asked
+    own = sorted({task_of(log.attrs) for log in logs})
+    if len(own) > 1:
+        raise InputError(f"the logs were paid for different tasks ({', '.join(own)}): give --task, the one to score them all for")
+    return own[0]
+
+
+def relabelled(logs: list[ExperienceLog], task: str) -> list[str]:
+    """The logs whose rewards were scored anew for `task`."""
+    return [str(log.path) for log in logs if task_of(log.attrs) != task]
+
+
+def task_rewards(logs: list[ExperienceLog], spec: RobotSpec, task: str) -> np.ndarray:
+    """(N,) the logs' rewards for `task`, in concat_steps' order: each log's own, or relabelled."""
+    parts = [rewards_for(log.path, log.attrs, log.steps, spec, task) for log in logs]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def concat_steps(logs: list[ExperienceLog], keys=STEP_KEYS) -> dict:
@@ -208,10 +238,13 @@ def fit_model(config: FitConfig, *, command_line: str = "") -> dict:
     points_file = () if config.init in ("poses", "none") else (config.init,)
     out = check_outputs({"--out": config.out}, force=config.force, inputs=(*config.logs, *points_file))["--out"]
     started = time.perf_counter()
-    spec, logs = read_logs(config.logs, fields=STEP_KEYS)
+    spec, logs = read_logs(config.logs, fields=STEP_KEYS + RELABEL_KEYS if config.task else STEP_KEYS)
+    task = logs_task(logs, config.task)
+    spec = spec.with_task(task)
     steps = concat_steps(logs)
     if len(steps["action"]) == 0:
         raise InputError("the logs hold no steps")
+    steps["reward"] = task_rewards(logs, spec, task)
     rep, model, s, s2 = fit(config, spec, steps)
     summary = model_summary(rep, model, s, steps["action"], s2)
     snapshots.save(
@@ -224,4 +257,4 @@ def fit_model(config: FitConfig, *, command_line: str = "") -> dict:
         inputs=[snapshots.input_record(p) for p in config.logs],
         groups={"representation": snapshots.representation_group(rep, spec), "model": snapshots.model_group(model)},
     )
-    return {"out": str(out), "robot": spec.name, "n_steps": int(len(s)), **summary, "wall_time_s": round(time.perf_counter() - started, 3)}
+    return {"out": str(out), "robot": spec.name, "task": task, "relabelled": relabelled(logs, task), "n_steps": int(len(s)), **summary, "wall_time_s": round(time.perf_counter() - started, 3)}

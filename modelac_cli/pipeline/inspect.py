@@ -13,6 +13,7 @@ from modelac_cli.store.episode_log import read_log
 from modelac_cli.store.guard import file_kind, probed_once, reading
 from modelac_cli.store.h5io import file_sha256, json_attr
 from modelac_cli.store.snapshot import read_snapshot
+from modelac_cli.tasks import BACKWARD, FORWARD, TURN_LEFT, task_info, task_of
 
 INSPECTORS = {}
 
@@ -44,6 +45,31 @@ def forward_speed(steps: dict) -> float | None:
     return float(travel[~first].sum()) / time_s if time_s > 0 else 0.0
 
 
+def task_speed(steps: dict, task: str) -> float | None:
+    """The speed of `task` from the logged body poses, in its speed unit (tasks.TASKS), measured as
+    forward_speed is (each episode's first step left out): forward and backward speed in mm/s along
+    (against) each episode's initial heading; the turn tasks' turn rate in deg/s, the heading
+    change between consecutive logged poses (counter-clockwise positive for turn-left, clockwise
+    for turn-right). None where the log holds no poses or no step to measure."""
+    if task == FORWARD:
+        return forward_speed(steps)
+    if task == BACKWARD:
+        speed = forward_speed(steps)
+        return None if speed is None else -speed
+    pose = steps["body_pose"]
+    if not len(pose) or not np.isfinite(pose).all():
+        return None
+    x, y, z, w = pose[:, 3], pose[:, 4], pose[:, 5], pose[:, 6]
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    episode = steps["episode"]
+    first = np.r_[True, episode[1:] != episode[:-1]]
+    turn = np.remainder(np.diff(yaw, prepend=yaw[:1]) + np.pi, 2.0 * np.pi) - np.pi  # rad, counter-clockwise
+    time_s = float(steps["duration_s"][~first].sum())
+    sign = 1.0 if task == TURN_LEFT else -1.0
+    mrad_per_s = sign * 1000.0 * float(turn[~first].sum()) / time_s if time_s > 0 else 0.0
+    return mrad_per_s * task_info(task).speed_per_progress
+
+
 def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
     """Speed along each episode's initial heading from the logged body poses (the measure of
     `collect` and `evaluate`; forward_speed), or reward per second where the robot cannot know
@@ -73,6 +99,7 @@ def inspect_log(path: Path) -> dict:
         "n_steps": log.n_steps,
         "n_episodes": int(len(np.unique(steps["episode"]))),
         "n_runs": len(log.runs),
+        "task": task_of(log.attrs),
         "reward_unit": unit,
         "seed": int(log.attr("seed", -1)),
         "policy": str(log.attr("policy", "")),
@@ -102,6 +129,7 @@ def inspect_snapshot(path: Path) -> dict:
         "sha256": file_sha256(path),
         "stage": str(snap.attrs.get("stage", "")),
         "robot": str(snap.attrs.get("robot", "")),
+        "task": task_of(snap.attrs),
         "modelac_version": str(snap.attrs.get("modelac_version", "")),
         "n_states": S,
         "n_actions": A,

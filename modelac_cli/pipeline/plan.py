@@ -13,6 +13,7 @@ from modelac_cli.core.conservative import ConservativePlan, conservative_theta, 
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.store.outputs import check_outputs
+from modelac_cli.tasks import DEFAULT_TASK, check_task, task_info
 
 
 CONSERVATIVE_PENALTY = 20.0
@@ -47,13 +48,24 @@ class PlanConfig:
     """--conservative: a pair is supported only with at least this many visits."""
     min_share: float = 0.0
     """--conservative: ... and only if the logged behaviour took it in at least this share of the state's visits."""
+    task: str | None = None
+    """Task to plan for (tasks.py); None: the snapshot's. A model's rewards are for the task it was
+    fitted for and cannot be scored anew: another task is refused (fit-model LOGS --task T relabels
+    the logs; plan that model)."""
     speed_reward: float = 0.0
     """--conservative: D (s) > 0 plans on each step's reward times D / max(duration, D), the reward
     train --speed-reward pays its learner (time beyond D costs), from the model's sums; 0: reward as logged."""
 
 
+def model_rate_key(task: str) -> str:
+    """The summary key of the reward rate a model predicts: model_speed_mm_s for forward (its
+    reward is forward travel less turning), model_reward_<unit>_per_s for another task (the
+    reward per second in its unit, mm or mrad: never called a forward speed)."""
+    return "model_speed_mm_s" if task == DEFAULT_TASK else f"model_reward_{task_info(task).reward_unit}_per_s"
+
+
 def model_speed(model, pi: np.ndarray) -> float:
-    """Forward speed (reward units per second) the model predicts for policy pi (S, A) in the long
+    """Reward per second (forward: speed, reward units per second) the model predicts for policy pi (S, A) in the long
     run: mean reward per step over mean duration per step under the stationary distribution of the
     states the policy reaches from the visited states."""
     P = model.P
@@ -86,6 +98,8 @@ def check_config(config: PlanConfig) -> None:
     checks.integer("--min-visits", config.min_visits, low=1)
     checks.number("--min-share", config.min_share, low=0, high=1)
     checks.number("--speed-reward", config.speed_reward, low=0)
+    if config.task is not None:
+        check_task(config.task)
     if not config.conservative:
         given = [flag for key, flag in CONSERVATIVE_OPTIONS.items() if getattr(config, key) != getattr(PlanConfig, key)]
         if given:
@@ -100,7 +114,10 @@ def plan(config: PlanConfig, *, command_line: str = "") -> dict:
     check_config(config)
     out = check_outputs({"--out": config.out}, force=config.force, inputs=(config.model,))["--out"]
     snap = snapshots.read(config.model)
-    spec = snapshots.robot_of(snap)
+    spec = snapshots.robot_of(snap)  # paid for the snapshot's task
+    if config.task is not None and config.task != spec.task:
+        raise InputError(f"{config.model}: its model's rewards are for the task {spec.task}, not {config.task}; a model cannot be "
+                         f"scored anew: fit a model of the logs with fit-model LOGS --task {config.task}, then plan that")
     if config.greedy_prob < 1.0 / snap.n_actions:
         raise InputError(f"--greedy-prob must be at least 1/{snap.n_actions} (uniform over the {snap.n_actions} poses), got {config.greedy_prob:g}")
     if config.conservative:
@@ -133,7 +150,8 @@ def plan(config: PlanConfig, *, command_line: str = "") -> dict:
         "greedy_actions": greedy.tolist(),
         "V_mean": float(V.mean()),
         "V_max": float(V.max()),
-        "model_speed_mm_s": model_speed(model, pi),
+        "task": spec.task,
+        model_rate_key(spec.task): model_speed(model, pi),
     }
 
 
@@ -184,7 +202,8 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
         "greedy_actions": result.greedy.tolist(),
         "V_mean": float(result.V.mean()),
         "V_max": float(result.V.max()),
-        "model_speed_mm_s": model_speed(model, pi),
+        "task": spec.task,
+        model_rate_key(spec.task): model_speed(model, pi),
         "states": per_state,
     }
 

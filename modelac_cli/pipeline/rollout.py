@@ -12,10 +12,12 @@ import numpy as np
 from modelac_cli.backends.base import FALLEN, Robot, StepResult
 from modelac_cli.backends.spec import END_REASONS, N_TOUCH, RobotSpec
 from modelac_cli.store.episode_log import DEFAULT_FLUSH_INTERVAL_S, LogWriter
+from modelac_cli.tasks import DEFAULT_TASK, task_info
 
 ProgressFn = Callable[[dict], None]
 """Progress callback: receives {done, total, robot_time_s, ...} after every step, with the rate
-named by what it measures: speed_mm_s (forward speed) or reward_per_s (the reward's rate), and
+named by what it measures: speed_mm_s (forward speed), task_speed (another task's speed: name,
+short name, value, unit) or reward_per_s (the reward's rate), and
 robot_time_budget_s when a robot-time budget may end the work (cli.render.step_progress)."""
 
 
@@ -72,6 +74,8 @@ class RolloutStats:
     """Running totals over a rollout. Speed is total forward progress (travel along the reset
     heading) over total robot time; reward_rate the learning signal's total over the same time."""
 
+    task: str = DEFAULT_TASK
+    """The task whose speed `speed` and `summary` report (tasks.TaskInfo: its key, unit and scale)."""
     steps: int = 0
     reward: float = 0.0
     progress: float = 0.0
@@ -87,8 +91,10 @@ class RolloutStats:
 
     @property
     def speed(self) -> float:
-        """Forward speed in mm per second of robot time, along the heading at reset."""
-        return self.progress / self.robot_time_s if self.robot_time_s > 0 else 0.0
+        """The task's speed over robot time: its progress per second in its speed unit (forward:
+        mm/s along the heading at reset; tasks.TASKS)."""
+        scale = task_info(self.task).speed_per_progress
+        return scale * self.progress / self.robot_time_s if self.robot_time_s > 0 else 0.0
 
     @property
     def reward_rate(self) -> float:
@@ -99,10 +105,19 @@ class RolloutStats:
         return {
             "n_steps": self.steps,
             "robot_time_s": round(self.robot_time_s, 6),
-            "forward_speed_mm_s": self.speed,
+            task_info(self.task).speed_key: self.speed,
             "reward_per_s": self.reward_rate,
             "end_reasons": {name: int(self.end_reasons.get(name, 0)) for name in END_REASONS},
         }
+
+
+def rate_report(stats: RolloutStats) -> dict:
+    """The rate a progress report gives: forward speed as speed_mm_s, another task's speed as
+    task_speed (name, short name, value, unit; cli.render.rate_text)."""
+    if stats.task == DEFAULT_TASK:
+        return {"speed_mm_s": stats.speed}
+    info = task_info(stats.task)
+    return {"task_speed": (info.speed_name, info.short, stats.speed, info.speed_unit)}
 
 
 def start_episode(robot: Robot, seed: int, warmup: int = 0) -> np.ndarray:
@@ -148,7 +163,7 @@ def rollout(
     episode_steps > 0 resets the robot every that many steps, and a FALLEN step resets it at once
     (each a new episode id; the controller's `end_episode` is called when it has one). Returns totals.
     """
-    stats = RolloutStats()
+    stats = RolloutStats(task=robot.spec.task)
     episode = first_episode
     if obs is None:
         obs = robot.reset(seed)
@@ -166,5 +181,5 @@ def rollout(
         if result.end_reason == FALLEN:  # the episode ends here; the next step starts from a reset
             episode, obs = next_episode(robot, controller, seed, episode)
         if on_progress is not None:
-            on_progress({"done": stats.steps, "total": n_steps, "robot_time_s": stats.robot_time_s, "speed_mm_s": stats.speed})
+            on_progress({"done": stats.steps, "total": n_steps, "robot_time_s": stats.robot_time_s, **rate_report(stats)})
     return stats

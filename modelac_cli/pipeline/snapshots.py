@@ -12,6 +12,7 @@ from modelac_cli.backends.spec import RobotSpec, load_robot, load_robot_of
 from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
 from modelac_cli.lab import stored_extensions
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import task_of
 from modelac_cli.pipeline.representation import Representation
 from modelac_cli.store.guard import file_kind, reading
 from modelac_cli.store.h5io import file_sha256, to_json
@@ -97,13 +98,14 @@ def load_learner(snap: Snapshot):
 
 def robot_of(snap: Snapshot, robot: str | RobotSpec | None = None) -> RobotSpec:
     """The robot a snapshot belongs to (by name or by its recorded folder), or `robot` (a name, a
-    folder or a loaded spec) when given; checked to be the same robot, unchanged (the digest of its robot.toml and
+    folder or a loaded spec, kept as it is) when given; a spec it loads is paid for the snapshot's task
+    (tasks.task_of). Checked to be the same robot, unchanged (the digest of its robot.toml and
     URDF), and with the same pose set."""
     name = str(snap.attrs.get("robot", ""))
     if isinstance(robot, RobotSpec):
         spec = robot
-    else:
-        spec = load_robot_of(snap.attrs) if robot is None else load_robot(robot)
+    else:  # the robot as it is, paid for the task the snapshot learned
+        spec = (load_robot_of(snap.attrs) if robot is None else load_robot(robot)).with_task(task_of(snap.attrs))
     if spec.name != name:
         raise InputError(f"{snap.path}: snapshot is of robot {name!r}, not {spec.name!r}")
     digest = str(snap.attrs.get("robot_digest", ""))

@@ -23,7 +23,9 @@ from modelac_cli.core import Quantizer, TransitionModel
 from modelac_cli.core.refine import DEFAULT_FOLDS, DEFAULT_SMOOTHING, SCORES, greedy_split, heldout_folds
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.fit_model import concat_steps, model_summary, observation_sequence, read_logs
+from modelac_cli.pipeline.fit_model import concat_steps, model_summary, observation_sequence, read_logs, task_rewards
+from modelac_cli.pipeline.relabel import check_relabel
+from modelac_cli.tasks import task_of
 from modelac_cli.store.outputs import check_outputs
 
 
@@ -85,9 +87,14 @@ def split(config: SplitConfig, *, command_line: str = "", on_progress=None) -> d
     for log in logs:
         if log.attrs.get("robot") != spec.name:
             raise InputError(f"{log.path}: log is of robot {log.attrs.get('robot')!r}, the snapshot of {spec.name!r}")
+    task = task_of(snap.attrs)  # the split model's rewards are for the snapshot's task: logs of another are relabelled
+    spec = spec.with_task(task)
+    for log in logs:
+        check_relabel(log.path, log.attrs, log.steps, task)
     steps = concat_steps(logs)
     if len(steps["action"]) == 0:
         raise InputError("the logs hold no steps")
+    steps["reward"] = task_rewards(logs, spec, task)
     rep = snapshots.load_representation(snap)
     if rep.quantizer.n_states == 0:
         raise InputError(f"{config.model}: snapshot has no states to split")

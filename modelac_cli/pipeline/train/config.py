@@ -17,6 +17,7 @@ from functools import lru_cache
 from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.lab import variants
+from modelac_cli.tasks import DEFAULT_TASK, TASK_NAMES, check_task
 
 METHODS = ("modelac", "ac", "rnd-dp")
 ACTOR_CRITICS = ("modelac", "ac")
@@ -48,6 +49,15 @@ class Settings:
     """Robot: a name under robots/ or the path of a robot folder."""
     poses: str | None = None
     """Poses file (TOML) in place of the robot folder's poses.toml."""
+    task: str | None = None
+    """Task the rewards are paid for: forward, backward (mm per step), turn-left, turn-right (mrad of
+    heading change per step minus a drift penalty); docs/guide/tasks.md [default: the task of
+    --model or --init-policy, else robot.toml's [reward] task].
+
+    A --model whose counts are for another task is refused (its rewards cannot be scored anew:
+    fit-model LOGS --task T relabels logs), unless --fresh-model takes its representation only;
+    an --init-policy learned for another task is refused. Recorded in config.json (the task the
+    run resolved to), the log and every snapshot."""
     method: str = "ac"
     """Learner: ac (TD(0) critic), modelac (the paper's DP critic in the learned model), rnd-dp
     (random actions, then value iteration), or a Stable-Baselines3 baseline.
@@ -151,7 +161,7 @@ def flag_of(name: str) -> str:
 
 def field_choices() -> dict[str, tuple]:
     """Setting -> the values it takes, for the settings with fixed choices (the lab's included)."""
-    own = {"preset": tuple(PRESETS), "method": TRAIN_METHODS, "untried": UNTRIED_RULES, "held_pose": HELD_POSE_RULES}
+    own = {"preset": tuple(PRESETS), "method": TRAIN_METHODS, "untried": UNTRIED_RULES, "held_pose": HELD_POSE_RULES, "task": TASK_NAMES}
     return {**own, **{k: tuple(v) for variant in variants() for k, v in variant.choices.items()}}
 
 
@@ -258,7 +268,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
+LATER_FIELDS = {"task": DEFAULT_TASK, "prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
                 **{k: v for variant in variants() for k, v in variant.later.items()}}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
@@ -285,6 +295,8 @@ def check_config(config: TrainConfig) -> None:
     the lab variants check their own (Variant.check)."""
     checks.choice("--method", config.method, TRAIN_METHODS)
     checks.choice("--preset", config.preset, PRESETS)
+    if config.task is not None:
+        check_task(config.task)
     checks.integer("--steps", config.steps, low=1)
     checks.seed(config.seed)
     checks.integer("--episode-steps", config.episode_steps, low=0)

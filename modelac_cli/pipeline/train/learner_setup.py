@@ -8,6 +8,7 @@ import numpy as np
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.core import make_learner, theta_from_q
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import task_of
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
@@ -37,6 +38,17 @@ def input_records(config: TrainConfig) -> list[dict]:
     return [snapshots.input_record(path) for path in (config.model, config.init_policy) if path]
 
 
+def resolve_task(config: TrainConfig, spec: RobotSpec) -> str:
+    """The task a new run learns: --task, else the task of its --init-policy, else of its --model
+    (unless --fresh-model takes only its representation), else the robot's ([reward] task)."""
+    if config.task is not None:
+        return config.task
+    for path in (config.init_policy, None if config.fresh_model else config.model):
+        if path:
+            return task_of(snapshots.read(path).attrs)
+    return spec.task
+
+
 def new_learner(config: TrainConfig, spec: RobotSpec):
     """The learner and representation a run starts from: (learner, representation)."""
     if config.model:
@@ -56,6 +68,10 @@ def new_learner(config: TrainConfig, spec: RobotSpec):
     if config.init_policy:
         kw["theta"] = _initial_theta(config.init_policy, rep, A, spec, config)
     if keep_counts:
+        own = task_of(snap.attrs)
+        if own != spec.task:
+            raise InputError(f"{config.model}: its model's rewards are for the task {own}, this run's task is {spec.task}: give --fresh-model "
+                             f"(its representation only), or fit a model of the logs with fit-model --task {spec.task}")
         kw["model"] = snapshots.load_model(snap, untried=config.untried)
     return make_learner(config.method, S, A, **kw), rep
 
@@ -69,6 +85,10 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     snapshots.robot_of(policy_snap, spec)
     if "policy" not in policy_snap.groups:
         raise InputError(f"{path}: snapshot has no policy (run plan or train first)")
+    own = task_of(policy_snap.attrs)
+    if own != spec.task:
+        raise InputError(f"{path}: its policy was learned for the task {own}, this run's task is {spec.task}: "
+                         f"plan in a model of {spec.task} (fit-model LOGS --task {spec.task}, then plan)")
     theta = policy_snap.groups["policy"]["theta"]
     points = policy_snap.groups["representation"]["points"]
     on_prev = bool(int(policy_snap.groups["representation"].get("prev_pose", 0)))

@@ -23,6 +23,8 @@ from modelac_cli.backends.base import FALLEN, Robot
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import RobotSpec, load_robot
 from modelac_cli.errors import InputError
+from modelac_cli.tasks import task_info
+from modelac_cli.pipeline.train.learner_setup import resolve_task
 from modelac_cli.pipeline.train.replay import replay_steps
 from modelac_cli.pipeline.train.run_config import budget_left, extended_config, record_extension
 from modelac_cli.pipeline.rollout import ProgressFn, RolloutStats, log_step, next_episode, open_log, start_episode
@@ -59,11 +61,14 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         except InputError as exc:  # the user gave none of these settings: the file holds them
             raise InputError(f"{folder / 'config.json'}: damaged run config ({exc})") from None
     check_config(config)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    if not resume:  # config.json records the task the run resolved to
+        config = replace(config, task=resolve_task(config, spec))
+    spec = spec.with_task(config.task)
     if config.method in SB3_METHODS:  # Stable-Baselines3 learners: their own loop (train_sb3)
         from modelac_cli.pipeline.train.sb3 import train_sb3
 
         return train_sb3(config, command_line=command_line, on_progress=on_progress, resume=resume)
-    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
     if resume:
         run, log = _resumed(folder, config, spec, command_line, budgets or {})
         config = run.config
@@ -84,14 +89,14 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         stats = _learn(run, robot, obs, on_progress, append=resume)
     finally:
         robot.close()
-    session = {k: v for k, v in stats.summary().items() if k not in ("forward_speed_mm_s", "reward_per_s")}  # the run's own speeds lead the summary
+    session = {k: v for k, v in stats.summary().items() if k not in (task_info(spec.task).speed_key, "reward_per_s")}  # the run's own speeds lead the summary
     return run.finish(session, time.perf_counter() - started)
 
 
 def _learn(run: TrainRun, robot: Robot, obs: np.ndarray, on_progress: ProgressFn | None, *, append: bool) -> RolloutStats:
     """The training loop, from step `run.step` (observing `obs`) to the step or robot-time budget;
     its steps are added to the run's log (`append`: to the steps it holds)."""
-    config, ctrl, stats, first = run.config, run.controller, RolloutStats(), run.step
+    config, ctrl, stats, first = run.config, run.controller, RolloutStats(task=run.spec.task), run.step
     targets = run.spec.poses.targets_u
     budget_s = np.inf if config.minutes is None else config.minutes * 60.0
     log_attrs = {"seed": config.seed, "policy": f"train:{config.method}", "command_line": run.command_line, "config": asdict(config)}

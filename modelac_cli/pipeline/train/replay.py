@@ -11,11 +11,13 @@ from pathlib import Path
 from modelac_cli.backends.spec import load_robot_of
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
+from modelac_cli.pipeline.relabel import check_relabel, rewards_for
 from modelac_cli.pipeline.rollout import ProgressFn
 from modelac_cli.pipeline.interop.sb3_policy import SB3_METHODS
 from modelac_cli.pipeline.train.config import TrainConfig, check_config, config_from_dict, with_options
 from modelac_cli.pipeline.train.run import TrainRun, prepare_folder, write_config
 from modelac_cli.store.episode_log import read_log
+from modelac_cli.tasks import task_of
 
 REPLAY_REPORTS = 100
 """Progress reports over one replay."""
@@ -58,7 +60,9 @@ def replay_config(log_path: str, overrides: dict) -> ReplayConfig:
     base = TrainConfig()
     if str(log.attrs.get("policy", "")).startswith("train:"):
         base = config_from_dict(json.loads(log.attrs.get("config", "{}")))
-    return ReplayConfig(log=str(log_path), train=with_options(base, overrides, asked=overrides))
+    train = with_options(base, overrides, asked=overrides)
+    # the task the replayed rewards are for: --task (the log relabelled from its body poses), else the log's own
+    return ReplayConfig(log=str(log_path), train=replace(train, task=overrides.get("task") or task_of(log.attrs)))
 
 
 def replay(config: ReplayConfig, *, command_line: str = "", on_progress: ProgressFn | None = None) -> dict:
@@ -74,7 +78,10 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     log = read_log(config.log)
     if log.n_steps == 0:
         raise InputError(f"{config.log}: the log holds no steps to replay")
-    spec = load_robot_of(log.attrs)
+    task = tcfg.task or task_of(log.attrs)
+    check_relabel(log.path, log.attrs, log.steps, task)
+    spec = load_robot_of(log.attrs).with_task(task)
+    steps = {**log.steps, "reward": rewards_for(log.path, log.attrs, log.steps, spec, task)}
     if ",".join(spec.poses.patterns()) != log.attrs.get("poses") or int(log.attrs["obs_dim"]) != spec.obs_dim:
         raise InputError(f"{config.log}: the log's poses or dimensions differ from robot {spec.name!r}")
     run = TrainRun.start(tcfg, spec, command_line=command_line, folder=folder, first_inputs=(snapshots.input_record(config.log),))
@@ -82,11 +89,11 @@ def replay(config: ReplayConfig, *, command_line: str = "", on_progress: Progres
     n = log.n_steps
     chunk = max(1, n // REPLAY_REPORTS)
     for start in range(0, n, chunk):
-        replay_steps(run, log.steps, start, min(n, start + chunk), check_actions=same_run)
+        replay_steps(run, steps, start, min(n, start + chunk), check_actions=same_run)
         if on_progress is not None:
             on_progress({"done": min(n, start + chunk), "total": n, "robot_time_s": run.curve.robot_time, "reward_per_s": run.curve.window_speed,
                          "extra": f"{run.n_states} states"})
     folder.mkdir(exist_ok=True)
     write_config(folder, tcfg, command_line)
     summary = run.finish({"n_steps": n, "replayed": str(config.log)}, time.perf_counter() - started)
-    return {**summary, "replayed_log": str(config.log), "same_run": same_run}
+    return {**summary, "replayed_log": str(config.log), "same_run": same_run, "relabelled": task != task_of(log.attrs)}

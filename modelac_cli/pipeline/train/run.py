@@ -18,7 +18,8 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import HeldPose, LearningController
 from modelac_cli.pipeline.pictures.curve import CurveRecorder, plot_curve
-from modelac_cli.pipeline.inspect import forward_speed
+from modelac_cli.pipeline.inspect import task_speed
+from modelac_cli.tasks import DEFAULT_TASK, task_info
 from modelac_cli.pipeline.train.learner_setup import input_records, learner_groups, new_learner
 from modelac_cli.pipeline.representation import Representation
 from modelac_cli.pipeline.train.config import TrainConfig, config_from_dict, temperature_at
@@ -133,12 +134,13 @@ def finish_run(folder: Path, config: TrainConfig, spec: RobotSpec, curve: CurveR
     `save(path)`) and curve.png; returns the run's summary."""
     curve.write_csv(folder / "curve.csv")
     save(folder / "snapshot.h5")
-    plotted = plot_curve(curve.rows, folder / "curve.png", f"{config.method} on {spec.name}, seed {config.seed}", window_steps=config.curve_every, reward_unit=spec.reward.unit)
+    plotted = plot_curve(curve.rows, folder / "curve.png", f"{config.method} on {spec.name}, seed {config.seed}", window_steps=config.curve_every, reward_unit=spec.reward_unit)
     return run_summary(folder, config, curve, steps=steps, n_states=n_states, session=session, wall_time_s=wall_time_s,
                        curve_png=folder / "curve.png" if plotted else None)
 
 
-SPEEDS_MEASURED = ("during training (the policy sampling as it learned); forward speed from the logged body poses; "
+SPEEDS_MEASURED = ("during training (the policy sampling as it learned); the task's speed (forward speed, backward speed, "
+                   "turn rate) from the logged body poses; "
                    "last_window: the last train_window_steps steps; `modelac evaluate` measures the learned policy")
 """What the speeds of train's summary measured (the summary says so next to them)."""
 
@@ -154,18 +156,21 @@ def run_summary(folder: Path, config: TrainConfig, curve: CurveRecorder, *, step
     last_row = int(curve.rows[-1]["step"]) if curve.rows else 0
     log_path = folder / "log.h5"
     whole = last = None
+    task = config.task or DEFAULT_TASK
     if log_path.is_file():
         log = read_log(log_path)
-        whole = forward_speed(log.steps)
-        last = forward_speed({k: v[max(0, last_row - window):last_row] for k, v in log.steps.items()}) if last_row else None
+        whole = task_speed(log.steps, task)
+        last = task_speed({k: v[max(0, last_row - window):last_row] for k, v in log.steps.items()}, task) if last_row else None
+    key = "train_" + task_info(task).speed_key  # forward: train_forward_speed_mm_s
     return {
         "out": str(folder),
         "method": config.method,
         "seed": config.seed,
-        "train_forward_speed_mm_s_last_window": last,
+        "task": task,
+        f"{key}_last_window": last,
         "train_reward_per_s_last_window": curve.window_speed if curve.rows else None,
         "train_window_steps": window,
-        "train_forward_speed_mm_s": whole,
+        key: whole,
         "train_reward_per_s": curve.travel / curve.robot_time if curve.robot_time > 0 else 0.0,
         "speeds_measured": SPEEDS_MEASURED,
         "steps": steps,

@@ -169,7 +169,7 @@ def train_sb3(config, *, command_line: str = "", on_progress: ProgressFn | None 
     started = time.perf_counter()
     folder = Path(config.out)
     prepare_folder(folder)
-    spec = load_robot(config.robot)
+    spec = load_robot(config.robot).with_task(config.task)
     rep, inputs = _representation(config, spec)
     counts = TransitionModel(rep.quantizer.n_states, spec.poses.n_actions, untried=config.untried)
     states = StateCache(rep, grow=not config.freeze_states, on_new_state=counts.grow)
