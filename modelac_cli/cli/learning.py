@@ -74,6 +74,7 @@ def plan(
     min_visits: Annotated[int, typer.Option("--min-visits", help="With --conservative: a pair needs this many logged visits to be chosen.", rich_help_panel="Conservative planning")] = 1,
     min_share: Annotated[float, typer.Option("--min-share", help="With --conservative: ... and the logged behaviour must have taken it in at least this share of its state's visits (0 = any).", rich_help_panel="Conservative planning")] = 0.0,
     speed_reward: Annotated[float, typer.Option("--speed-reward", help="With --conservative: plan on each step's reward times D / max(its duration, D) (D in s), the reward train --speed-reward pays its learner, so slow steps stop paying (0 = the reward as logged).", rich_help_panel="Conservative planning")] = 0.0,
+    task: task_option("the model's; another is refused: fit-model --task relabels logs") = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Value iteration in a model: V*, Q*, the greedy policy, and actor parameters so that

@@ -165,7 +165,7 @@ BAD = [
     ("train --minutes 0 --out {dir}/t", "--minutes"),
     ("train --minutes nan --out {dir}/t", "--minutes"),
     ("train --method bogus --out {dir}/t", "--method"),
-    ("train --untried bogus --out {dir}/t", "--untried"),
+    ("lab train --untried bogus --out {dir}/t", "--untried"),
     ("lab train --held-pose bogus --out {dir}/t", "--held-pose"),
     ("train --port socket://127.0.0.1:1 --out {dir}/t", "--port"),
     ("train --robot real4leg --port socket://127.0.0.1:1 --steps 5 --out {dir}/t", "serial port"),
@@ -282,6 +282,8 @@ ROBOT_EDITS = {
     "fallen_below_huge": ("crawler", "fallen_below_m = -0.02 ", "fallen_below_m = 1e9 ", "[step] fallen_below_m"),
     "u0_huge": ("crawler", "u0 = [-0.7, ", "u0 = [-100.0, ", "[joints] u0"),
     "turn_penalty_huge": ("crawler", "turn_penalty_mm_per_rad = 160.0", "turn_penalty_mm_per_rad = 1e12", "[reward] turn_penalty_mm_per_rad"),
+    "task_bogus": ("crawler", 'frame = "step"', 'frame = "step"\ntask = "sideways"', "[reward] task must be one of"),
+    "drift_negative": ("crawler", 'frame = "step"', 'frame = "step"\ndrift_penalty_mrad_per_mm = -1.0', "[reward] drift_penalty_mrad_per_mm"),
     "net_turn_window_huge": ("crawler", "turn_penalty_mm_per_rad = 160.0", "turn_penalty_mm_per_rad = 160.0\nnet_turn_window_s = 1e9", "[reward] net_turn_window_s"),
     "joint_twice": ("crawler", 'names = ["fl_hip", "fl_knee", "fr_hip"', 'names = ["fl_hip", "fl_hip", "fr_hip"', "[joints] names names 'fl_hip' more than once"),
     "foot_twice": ("crawler", 'foot_links = ["fl_foot", "fr_foot"', 'foot_links = ["fl_foot", "fl_foot"', "[physics] foot_links names 'fl_foot' more than once"),
@@ -389,6 +391,24 @@ BAD += [
     ("experiment --grid {grid_alpha_text} --out {dir}/e", "toml: grid [train]: alpha must be a number"),
 ]
 
+BAD += [
+    # tasks (docs/guide/tasks.md): an unknown task, a log that cannot be relabelled, a model or policy of another task
+    ("collect --task sideways --out {dir}/n.h5 --steps 3", "--task must be one of forward, backward, turn-left, turn-right, got 'sideways'"),
+    ("fit-model {log} --task sideways --out {dir}/n.h5", "--task must be one of"),
+    ("plan {model} --task sideways --out {dir}/n.h5", "--task must be one of"),
+    ("train --task sideways --steps 3 --out {dir}/t", "--task must be one of"),
+    ("evaluate {plan} --task sideways --steps 3 --trials 1", "--task must be one of"),
+    ("fit-model {log} --task backward --out {dir}/n.h5", "does not keep each step's start pose"),
+    ("fit-model {log_no_poses} --task turn-left --out {dir}/n.h5", "holds no body poses"),
+    ("train --replay {log} --task backward --out {dir}/t", "does not keep each step's start pose"),
+    ("train --replay {log_no_poses} --task turn-right --out {dir}/t", "holds no body poses"),
+    ("plan {model} --task backward --out {dir}/n.h5", "its model's rewards are for the task forward, not backward"),
+    ("train --method modelac --model {model} --task backward --steps 3 --out {dir}/t", "give --fresh-model"),
+    ("train --model {model} --init-policy {plan} --task turn-left --steps 3 --out {dir}/t", "its policy was learned for the task forward"),
+    ("train --resume --task backward --out {dir}/t", "but not --task"),
+    ("collect --append --task backward --out {log} --steps 3", "cannot append, the log's rewards are for the task forward"),
+]
+
 GRIDS = {
     "grid_lam": "trials = 1\n[train]\nlam = 5.0\n",
     "grid_trials_text": 'trials = "5"\n',
@@ -399,6 +419,11 @@ GRIDS = {
     "grid_model_actor_ac": 'trials = 1\nmethods = ["ac"]\n[train]\nmodel_actor = 0.5\n',
     "grid_alpha_text": 'trials = 1\n[train]\nalpha = "x"\n',
 }
+
+
+def _unknown_poses(f) -> None:
+    """A log of a robot that does not know its body pose (real4leg): NaN poses."""
+    f["steps/body_pose"][...] = np.nan
 
 
 def _edit(src: Path, dst: Path, fn) -> str:
@@ -431,6 +456,7 @@ def files(tmp_path_factory) -> dict[str, str]:
     out.update(empty_file=str(d / "empty.h5"), text_file=str(d / "text.h5"), truncated_log=str(d / "truncated_log.h5"))
     out["log_no_joint_names"] = _edit(log, d / "log-no-joints.h5", lambda f: f.attrs.__delitem__("joint_names"))
     out["log_obs_dim_text"] = _edit(log, d / "log-obs-text.h5", lambda f: f.attrs.__setitem__("obs_dim", "twelve"))
+    out["log_no_poses"] = _edit(log, d / "log-no-poses.h5", _unknown_poses)
     out["model_n_states_text"] = _edit(model, d / "model-states-text.h5", lambda f: f["model"].attrs.__setitem__("n_states", "many"))
     out["model_bad_json"] = _edit(model, d / "model-bad-json.h5", lambda f: f.attrs.__setitem__("inputs", "[{"))
 
