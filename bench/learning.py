@@ -18,7 +18,13 @@ taken. Per method it reports the robot-minutes to reach a quarter and half of th
 (">15"), in sample-efficiency.json / .md, and draws sample-efficiency.png (median and
 inter-quartile band per method, the best gait and random as lines).
 
-    .venv/bin/python bench/learning.py [--robot crawler|a1|PATH] [--minutes 15] [--seeds 5] [--jobs 2] [--out bench/out/learning]
+    .venv/bin/python bench/learning.py [--robot crawler|a1|PATH] [--task forward|backward|turn-left|turn-right] [--minutes 15] [--seeds 5] [--jobs 2] [--out bench/out/learning]
+
+--task T (docs/guide/tasks.md) runs the same benchmark for task T from scratch: the random data is
+collected and paid for T, the model fitted, trained and evaluated for T, and every speed is T's
+(backward speed in mm/s, a turn rate in deg/s), against T's best open-loop gait
+(best_gait-T.json from bench/best_gait.py --task T --write). Its files are named for T, so a
+forward row's representation and runs in the same --out are never reused for it.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.train.loop import TrainConfig, train, train_config
+from modelac_cli.tasks import DEFAULT_TASK, TASK_NAMES, task_info
 
 METHODS = ("modelac", "ac", "rnd-dp")
 SB3_METHODS = ("ppo", "dqn", "a2c")
@@ -45,31 +52,53 @@ SB3_CHECKPOINT_STEPS = 10
 is the first checkpoint at or after them, at most this many steps late."""
 
 
-def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler", adjust: int = 0) -> Path:
+def names(task: str = DEFAULT_TASK) -> dict:
+    """The names a task's figures go by here: result keys of the greedy and sampled evaluations
+    (forward's as they always were: greedy_mm_s, stochastic_mm_s), the curve points' speed key,
+    the unit and name of the speed, the file suffix of its data and runs, and its best gait's
+    file and key (bench/best_gait.py --write)."""
+    info = task_info(task)
+    if task == DEFAULT_TASK:
+        return {"greedy": "greedy_mm_s", "stochastic": "stochastic_mm_s", "curve": "speed_mm_s", "unit": "mm/s", "name": "forward speed",
+                "suffix": "", "best_file": "best_gait.json", "best_key": "speed_mm_s"}
+    return {"greedy": f"greedy_{info.speed_key}", "stochastic": f"stochastic_{info.speed_key}", "curve": info.speed_key, "unit": info.speed_unit,
+            "name": info.speed_name, "suffix": f"-{task}", "best_file": f"best_gait-{task}.json", "best_key": info.speed_key}
+
+
+def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler", adjust: int = 0,
+                 task: str = DEFAULT_TASK) -> Path:
     """The shared representation: random data at data_seed, fit-model --states N [--adjust K].
     Where no threshold gives exactly N states on that data (24 on seed 1000: the count jumps from
     23 to 25), the next data set is used (data_seed + 10000 j, j = 1..4), as `modelac experiment`
     does."""
     folder.mkdir(parents=True, exist_ok=True)
-    model = folder / (f"model-{states}.h5" if adjust == 0 else f"model-{states}-adj{adjust}.h5")
+    suffix = names(task)["suffix"]
+    model = folder / ((f"model-{states}" if adjust == 0 else f"model-{states}-adj{adjust}") + f"{suffix}.h5")
     if model.exists():
         return model
     for j in range(5):
-        log = folder / ("random.h5" if j == 0 else f"random-{data_seed + 10000 * j}.h5")
+        log = folder / (("random" if j == 0 else f"random-{data_seed + 10000 * j}") + f"{suffix}.h5")
         if not log.exists():
-            collect(CollectConfig(robot=robot, policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log)))
+            collect(CollectConfig(robot=robot, policy="random", steps=random_steps, seed=data_seed + 10000 * j, out=str(log),
+                                  task=None if task == DEFAULT_TASK else task))
         try:
-            fit_model(FitConfig(logs=(str(log),), out=str(model), states=states, adjust=adjust))
+            fit_model(FitConfig(logs=(str(log),), out=str(model), states=states, adjust=adjust, task=None if task == DEFAULT_TASK else task))
             return model
         except InputError:
             continue
     raise InputError(f"no data set of seeds {data_seed} + 10000 j (j < 5) gives exactly {states} states")
 
 
-def evaluate_run(snapshot: Path | str, seed: int, greedy: bool, steps: int = 500) -> dict:
+def evaluate_run(snapshot: Path | str, seed: int, greedy: bool, steps: int = 500, task: str = DEFAULT_TASK) -> dict:
     """The benchmark's evaluation of one run's snapshot: `evaluate`, 3 trials x `steps` decision
-    steps after its random warm-up, trial k seeded 10000 + seed + k."""
-    return evaluate(EvaluateConfig(snapshot=str(snapshot), steps=steps, trials=3, seed=10_000 + seed, greedy=greedy))
+    steps after its random warm-up, trial k seeded 10000 + seed + k, measuring `task`'s speed."""
+    return evaluate(EvaluateConfig(snapshot=str(snapshot), steps=steps, trials=3, seed=10_000 + seed, greedy=greedy,
+                                   task=None if task == DEFAULT_TASK else task))
+
+
+def job_task(job: dict) -> str:
+    """The task of a job (forward's jobs name none, as they always did)."""
+    return job.get("task", DEFAULT_TASK)
 
 
 def set_value(key: str, text: str):
@@ -84,7 +113,7 @@ def set_value(key: str, text: str):
 
 
 def run_folder(job: dict) -> Path:
-    return Path(job["folder"]) / f"{job['method']}-s{job['seed']}"
+    return Path(job["folder"]) / f"{job['method']}-s{job['seed']}{names(job_task(job))['suffix']}"
 
 
 def stored_job(job: dict) -> tuple[dict, dict | None]:
@@ -126,13 +155,15 @@ def train_and_evaluate(job: dict) -> dict:
     cfg = train_config(
         job.get("preset", "default"), robot=job.get("robot", "crawler"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
         model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=job.get("checkpoint_every", 10**6), **job.get("overrides", {}),
+        **({"task": job["task"]} if "task" in job else {}),
     )
     summary = train(cfg)
     result = {"method": job["method"], "seed": job["seed"], "train_steps": summary["steps"], "train_robot_min": summary["robot_time_s"] / 60,
               "train_reward_per_s": summary["train_reward_per_s"], "train_reward_per_s_last_window": summary["train_reward_per_s_last_window"]}
+    task, n = job_task(job), names(job_task(job))
     for greedy in (True, False):
-        ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"])
-        result["greedy_mm_s" if greedy else "stochastic_mm_s"] = ev["forward_speed_mm_s"]
+        ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"], task)
+        result[n["greedy"] if greedy else n["stochastic"]] = ev[task_info(task).speed_key]
     result["wall_s"] = time.perf_counter() - started
     result["job"] = asked
     (out / "result.json").write_text(json.dumps(result, indent=2))
@@ -158,7 +189,7 @@ def replayed_checkpoints(out: Path, minutes: list[float]) -> list[tuple[float, P
     from modelac_cli.store.episode_log import read_log
 
     config = read_run_config(out)
-    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None).with_task(config.task)
     log = read_log(out / "log.h5", obs_dim=spec.obs_dim, n_actions=spec.poses.n_actions)
     folder = out / "minutes"
     folder.mkdir(exist_ok=True)
@@ -215,17 +246,18 @@ def evaluation_curve(out: Path, job: dict, result: dict) -> dict:
     sb3 = job["method"] in SB3_METHODS
     points = (sb3_checkpoints if sb3 else replayed_checkpoints)(out, minutes)
     greedy = True if job["method"] == "rnd-dp" else settings["policy"] == "greedy"
+    task = job_task(job)
     rows = []
     for minute, snapshot, step, robot_s in points:
-        ev = evaluate_run(snapshot, job["seed"], greedy, job["eval_steps"])
-        rows.append({"minute": minute, "step": step, "robot_time_s": robot_s, "speed_mm_s": ev["forward_speed_mm_s"]})
+        ev = evaluate_run(snapshot, job["seed"], greedy, job["eval_steps"], task)
+        rows.append({"minute": minute, "step": step, "robot_time_s": robot_s, names(task)["curve"]: ev[task_info(task).speed_key]})
     curve = {"settings": settings, "greedy": greedy, "points": rows}
     path.write_text(json.dumps(curve, indent=2))
     return curve
 
 
 def minutes_to(minutes, speeds, threshold: float) -> float:
-    """Robot-minutes at which an evaluated curve first reaches `threshold` (mm/s): the first
+    """Robot-minutes at which an evaluated curve first reaches `threshold` (the task's unit): the first
     checkpoint's minute if it starts there; else linear interpolation between the last checkpoint
     below and the first at or above it; inf if it never gets there."""
     minutes, speeds = np.asarray(minutes, dtype=np.float64), np.asarray(speeds, dtype=np.float64)
@@ -250,17 +282,18 @@ def shown_minutes(value: float, budget: float) -> str:
     return f">{budget:g}" if not np.isfinite(value) else f"{value:.1f}"
 
 
-def efficiency(results: list[dict], best: float, budget: float) -> dict:
+def efficiency(results: list[dict], best: float, budget: float, task: str = DEFAULT_TASK) -> dict:
     """Per method: the minutes to 0.25 and 0.5 of the best gait per seed and their median, and the
     evaluated speed at each checkpoint minute (median, quartiles, min, max over seeds). Random
     (no learning) is one constant row: its evaluation at every minute."""
-    out = {}
+    out, n = {}, names(task)
+    sampled, key = n["stochastic"], n["curve"]
     for method in dict.fromkeys(r["method"] for r in results):
         rows = [r for r in results if r["method"] == method]
         if method == "random":
-            v = np.array([r["stochastic_mm_s"] for r in rows])
-            per_seed = {str(r["seed"]): {"to_quarter": 0.0 if r["stochastic_mm_s"] >= 0.25 * best else float("inf"),
-                                         "to_half": 0.0 if r["stochastic_mm_s"] >= 0.5 * best else float("inf")} for r in rows}
+            v = np.array([r[sampled] for r in rows])
+            per_seed = {str(r["seed"]): {"to_quarter": 0.0 if r[sampled] >= 0.25 * best else float("inf"),
+                                         "to_half": 0.0 if r[sampled] >= 0.5 * best else float("inf")} for r in rows}
             curve = {"minutes": [0.0, budget], "median": [float(np.median(v))] * 2, "q25": [float(np.percentile(v, 25))] * 2,
                      "q75": [float(np.percentile(v, 75))] * 2, "min": [float(v.min())] * 2, "max": [float(v.max())] * 2}
         else:
@@ -270,10 +303,10 @@ def efficiency(results: list[dict], best: float, budget: float) -> dict:
             per_seed = {}
             for r in rows:
                 m = [p["minute"] for p in r["curve"]["points"]]
-                s = [p["speed_mm_s"] for p in r["curve"]["points"]]
+                s = [p[key] for p in r["curve"]["points"]]
                 per_seed[str(r["seed"])] = {"to_quarter": minutes_to(m, s, 0.25 * best), "to_half": minutes_to(m, s, 0.5 * best)}
             grid = sorted({p["minute"] for r in rows for p in r["curve"]["points"]})
-            table = np.array([[next((p["speed_mm_s"] for p in r["curve"]["points"] if p["minute"] == g), np.nan) for g in grid] for r in rows])
+            table = np.array([[next((p[key] for p in r["curve"]["points"] if p["minute"] == g), np.nan) for g in grid] for r in rows])
             curve = {"minutes": grid, **{k: [float(x) for x in f(table)] for k, f in (
                 ("median", lambda a: np.nanmedian(a, axis=0)), ("q25", lambda a: np.nanpercentile(a, 25, axis=0)),
                 ("q75", lambda a: np.nanpercentile(a, 75, axis=0)), ("min", lambda a: np.nanmin(a, axis=0)), ("max", lambda a: np.nanmax(a, axis=0)))}}
@@ -285,14 +318,16 @@ def efficiency(results: list[dict], best: float, budget: float) -> dict:
     return out
 
 
-def efficiency_table(eff: dict, best: float, budget: float, policy: str) -> str:
+def efficiency_table(eff: dict, best: float, budget: float, policy: str, task: str = DEFAULT_TASK) -> str:
     """Markdown: per method the median robot-minutes to 0.25 and 0.5 of the best gait (">budget":
     not reached by half the seeds or more), the seeds that reached each, the median evaluated
     speed at 5 minutes and at the budget, and every seed's minutes to 0.5."""
-    lines = [f"robot-minutes to reach a quarter ({0.25 * best:.1f} mm/s) and half ({0.5 * best:.1f} mm/s) of the best open-loop gait "
-             f"({best:.1f} mm/s); evaluated {policy} (rnd-dp greedy) on fresh robots at every checkpoint; median over seeds, runs that "
+    u = names(task)["unit"]
+    lines = [("" if task == DEFAULT_TASK else f"task {task}, {names(task)['name']}: ")
+             + f"robot-minutes to reach a quarter ({0.25 * best:.1f} {u}) and half ({0.5 * best:.1f} {u}) of the best open-loop gait "
+             f"({best:.1f} {u}); evaluated {policy} (rnd-dp greedy) on fresh robots at every checkpoint; median over seeds, runs that "
              f"never get there counted beyond the budget ({budget:g} min)", "",
-             "| method | seeds | min to 0.25 gait | reached | min to 0.5 gait | reached | median mm/s at 5 min | at budget | per seed min to 0.5 |",
+             f"| method | seeds | min to 0.25 gait | reached | min to 0.5 gait | reached | median {u} at 5 min | at budget | per seed min to 0.5 |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for method, e in eff.items():
         c = e["curve"]
@@ -306,7 +341,7 @@ def efficiency_table(eff: dict, best: float, budget: float, policy: str) -> str:
     return "\n".join(lines)
 
 
-def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: str) -> bool:
+def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: str, task: str = DEFAULT_TASK) -> bool:
     """Evaluated speed against robot-minutes: per method the median over seeds and the
     inter-quartile band; the best gait and half of it as horizontal lines; random as a line."""
     try:
@@ -322,11 +357,12 @@ def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: 
         style = {"color": "0.4", "linestyle": ":"} if method == "random" else {}
         line, = ax.plot(c["minutes"], c["median"], label=f"{method} (median of {e['seeds']})", marker="" if method == "random" else ".", **style)
         ax.fill_between(c["minutes"], c["q25"], c["q75"], color=line.get_color(), alpha=0.15, linewidth=0)
-    ax.axhline(best, color="k", linestyle="--", linewidth=1, label=f"best open-loop gait {best:.0f} mm/s")
+    n = names(task)
+    ax.axhline(best, color="k", linestyle="--", linewidth=1, label=f"best open-loop gait {best:.0f} {n['unit']}")
     ax.axhline(0.5 * best, color="k", linestyle=":", linewidth=0.8, label="half of it")
     ax.set_xlim(0, budget)
     ax.set_xlabel("robot-minutes of training")
-    ax.set_ylabel("evaluated forward speed, mm/s")
+    ax.set_ylabel(f"evaluated {n['name']}, {n['unit']}")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     ax.grid(alpha=0.3)
@@ -337,34 +373,47 @@ def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: 
 
 
 def random_trial(job: dict) -> dict:
-    ev = evaluate(EvaluateConfig(snapshot="random", robot=job.get("robot", "crawler"), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"]))
-    return {"method": "random", "seed": job["seed"], "greedy_mm_s": ev["forward_speed_mm_s"], "stochastic_mm_s": ev["forward_speed_mm_s"]}
+    task = job_task(job)
+    ev = evaluate(EvaluateConfig(snapshot="random", robot=job.get("robot", "crawler"), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"],
+                                 task=None if task == DEFAULT_TASK else task))
+    n, speed = names(task), ev[task_info(task).speed_key]
+    return {"method": "random", "seed": job["seed"], n["greedy"]: speed, n["stochastic"]: speed}
 
 
-def references(states: int, robot: str = "crawler") -> tuple[float, float | None]:
-    """(best open-loop gait mm/s, representation ceiling mm/s or None) of the robot: best_gait.json
-    (bench/best_gait.py) and ceiling.json (bench/ceiling.py --write) in its folder."""
+def references(states: int, robot: str = "crawler", task: str = DEFAULT_TASK) -> tuple[float, float | None]:
+    """(best open-loop gait, representation ceiling or None) of the robot for `task`, in its unit:
+    best_gait.json (bench/best_gait.py; another task's best_gait-TASK.json, --task T --write) and
+    ceiling.json (bench/ceiling.py --write: forward only) in its folder."""
     folder = load_robot(robot).folder
-    best = json.loads((folder / "best_gait.json").read_text())["speed_mm_s"]
+    n = names(task)
+    path = folder / n["best_file"]
+    if not path.exists():
+        raise SystemExit(f"{path}: no best open-loop gait of task {task} yet: run bench/best_gait.py --robot {robot} --task {task} --write")
+    best = json.loads(path.read_text())[n["best_key"]]
+    if task != DEFAULT_TASK:
+        return float(best), None
     ceiling_file = folder / "ceiling.json"
     ceiling = json.loads(ceiling_file.read_text()).get(str(states)) if ceiling_file.exists() else None
     return float(best), None if ceiling is None else float(ceiling["ceiling_mm_s"])
 
 
-def table(results: list[dict], states: int = 13, robot: str = "crawler") -> str:
+def table(results: list[dict], states: int = 13, robot: str = "crawler", task: str = DEFAULT_TASK) -> str:
     """Markdown: per method and policy the mean, median, min, max speed over seeds, the seeds at
     >= 0.25 and >= 0.5 of the best gait, the mean as a fraction of the best gait and of the
     representation's ceiling, and every seed's speed."""
-    best, ceiling = references(states, robot)
-    lines = [f"best open-loop gait {best:.1f} mm/s; ceiling of the {states}-state representation "
-             + (f"{ceiling:.1f} mm/s" if ceiling else "not measured (bench/ceiling.py --write)"), "",
-             "| method | policy | mean mm/s | median | min | max | >= 0.25 gait | >= 0.5 gait | mean / gait | mean / ceiling | per seed |",
+    best, ceiling = references(states, robot, task)
+    n = names(task)
+    u = n["unit"]
+    lines = [("" if task == DEFAULT_TASK else f"task {task}, {n['name']}: ")
+             + f"best open-loop gait {best:.1f} {u}; ceiling of the {states}-state representation "
+             + (f"{ceiling:.1f} {u}" if ceiling else "not measured (bench/ceiling.py --write)"), "",
+             f"| method | policy | mean {u} | median | min | max | >= 0.25 gait | >= 0.5 gait | mean / gait | mean / ceiling | per seed |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for method in dict.fromkeys([*METHODS, *(r["method"] for r in results), "random"]):  # SB3 methods after the paper's
         rows = [r for r in results if r["method"] == method]
         if not rows:
             continue
-        for key, label in (("greedy_mm_s", "greedy"), ("stochastic_mm_s", "sampled")):
+        for key, label in ((n["greedy"], "greedy"), (n["stochastic"], "sampled")):
             if method == "random" and label == "greedy":
                 continue
             if method == "rnd-dp" and label == "sampled":
@@ -380,6 +429,7 @@ def table(results: list[dict], states: int = 13, robot: str = "crawler") -> str:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--robot", default="crawler", help="a robot of robots/ or the path of a robot folder")
+    p.add_argument("--task", default=DEFAULT_TASK, choices=TASK_NAMES, help="the task paid for, trained and measured (docs/guide/tasks.md)")
     p.add_argument("--minutes", type=float, default=15.0, help="robot-time budget per training run")
     p.add_argument("--seeds", type=int, default=5, help="number of seeds")
     p.add_argument("--first-seed", type=int, default=0, help="seeds run from this one up")
@@ -401,13 +451,17 @@ def main() -> None:
     folder.mkdir(parents=True, exist_ok=True)
     overrides = {k: set_value(k, v) for k, v in (item.split("=", 1) for item in args.set)}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    task = args.task
+    references(args.states, args.robot, task)  # the task's best gait is there before any run starts
     if args.own_data:
-        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot, adjust=args.adjust) for s in seeds}
+        models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot, adjust=args.adjust, task=task)
+                  for s in seeds}
     else:
-        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot, adjust=args.adjust))
+        models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot, adjust=args.adjust, task=task))
+    named = {} if task == DEFAULT_TASK else {"task": task}
     jobs = [
         {"method": m, "seed": s, "minutes": args.minutes, "model": str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
-         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot}
+         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot, **named}
         for s in seeds for m in args.methods.split(",")
     ]
     for job in jobs:
@@ -419,27 +473,29 @@ def main() -> None:
     started = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(trial, jobs))
-        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps, "robot": args.robot} for s in seeds]))
+        results += list(pool.map(random_trial, [{"seed": s, "eval_steps": args.eval_steps, "robot": args.robot, **named} for s in seeds]))
     for r in results:
         print(json.dumps({k: v for k, v in r.items() if k != "curve"}))
     print()
     data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
     adj = f", Adj {args.adjust} rounds" if args.adjust else ""
-    print(f"{load_robot(args.robot).name}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
+    print(f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
-    print(table(results, args.states, args.robot))
+    print(table(results, args.states, args.robot, task))
     if args.checkpoint_minutes > 0:
-        best, _ = references(args.states, args.robot)
-        eff = efficiency(results, best, args.minutes)
-        title = f"{load_robot(args.robot).name}, {args.states} {data}, preset {args.preset}, seeds {seeds.start}-{seeds.stop - 1}"
-        text = efficiency_table(eff, best, args.minutes, args.curve_policy)
-        (folder / "sample-efficiency.json").write_text(json.dumps({"title": title, "best_gait_mm_s": best, "budget_min": args.minutes,
-                                                                   "policy": args.curve_policy, "band": "inter-quartile", "methods": eff}, indent=2))
-        (folder / "sample-efficiency.md").write_text(f"{title}\n\n{text}\n")
-        drawn = efficiency_figure(eff, best, args.minutes, folder / "sample-efficiency.png", title)
+        best, _ = references(args.states, args.robot, task)
+        eff = efficiency(results, best, args.minutes, task)
+        title = f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data}, preset {args.preset}, seeds {seeds.start}-{seeds.stop - 1}"
+        text = efficiency_table(eff, best, args.minutes, args.curve_policy, task)
+        suffix = names(task)["suffix"]
+        best_key = "best_gait_mm_s" if task == DEFAULT_TASK else f"best_gait_{names(task)['best_key']}"
+        (folder / f"sample-efficiency{suffix}.json").write_text(json.dumps({"title": title, **named, best_key: best, "budget_min": args.minutes,
+                                                                            "policy": args.curve_policy, "band": "inter-quartile", "methods": eff}, indent=2))
+        (folder / f"sample-efficiency{suffix}.md").write_text(f"{title}\n\n{text}\n")
+        drawn = efficiency_figure(eff, best, args.minutes, folder / f"sample-efficiency{suffix}.png", title, task)
         print()
         print(text)
-        print(f"\nwrote {folder / 'sample-efficiency.json'}, .md" + (", .png (median and inter-quartile band)" if drawn else ""))
+        print(f"\nwrote {folder / f'sample-efficiency{suffix}.json'}, .md" + (", .png (median and inter-quartile band)" if drawn else ""))
 
 
 if __name__ == "__main__":

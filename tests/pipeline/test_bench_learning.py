@@ -160,3 +160,34 @@ def test_a_stored_curve_is_reused_and_a_changed_one_recomputed(short_runs):
     coarser = bench.trial({**job, "curve": {"every_min": 0.15, "policy": "sampled"}})
     assert [p["minute"] for p in coarser["curve"]["points"]] == pytest.approx([0, 0.15, 0.3])
     assert coarser["curve"]["points"][-1]["speed_mm_s"] == curved["curve"]["points"][-1]["speed_mm_s"]
+
+
+def test_a_task_row_collects_fits_and_names_its_files_and_figures_for_its_task(tmp_path):
+    """bench/learning.py --task backward: its random data is paid for backward, its model is
+    backward's, its files and run folders carry the task, and its result keys name the task's
+    speed (forward's keep their names)."""
+    from modelac_cli.pipeline import snapshots
+    from modelac_cli.store.episode_log import read_log
+
+    bench = load_bench("learning")
+    model = bench.shared_model(tmp_path, 200, 8, data_seed=5, task="backward")
+    assert model.name == "model-8-backward.h5" and snapshots.read(model).attrs["task"] == "backward"
+    assert read_log(tmp_path / "random-backward.h5").attrs["task"] == "backward"
+    job = {"method": "ac", "seed": 1, "folder": str(tmp_path)}
+    assert bench.run_folder(job).name == "ac-s1" and bench.run_folder({**job, "task": "turn-left"}).name == "ac-s1-turn-left"
+    assert bench.names()["greedy"] == "greedy_mm_s" and bench.names("turn-left")["greedy"] == "greedy_left_turn_rate_deg_s"
+    assert bench.names("backward")["unit"] == "mm/s" and bench.names("turn-right")["unit"] == "deg/s"
+
+
+def test_best_gait_ranks_cycles_by_the_tasks_speed():
+    """bench/best_gait.py --task: the same cycle from the same reset turns left at minus its
+    right-turn rate, and walks backward at minus its forward speed."""
+    bench = load_bench("best_gait")
+    measured = {}
+    for task in ("forward", "backward", "turn-left", "turn-right"):
+        bench._open("crawler", task)
+        measured[task] = bench.speed(((4, 3), 40))[1]
+        bench._robot.close()
+    assert measured["turn-left"] == pytest.approx(-measured["turn-right"], rel=1e-12)
+    assert measured["backward"] == pytest.approx(-measured["forward"], rel=1e-12)
+    assert abs(measured["turn-left"]) > 5.0  # deg/s: cycle 4,3 turns, so the signs say something

@@ -35,6 +35,7 @@ import numpy as np
 from modelac_cli import checks
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import N_TOUCH, RobotSpec, load_robot
+from modelac_cli.tasks import FORWARD
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.robot_check import probes
 from modelac_cli.pipeline.robot_check.gait_search import CycleRun, cycles, run_cycle
@@ -371,7 +372,8 @@ def check_robot(config: CheckConfig, *, command_line: str = "", on_progress: Pro
     """Measure the robot and judge it. Returns {robot, folder, seed, verdict, checks: [finding...],
     wall_time_s} and, with `write`, the path of the best_gait.json written."""
     check_config(config)
-    spec = load_robot(config.robot, Path(config.poses) if config.poses else None)
+    # its measures are of forward walking (speeds, turning, best_gait.json), whatever task robot.toml pays for
+    spec = load_robot(config.robot, Path(config.poses) if config.poses else None).with_task(FORWARD)
     if spec.backend != "pybullet":
         sim = spec.serial.emulator.sim_robot if spec.serial is not None else "a simulated robot"
         raise InputError(f"check-robot measures a robot in the simulator; robot {spec.name!r} is a {spec.backend} robot "
