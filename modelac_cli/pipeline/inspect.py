@@ -80,6 +80,14 @@ def _forward_speed(steps: dict, reward: float, robot_time: float) -> float:
     return speed
 
 
+def _speeds(steps: dict, task: str, unit: str, reward: float, robot_time: float) -> dict:
+    """A log's speeds: forward speed (forward_speed_mm_s, as it always was), and for a log of
+    another task that task's speed under its own name (tasks.TASKS), from the logged poses."""
+    if task == FORWARD:
+        return {f"forward_speed_{unit}_s": _forward_speed(steps, reward, robot_time)}
+    return {"forward_speed_mm_s": forward_speed(steps), task_info(task).speed_key: task_speed(steps, task)}
+
+
 @inspector(schema.LOG_KIND)
 def inspect_log(path: Path) -> dict:
     log = read_log(path)
@@ -111,7 +119,7 @@ def inspect_log(path: Path) -> dict:
         "mean_step_s": robot_time / log.n_steps if log.n_steps else 0.0,
         f"reward_total_{unit}": reward,
         f"reward_per_s_{unit}": reward / robot_time if robot_time > 0 else 0.0,
-        f"forward_speed_{unit}_s": _forward_speed(steps, reward, robot_time),
+        **_speeds(steps, task_of(log.attrs), unit, reward, robot_time),
         "action_counts": np.bincount(steps["action"], minlength=int(log.attr("n_actions"))).tolist(),
     }
 

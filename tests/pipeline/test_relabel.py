@@ -130,3 +130,29 @@ def test_a_training_log_with_warm_up_resets_relabels_exactly_under_frame_reset_a
     assert len(firsts) == 3 and np.abs(steps["heading"][firsts, 1]).max() > 0  # the warm-up turned the body
     again = relabelled_rewards(steps, load_robot_folder(folder), "forward")
     assert np.array_equal(again, steps["reward"])
+
+
+def test_a_backward_run_names_its_speeds_for_backward_and_its_files_say_so(tmp_path):
+    """train --task backward: the log's rewards are the backward scores of its poses (the
+    simulator paid through tasks.score), the summary's speeds are backward speeds measured from
+    the poses (minus the forward speed), no figure is called forward; evaluate reports the
+    snapshot's task, and another task under that task's name."""
+    from modelac_cli.pipeline.inspect import forward_speed
+
+    out = tmp_path / "back"
+    result = run_modelac("--quiet", "train", "--task", "backward", "--steps", 150, "--episode-steps", 60, "--seed", 1, "--out", out, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    log = read_log(out / "log.h5")
+    assert log.attrs["task"] == "backward" and snapshots.read(out / "snapshot.h5").attrs["task"] == "backward"
+    assert np.array_equal(relabelled_rewards(log.steps, load_robot("crawler"), "backward"), log.steps["reward"])
+    assert summary["task"] == "backward" and not [k for k in summary if "forward" in k]
+    assert summary["train_backward_speed_mm_s"] == pytest.approx(-forward_speed(log.steps), rel=1e-12)
+    result = run_modelac("--quiet", "evaluate", out / "snapshot.h5", "--steps", 30, "--trials", 1, "--json")
+    assert result.returncode == 0, result.stderr
+    ev = json.loads(result.stdout)
+    assert ev["task"] == "backward" and "backward_speed_mm_s" in ev and "forward_speed_mm_s" not in ev
+    result = run_modelac("--quiet", "evaluate", out / "snapshot.h5", "--steps", 30, "--trials", 1, "--task", "turn-left", "--json")
+    ev = json.loads(result.stdout)
+    assert "left_turn_rate_deg_s" in ev and ev["per_trial_deg_s"] == [ev["left_turn_rate_deg_s"]]
+    assert "learned for the task backward" in ev["speeds_measured"]

@@ -192,7 +192,8 @@ def check_grid(grid: Grid) -> None:
     if not isinstance(grid.train, dict):
         raise InputError(f"grid [train] must be a table of train settings, got {grid.train!r}")
     known = {f.name for f in fields(TrainConfig)}
-    reserved = {"robot", "method", "seed", "steps", "minutes", "out", "model", "freeze_states", "checkpoint_every", "curve_every"}
+    reserved = {"robot", "method", "seed", "steps", "minutes", "out", "model", "freeze_states", "checkpoint_every", "curve_every",
+                "task"}  # the paper's comparisons are of forward gaits (another task: bench/learning.py --task)
     bad = sorted(set(grid.train) - (known - reserved))
     if bad:
         raise InputError(f"grid [train] key {bad[0]!r}: not a train setting an experiment may override")

@@ -23,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from modelac_cli.tasks import FORWARD  # the paper's comparisons are of forward gaits, whatever robot.toml pays for
 from modelac_cli.errors import InputError
 from modelac_cli.store.atomic import AtomicFile
 
@@ -64,7 +65,7 @@ def random_data(payload: dict, seed: int, folder: Path, cache: Path | None) -> P
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(target) as tmp:
-        collect(CollectConfig(robot=payload["robot"], policy="random", steps=payload["random_steps"], seed=seed, out=str(tmp)))
+        collect(CollectConfig(robot=payload["robot"], policy="random", steps=payload["random_steps"], seed=seed, out=str(tmp), task=FORWARD))
     return target
 
 
@@ -96,7 +97,7 @@ def evaluate_snapshot(snapshot: str, payload: dict, seed: int, greedy: bool | No
     from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
 
     ev = evaluate(EvaluateConfig(snapshot=snapshot, robot=payload["robot"], steps=payload["eval_steps"],
-                                 trials=payload["eval_trials"], seed=seed, greedy=greedy))
+                                 trials=payload["eval_trials"], seed=seed, greedy=greedy, task=FORWARD))
     return {"speed_mm_s": ev["forward_speed_mm_s"], "min_mm_s": ev["min"], "max_mm_s": ev["max"], "greedy": ev["greedy"]}
 
 
@@ -127,7 +128,7 @@ def train_trial(payload: dict, folder: Path, cache: Path | None) -> dict:
     run = folder / "train"
     config = config_from_table(payload.get("train", {}), robot=payload["robot"], method=payload["method"],
                                seed=payload["seed"], steps=10**8, minutes=payload["minutes"], out=str(run), model=str(model),
-                               freeze_states=True, checkpoint_every=every, curve_every=every)
+                               freeze_states=True, checkpoint_every=every, curve_every=every, task=FORWARD)
     summary = train(config)
     rows = read_curve(run / "curve.csv")
     first_eval = eval_seed(TRAIN_EVAL_SEED, payload["seed"])

@@ -5,16 +5,17 @@ chain, i.e. next_obs[i] == obs[i + 1]; a break starts a new Minari episode):
 
     observations (T + 1, J + 4)  obs of each step, then next_obs of the last one
     actions      (T,)            pose index
-    rewards      (T,)            forward travel per step in the dataset's `modelac_reward_unit`
+    rewards      (T,)            the step's reward for the logs' task, in the dataset's `modelac_reward_unit`
     terminations (T,)            True on a last step that ended FALLEN (the env's one terminal state)
     truncations  (T,)            True on any other last step: the episode was cut by a reset or the log's end
     infos        (T + 1,) each   duration_s, robot_time_s, end_reason, substeps, body_pose (7,),
-                                 wall_time, episode (the log's id); row 0 stands for the reset
-                                 (zeros, body_pose NaN), as Minari's DataCollector records it
+                                 wall_time, episode (the log's id), start_pose (7,), heading (2,)
+                                 (what relabelling needs); row 0 stands for the reset (zeros,
+                                 poses NaN), as Minari's DataCollector records it
 
 Dataset metadata (beyond Minari's own): `modelac_robot`, `modelac_poses` (bit patterns in action
 order), `modelac_pose_names`, `modelac_reward_unit`, `modelac_robot_attrs` (the logs' robot
-attributes), `modelac_sources` (path, sha256, steps of each log). `env_spec` and `eval_env_spec`
+attributes, their task among them), `modelac_sources` (path, sha256, steps of each log). `env_spec` and `eval_env_spec`
 are the robot's registered Gymnasium env (`modelac/<Robot>-v0` with its kwargs), so
 `dataset.recover_environment()` gives a live env (a serial robot's also needs `port=`).
 
@@ -55,7 +56,7 @@ from modelac_cli.store.guard import probe, reading
 from modelac_cli.store.h5io import file_sha256
 from modelac_cli.store.outputs import check_outputs
 
-INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps", "body_pose", "wall_time", "episode")
+INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps", "body_pose", "wall_time", "episode", "start_pose", "heading")
 REQUIRED_INFO_KEYS = ("duration_s", "robot_time_s", "end_reason", "substeps")
 STAGE_PREFIX = ".modelac-export-"
 """An export builds its dataset in ROOT/.modelac-export-PID-NS (hidden: Minari lists no dot folders)."""
@@ -182,6 +183,8 @@ def episode_buffers(logs: list[ExperienceLog]):
                 "body_pose": _reset_row(st["body_pose"][sl], np.nan),
                 "wall_time": _reset_row(st["wall_time"][sl], np.nan),
                 "episode": _reset_row(st["episode"][sl].astype(np.int64), int(st["episode"][sl.start])),
+                "start_pose": _reset_row(st["start_pose"][sl], np.nan),  # what relabelling needs (pipeline/relabel.py)
+                "heading": _reset_row(st["heading"][sl], np.nan),
             }
             yield EpisodeBuffer(
                 id=k, observations=obs, actions=st["action"][sl].astype(np.int64), rewards=st["reward"][sl].astype(np.float64),
