@@ -83,6 +83,7 @@ SNAPSHOT_ATTRS = {
     "modelac_version": "package version that wrote the file",
     "stage": "the command that wrote it: fit-model, split, plan or train",
     "robot": "robot name, and the robot attributes of the logs (see LOG_ATTRS)",
+    "task": "the task its model's rewards and its critic and policy are for (modelac_cli/tasks.py); none: forward",
     "seed": "seed of the command",
     "command_line": "command line",
     "config": "JSON of the resolved config",

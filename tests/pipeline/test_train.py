@@ -266,7 +266,7 @@ def test_presets_give_the_paper_settings_one_option_away_and_explicit_options_wi
     assert (default.temperature_end, default.temperature_from, default.alpha, default.prev_pose_bias) == (0.3, 0.75, 0.004, True)
 
     old_run = config_from_dict({"preset": "default", "seed": 3})
-    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"prev_pose": False, "prev_pose_bias": False, "gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
+    assert {k: getattr(old_run, k) for k in LATER_FIELDS} == {"task": "forward", "prev_pose": False, "prev_pose_bias": False, "gamma_per_s": 0.0, "temperature_end": 0.0, "reset_warmup": 0, "rate_baseline": 0.0, "flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn", "speed_reward": 0.0,
                                                                 "cull_after": 0.0, "temperature_from": 0.0}
     assert config_from_dict({"preset": "default", "reset_warmup": 5}).reset_warmup == 5
     with pytest.raises(InputError, match="--preset"):
