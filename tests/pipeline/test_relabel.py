@@ -97,6 +97,11 @@ def test_fit_model_task_relabels_and_records_the_task(forward_log, tmp_path):
     planned = json.loads(result.stdout)
     assert planned["task"] == "backward" and "model_reward_mm_per_s" in planned and "model_speed_mm_s" not in planned
     assert snapshots.read(plan).attrs["task"] == "backward"
+    split = tmp_path / "split.h5"  # split keeps the snapshot's task and relabels the logs for it
+    result = run_modelac("--quiet", "split", bwd, forward_log, "--splits", 1, "--out", split)
+    assert result.returncode == 0, result.stderr
+    s = snapshots.read(split)
+    assert s.attrs["task"] == "backward" and s.groups["model"]["reward_sum"].sum() == pytest.approx(backward.sum(), abs=1e-6)
 
 
 def test_train_replay_task_relabels_the_log(forward_log, tmp_path):
