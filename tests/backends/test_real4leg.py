@@ -224,9 +224,10 @@ def test_a_firmware_that_goes_silent_trips_the_watchdog_within_its_deadline(tmp_
         failed_after = time.monotonic() - t0
         robot.close()
         assert emu.events("dead"), "the emulator never went dead; the test did not test anything"
-        assert time.monotonic() - started < 20
-        # the failing step: deadline, plus the bounded STOP attempt
-        assert failed_after < SETTINGS.safety.state_deadline_s + 0.6 + 0.2, failed_after
+        # no hang: the failing step ends on its own. The deadline's timing is checked on a clock the
+        # test owns (test_serial_link_deadlines.py); a loaded machine stretches the wall clock here
+        assert time.monotonic() - started < 60
+        assert failed_after < 20, failed_after
         assert "no valid reply" in str(info.value) and "timeouts" in str(info.value)
 
 

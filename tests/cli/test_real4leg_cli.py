@@ -17,6 +17,11 @@ from tests.backends.test_real4leg import CAL, SETTINGS, SPEC, Emulator
 from tests.conftest import REPO, run_modelac
 
 
+NO_HANG_S = 20.0
+"""Wall seconds within which a command facing a dead robot has stopped: a bound on hanging, not
+on speed (the deadlines themselves are tested without the wall clock)."""
+
+
 def start_collect(port, out, steps, *extra, debug_log=False):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     if debug_log:
@@ -110,7 +115,10 @@ def test_an_emulator_that_dies_mid_run_stops_the_driver_in_time_and_the_log_keep
         _, stderr = proc.communicate(timeout=30)
         took = time.monotonic() - died
     assert proc.returncode == 3, stderr
-    assert took < SETTINGS.safety.state_deadline_s + 1.5, f"collect took {took:.2f} s to stop after the robot died"
+    # no hang: collect stopped on its own. How soon the driver gives up is the link's deadline,
+    # checked on a clock the test owns (tests/backends/test_serial_link_deadlines.py); here the
+    # wall clock also counts the exit, which a loaded machine stretches (2.07 s once, at load 8)
+    assert took < NO_HANG_S, f"collect took {took:.2f} s to stop after the robot died"
     (line,) = error_lines(stderr)
     assert line.startswith("modelac: error: robot fault:")
     assert ("serial link lost" if how == "killed" else "no valid reply") in line
