@@ -26,12 +26,49 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import RobotFault
 
 REPO = Path(__file__).resolve().parents[2]
-SPEC = load_robot("real4leg")
+SLACK = 8.0
+"""How many times longer than the real robot's the tests' wall-clock link deadlines are."""
+
+
+def slack_robot_folder() -> Path:
+    """robots/real4leg with its wall-clock deadlines (reply timeout, host state deadline, firmware
+    watchdog) SLACK times longer, in a temporary folder also called real4leg.
+
+    Over the wire the emulator is a process that competes for the CPU with everything else: on
+    a loaded machine (two CPU hogs beside the test workers) it missed the real robot's 5 x 50 ms
+    of retries now and then, and the driver, rightly for a real robot, stopped with a RobotFault
+    (9 tests failed so at load average 6). These tests are about what crosses the wire, so they
+    give the line room; the deadlines' timing itself is tested on a clock the tests own
+    (test_serial_link_deadlines.py). Each process makes its own copy, removed at exit."""
+    import atexit
+    import re
+    import shutil
+    import tempfile
+
+    root = Path(tempfile.mkdtemp(prefix="modelac-real4leg-slack-"))
+    atexit.register(shutil.rmtree, root, ignore_errors=True)
+    folder = root / "real4leg"
+    shutil.copytree(REPO / "robots" / "real4leg", folder)
+    toml = folder / "robot.toml"
+    text = toml.read_text()
+    for key in ("state_deadline_s", "firmware_watchdog_s", "reply_timeout_s"):
+        text, n = re.subn(rf"^({key} = )([0-9.]+)", lambda m: f"{m.group(1)}{float(m.group(2)) * SLACK:g}", text, flags=re.M)
+        assert n == 1, key
+    toml.write_text(text)
+    return folder
+
+
+ROBOT = slack_robot_folder()
+"""The robot folder every emulator test drives (and its emulator emulates): `--robot ROBOT`."""
+SPEC = load_robot(str(ROBOT))
 SETTINGS = SPEC.serial
 CAL = P.Calibration.from_settings(SETTINGS.calibration, SETTINGS.safety)
 TARGETS = SPEC.poses.targets_u
 GAIT = (6, 7)  # the crawler's rowing gait (tests/backends/test_crawler.py)
-SPEED = 4.0  # emulator robot seconds per wall second in the tests
+SPEED = 2.0
+"""Emulator robot seconds per wall second in the tests: 2, not 4, so that the pybullet robot behind
+the wire needs half the CPU to keep up on a loaded machine (robot time slips when it cannot, and
+the driver's polls then fall later in the gait)."""
 _ids = itertools.count()
 
 
@@ -43,7 +80,7 @@ class Emulator:
         self.record = folder / f"emulator-{n}.jsonl"
         self.stderr_path = folder / f"emulator-{n}.stderr"
         cmd = [sys.executable, "-m", "modelac_cli", "emulate", "--port", port, "--speed", str(speed),
-               "--record", str(self.record), *map(str, args)]
+               "--robot", str(ROBOT), "--record", str(self.record), *map(str, args)]
         env = {**os.environ, "PYTHONPATH": str(REPO)}
         with open(self.stderr_path, "w") as err:
             self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True, env=env)
@@ -259,12 +296,12 @@ def test_a_program_that_exits_without_close_still_stops_the_robot(emulator):
         "import sys\n"
         "from modelac_cli.backends.spec import load_robot\n"
         "from modelac_cli.backends.real4leg import Real4LegRobot\n"
-        "spec = load_robot('real4leg')\n"
+        "spec = load_robot(sys.argv[2])\n"
         "robot = Real4LegRobot(spec, port=sys.argv[1])\n"
         "robot.execute(spec.poses.targets_u[2])\n"
         "sys.exit(0)  # no close(): atexit must stop the robot\n"
     )
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    done = subprocess.run([sys.executable, "-c", script, emulator.port], env=env, capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", script, emulator.port, str(ROBOT)], env=env, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert [e["event"] for e in events_after_last(emulator, "targets")] == ["stop"]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.store.episode_log import read_log
-from tests.backends.test_real4leg import CAL, SETTINGS, SPEC, Emulator
+from tests.backends.test_real4leg import CAL, ROBOT, SETTINGS, SPEC, Emulator
 from tests.conftest import REPO, run_modelac
 
 
@@ -26,7 +26,7 @@ def start_collect(port, out, steps, *extra, debug_log=False):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     if debug_log:
         env["MODELAC_LOG_LEVEL"] = "DEBUG"
-    cmd = [sys.executable, "-m", "modelac_cli", "collect", "--robot", "real4leg", "--port", port, "--policy", "random",
+    cmd = [sys.executable, "-m", "modelac_cli", "collect", "--robot", str(ROBOT), "--port", port, "--policy", "random",
            "--steps", str(steps), "--seed", "1", "--out", str(out), *map(str, extra)]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
 
@@ -55,7 +55,7 @@ def wait_for_flush(out, min_steps: int, proc, timeout_s: float = 30.0) -> None:
 def test_collect_200_steps_through_the_emulator_then_inspect(tmp_path):
     out = tmp_path / "real.h5"
     with Emulator(tmp_path) as emu:
-        result = run_modelac("collect", "--robot", "real4leg", "--port", emu.port, "--policy", "random", "--steps", 200,
+        result = run_modelac("collect", "--robot", str(ROBOT), "--port", emu.port, "--policy", "random", "--steps", 200,
                              "--seed", 0, "--out", out, "--json", timeout=120)
         assert result.returncode == 0, result.stderr
         summary = json.loads(result.stdout)
@@ -78,7 +78,7 @@ def test_collect_200_steps_through_the_emulator_then_inspect(tmp_path):
 def test_collect_survives_a_noisy_link(tmp_path):
     out = tmp_path / "noisy.h5"
     with Emulator(tmp_path, "--corrupt-rate", 0.05, "--drop-rate", 0.02, "--seed", 1) as emu:
-        result = run_modelac("collect", "--robot", "real4leg", "--port", emu.port, "--steps", 100, "--out", out, timeout=120)
+        result = run_modelac("collect", "--robot", str(ROBOT), "--port", emu.port, "--steps", 100, "--out", out, timeout=120)
         assert result.returncode == 0, result.stderr
         assert emu.events("corrupted") and emu.events("dropped"), "no fault was injected; the test tested nothing"
         commands = emu.commands()  # a lost or damaged reply to SET_TARGETS makes the link resend it
@@ -93,7 +93,7 @@ def test_collect_survives_a_noisy_link(tmp_path):
 def test_a_link_too_noisy_to_use_is_a_robot_fault_in_one_line(tmp_path):
     out = tmp_path / "hopeless.h5"
     with Emulator(tmp_path, "--corrupt-rate", 0.9, "--seed", 2) as emu:
-        result = run_modelac("collect", "--robot", "real4leg", "--port", emu.port, "--steps", 200, "--out", out, timeout=120)
+        result = run_modelac("collect", "--robot", str(ROBOT), "--port", emu.port, "--steps", 200, "--out", out, timeout=120)
     assert result.returncode == 3, result.stderr
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("modelac: error: robot fault:") and "corrupted frames" in line
@@ -154,6 +154,6 @@ def test_real4leg_without_a_port_is_a_usage_error_in_one_line(tmp_path):
 
 
 def test_a_port_that_does_not_exist_is_a_usage_error_in_one_line(tmp_path):
-    result = run_modelac("collect", "--robot", "real4leg", "--port", tmp_path / "no-such-tty", "--steps", 5, "--out", tmp_path / "x.h5")
+    result = run_modelac("collect", "--robot", str(ROBOT), "--port", tmp_path / "no-such-tty", "--steps", 5, "--out", tmp_path / "x.h5")
     assert result.returncode == 2, result.stderr
     assert result.stderr.strip().count("\n") == 0 and "serial port" in result.stderr

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.store.episode_log import read_log
-from tests.backends.test_real4leg import Emulator
+from tests.backends.test_real4leg import ROBOT, Emulator
 from tests.cli.test_real4leg_cli import error_lines
 from tests.conftest import REPO, run_modelac
 from tests.h5data import assert_same_datasets
@@ -26,7 +26,7 @@ COMPARED = ("obs", "next_obs", "action", "reward", "duration_s", "end_reason", "
 
 
 def train_args(port: str, out, steps: int) -> list[str]:
-    return ["train", "--robot", "real4leg", "--port", port, "--method", "modelac", "--steps", str(steps), "--seed", "0",
+    return ["train", "--robot", str(ROBOT), "--port", port, "--method", "modelac", "--steps", str(steps), "--seed", "0",
             "--out", str(out), "--checkpoint-every", str(CHECKPOINT_EVERY)]
 
 

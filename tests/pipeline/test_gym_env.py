@@ -120,11 +120,11 @@ def test_render_gives_an_rgb_frame_and_bad_arguments_are_refused():
 def test_the_real4leg_env_drives_the_emulated_robot_and_the_wire_carries_each_pose(tmp_path):
     """real4leg over `modelac emulate` on a pty: each env step sends exactly the commanded pose's
     calibrated, clamped servo counts (the emulator's record of the link), and close() stops the robot."""
-    from tests.backends.test_real4leg import CAL, SPEC as REAL, Emulator
+    from tests.backends.test_real4leg import CAL, ROBOT, SPEC as REAL, Emulator
 
     actions = [6, 7, 6, 7, 0, 3]
     with Emulator(tmp_path) as emu:
-        env = gym.make("modelac/Real4leg-v0", port=emu.port)
+        env = gym.make("modelac/Real4leg-v0", port=emu.port, robot=str(ROBOT))  # the registered id, the tests' deadlines
         try:
             obs, _ = env.reset(seed=0)
             assert env.observation_space.contains(obs)
