@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from modelac_cli.core.trials import BURN_FRACTION, PER_BASELINE  # noqa: E402
+from modelac_cli.lab.learners.trials import BURN_FRACTION, PER_BASELINE  # noqa: E402
 from modelac_cli.store.episode_log import read_log  # noqa: E402
 
 

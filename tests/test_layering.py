@@ -20,8 +20,12 @@ FORBIDDEN = {
     "emulator": ["modelac_cli.store", "modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.core", "h5py", "typer", "rich", "pybullet"],
     "pipeline": ["modelac_cli.cli", "typer", "rich"],
     "lab": ["modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.store", "modelac_cli.backends", "modelac_cli.emulator",
-            "numpy", "scipy", "h5py", "pybullet", "typer", "rich"],
+            "modelac_cli.core", "numpy", "scipy", "h5py", "pybullet", "typer", "rich"],
 }
+SUBLAYERS = {"lab/learners": ["modelac_cli.pipeline", "modelac_cli.cli", "modelac_cli.store", "modelac_cli.backends",
+                              "modelac_cli.emulator", "h5py", "pybullet", "typer", "rich"]}
+"""Folders of a layer with rules of their own: the lab's heavy half (its learners and extensions on
+numpy and core, imported only when a learner is made) may use what the lab's light modules may not."""
 
 
 EXCEPT = {"cli": {"modelac_cli.backends.robot_folder"}}
@@ -46,9 +50,11 @@ def test_layer_imports_point_one_way(layer):
     assert files, f"no modules in {layer}"
     bad = []
     for path in files:
+        rel = path.relative_to(PACKAGE).as_posix()
+        forbidden = next((rules for folder, rules in SUBLAYERS.items() if rel.startswith(folder + "/")), FORBIDDEN[layer])
         for name in imports_of(path):
             own_layer = name.startswith(f"modelac_cli.{layer}")
-            if not own_layer and name not in EXCEPT.get(layer, ()) and any(name == f.rstrip(".") or name.startswith(f if f.endswith(".") else f + ".") or name == f for f in FORBIDDEN[layer]):
+            if not own_layer and name not in EXCEPT.get(layer, ()) and any(name == f.rstrip(".") or name.startswith(f if f.endswith(".") else f + ".") or name == f for f in forbidden):
                 bad.append(f"{path.relative_to(PACKAGE)} imports {name}")
     assert not bad, bad
 

@@ -6,8 +6,7 @@ slotted_csr  the model's in-place sparse cache
 critic     dynamic programming in the model: policy evaluation, value iteration
 actor      softmax actor with eligibility traces, plan -> initial theta
 learners   'modelac', 'ac', 'rnd-dp' behind one step interface
-population several modelac policies improved at once from one model
-factory    learners by name, and back from a state_dict
+factory    learners by name (and learners made of several), and back from a state_dict
 toyworlds  tiny worlds with known answers
 """
 
@@ -15,14 +14,13 @@ from .actor import SoftmaxActor, softmax_rows, theta_from_q
 from .critic import (Backup, evaluate_policy, greedy_policy, iterate_policy, q_values, solve_policy,
                      value_iteration)
 from .factory import learner_from_state_dict, make_learner
-from .learners import TD_SCALES, ActorCritic, ModelAC, RandomDP
+from .learners import ActorCritic, ModelAC, RandomDP
 from .model import UNTRIED_RULES, TransitionModel
-from .population import SHARES
 from .quantizer import Quantizer, count_points, find_threshold, scale_observations
 from .toyworlds import ChainWorld, random_sparse_model
 
 __all__ = [
-    "SHARES", "TD_SCALES", "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
+    "ActorCritic", "Backup", "ChainWorld", "ModelAC", "Quantizer", "RandomDP", "SoftmaxActor",
     "TransitionModel", "UNTRIED_RULES", "count_points", "evaluate_policy", "find_threshold",
     "greedy_policy", "iterate_policy", "learner_from_state_dict", "make_learner", "q_values",
     "random_sparse_model", "scale_observations", "softmax_rows", "solve_policy", "theta_from_q",

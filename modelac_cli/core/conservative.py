@@ -68,8 +68,8 @@ def support_mask(visits, min_visits: int = 1, min_share: float = 0.0) -> np.ndar
     if not 0.0 <= min_share <= 1.0:
         raise ValueError(f"min_share must be in [0, 1], got {min_share}")
     state_n = visits.sum(axis=1, keepdims=True)
-    share = np.divide(visits, state_n, out=np.zeros(visits.shape), where=state_n > 0)
-    return (visits >= min_visits) & (share >= min_share)
+    visit_share = np.divide(visits, state_n, out=np.zeros(visits.shape), where=state_n > 0)
+    return (visits >= min_visits) & (visit_share >= min_share)
 
 
 def conservative_value_iteration(model, gamma: float, *, penalty: float = 0.0, min_visits: int = 1, min_share: float = 0.0,

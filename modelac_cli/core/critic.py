@@ -101,12 +101,12 @@ def _split_discount(gamma):
     return float(gamma), None, float(gamma)
 
 
-def step_discounts(gamma_per_s: float, mean_duration, fallback_s: float):
-    """(S, A) per-pair discounts gamma_per_s ** d(s, a) for a semi-Markov model: d the pair's mean
-    step duration (s), `fallback_s` for pairs never tried (mean_duration 0).  E[gamma^d] is
-    approximated by gamma^E[d]."""
+def step_discounts(gamma_s: float, mean_duration, fallback_s: float):
+    """(S, A) per-pair discounts gamma_s ** d(s, a) for a semi-Markov model, gamma_s the discount
+    per second of robot time: d the pair's mean step duration (s), `fallback_s` for pairs never
+    tried (mean_duration 0).  E[gamma^d] is approximated by gamma^E[d]."""
     d = np.asarray(mean_duration, dtype=np.float64)
-    return np.power(gamma_per_s, np.where(d > 0.0, d, fallback_s))
+    return np.power(gamma_s, np.where(d > 0.0, d, fallback_s))
 
 
 def _check(model, pi, gamma):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from modelac_cli import checks
@@ -15,12 +16,39 @@ class CountBonus:
     N the pair's count so far (0: none)."""
 
 
+class RarityBonus:
+    """A learner extension (core/learners.py): the actor steps on delta + c / sqrt(n(s_t, a_t))
+    (times the TD scale sigma, so the bonus is in the reward's unit), n the model's count of the
+    pair including this step: a rarely tried pose is credited for being rare, so the actor keeps
+    trying it until its count makes the bonus small (the critic sees real rewards)."""
+
+    def __init__(self, c: float):
+        if not c > 0.0:
+            raise ValueError(f"count_bonus must be > 0, got {c}")
+        self.c = float(c)
+
+    def fresh(self) -> "RarityBonus":
+        return RarityBonus(self.c)
+
+    def actor_delta(self, learner, s: int, a: int, delta: float, sigma: float) -> float:
+        return delta + sigma * self.c / math.sqrt(max(learner.model.count(s, a), 1.0))
+
+    def state_dict(self) -> dict:
+        return {"count_bonus": self.c}
+
+
 def _check(config) -> None:
     checks.number("--count-bonus", config.count_bonus, low=0)
+
+
+def _stored(d):
+    c = float(d.get("count_bonus", 0.0))
+    return RarityBonus(c) if c else None
 
 
 VARIANT = register(Variant(
     name="count-bonus", settings=CountBonus, active=lambda c: bool(c.count_bonus), check=_check,
     summary="an exploration bonus on rarely tried pairs; below the defaults",
     notebook="Where the runs stop: one decision in one state",
-    learner_keywords=lambda c: {"count_bonus": c.count_bonus}, demo={"count_bonus": 20.0}))
+    extension=lambda c: RarityBonus(c.count_bonus) if c.count_bonus else None, stored_extension=_stored,
+    demo={"count_bonus": 20.0}))

@@ -58,15 +58,28 @@ def _check(config) -> None:
         refuse_idle(config, Draws, ("draw_minutes", "draw_floor", "draw_resets"), "--draws (other than 1)")
 
 
-def _keywords(config) -> dict:
+def _composite(config):
     n = draw_count(config)
     if n <= 1:
-        return {}
-    return {"draws": n, "draw_s": 60.0 * config.draw_minutes, "at_episode_end": config.draw_resets, "floor": config.draw_floor}
+        return None
+    from functools import partial
+
+    from modelac_cli.lab.learners.draws import Draws as DrawsLearner
+
+    return partial(DrawsLearner.build, draws=n, draw_s=60.0 * config.draw_minutes, at_episode_end=config.draw_resets,
+                   floor=config.draw_floor)
+
+
+def _stored(d):
+    if int(d.get("draws", 1)) <= 1:
+        return None
+    from modelac_cli.lab.learners.draws import Draws as DrawsLearner
+
+    return DrawsLearner.from_state_dict
 
 
 VARIANT = register(Variant(
     name="draws", settings=Draws, active=lambda c: draw_count(c) > 1, check=_check,
     summary="several fresh learners in the first minutes, the best continues; level at 13 states, worse at 46",
     notebook="Two draws per run",
-    learner_keywords=_keywords, demo={"draws": 2, "draw_minutes": 0.02, "minutes": 0.1}))
+    composite=_composite, stored_composite=_stored, demo={"draws": 2, "draw_minutes": 0.02, "minutes": 0.1}))

@@ -15,12 +15,43 @@ class Entropy:
     times the entropy gradient (0: none)."""
 
 
+class EntropyPull:
+    """A learner extension (core/learners.py): after the trace step, theta[s_t] += alpha c
+    dH/dtheta[s_t], H the entropy of pi(.|s_t) over the offered actions, dH/dtheta_a = -pi_a (log
+    pi_a + H) / tau (core/actor.py's entropy_gradient): a pull toward uniform that keeps every
+    action tried. Not for the previous-pose bias actor (no free rows)."""
+
+    def __init__(self, c: float):
+        if not c > 0.0:
+            raise ValueError(f"entropy must be > 0, got {c}")
+        self.c = float(c)
+
+    def fresh(self) -> "EntropyPull":
+        return EntropyPull(self.c)
+
+    def bind(self, learner) -> None:
+        if learner.prev_pose_bias:
+            raise ValueError("prev_pose_bias has no entropy pull")
+
+    def after_actor_step(self, learner, s: int, allowed) -> None:
+        learner.actor.add_to_rows(s, learner.alpha * self.c * learner.actor.entropy_gradient(s, allowed))
+
+    def state_dict(self) -> dict:
+        return {"entropy": self.c}
+
+
 def _check(config) -> None:
     checks.number("--entropy", config.entropy, low=0)
+
+
+def _stored(d):
+    c = float(d.get("entropy", 0.0))
+    return EntropyPull(c) if c else None
 
 
 VARIANT = register(Variant(
     name="entropy", settings=Entropy, active=lambda c: bool(c.entropy), check=_check,
     summary="an entropy pull toward uniform; narrower spread, no run reached the fast gait",
     notebook="Where the runs stop: one decision in one state",
-    learner_keywords=lambda c: {"entropy": c.entropy}, with_prev_pose_bias=False, demo={"entropy": 3.0}))
+    extension=lambda c: EntropyPull(c.entropy) if c.entropy else None, stored_extension=_stored,
+    with_prev_pose_bias=False, demo={"entropy": 3.0}))

@@ -36,13 +36,28 @@ def _check(config) -> None:
         refuse_idle(config, FlipTrials, ("flip_trials_after", "flip_trials_mode"), "--flip-trials")
 
 
+def _extension(config):
+    if not config.flip_trials:
+        return None
+    from modelac_cli.lab.learners.trials import TrialsExtension
+
+    return TrialsExtension(config.flip_trials, after_s=60.0 * config.flip_trials_after, polish=config.flip_trials_mode == "polish")
+
+
+def _stored(d):
+    if int(d.get("trial_length", 0)) == 0:  # none, or a file from before them
+        return None
+    from modelac_cli.lab.learners.trials import TrialsExtension
+
+    return TrialsExtension(int(d["trial_length"]))
+
+
 VARIANT = register(Variant(
     choices={"flip_trials_mode": FLIP_TRIAL_MODES},
     name="flip-trials", settings=FlipTrials, active=lambda c: bool(c.flip_trials), check=_check,
     summary="a hill climb on the robot over the actor's table; far below the defaults",
     notebook="Flip trials: a hill climb on the robot, defeated by the tables' many limit cycles",
-    learner_keywords=lambda c: {"flip_trials": c.flip_trials, "flip_trials_after_s": 60.0 * c.flip_trials_after,
-                                "flip_trials_polish": c.flip_trials_mode == "polish"},
+    extension=_extension, stored_extension=_stored,
     with_prev_pose_bias=False,
     later={"flip_trials": 0, "flip_trials_after": 5.0, "flip_trials_mode": "learn"},
     demo={"flip_trials": 4, "flip_trials_after": 0.0}))

@@ -22,12 +22,26 @@ def _check(config) -> None:
         raise InputError("--model-actor needs --method modelac (the model's Q under the policy)")
 
 
-def _keywords(config) -> dict:
-    return {"model_actor": config.model_actor} if config.method == "modelac" else {}
+def _extension(config):
+    if not config.model_actor:
+        return None
+    from modelac_cli.lab.learners.model_actor import ModelStep
+
+    return ModelStep(config.model_actor)
+
+
+def _stored(d):
+    eta = float(d.get("model_actor", 0.0))
+    if not eta:
+        return None
+    from modelac_cli.lab.learners.model_actor import ModelStep
+
+    return ModelStep(eta)
 
 
 VARIANT = register(Variant(
     name="model-actor", settings=ModelActor, active=lambda c: bool(c.model_actor), check=_check,
     summary="the model's advantage added to the actor in every state each step (modelac)",
     notebook="Where the runs stop: one decision in one state",
-    learner_keywords=_keywords, with_prev_pose_bias=False, demo={"method": "modelac", "model_actor": 0.01}))
+    extension=_extension, stored_extension=_stored, methods=("modelac",), with_prev_pose_bias=False,
+    demo={"method": "modelac", "model_actor": 0.01}))

@@ -9,7 +9,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.lab import Variant, refuse_idle, register
 
 SHARES = ("is", "own")
-"""What the policies learn from: every step importance-weighted, or their own turns (core's SHARES)."""
+"""What the policies learn from: every step importance-weighted, or their own turns."""
 
 
 @dataclass(frozen=True)
@@ -40,11 +40,23 @@ def _check(config) -> None:
         refuse_idle(config, Population, ("segment_steps", "share"), "--policies above 1")
 
 
-def _keywords(config) -> dict:
+def _composite(config):
     if config.method != "modelac" or config.policies <= 1:
-        return {}
-    return {"policies": config.policies, "segment_steps": config.segment_steps, "share": config.share,
-            "cull_after_s": 60.0 * config.cull_after}
+        return None
+    from functools import partial
+
+    from modelac_cli.lab.learners.population import ModelACPopulation
+
+    return partial(ModelACPopulation.build, policies=config.policies, segment_steps=config.segment_steps, share=config.share,
+                   cull_after_s=60.0 * config.cull_after)
+
+
+def _stored(d):
+    if int(d.get("policies", 1)) <= 1:
+        return None
+    from modelac_cli.lab.learners.population import ModelACPopulation
+
+    return ModelACPopulation.from_state_dict
 
 
 VARIANT = register(Variant(
@@ -52,5 +64,5 @@ VARIANT = register(Variant(
     name="population", settings=Population, active=lambda c: c.policies > 1, check=_check,
     summary="several policies from one model taking turns (the paper's remedy); below one policy",
     notebook="Where the runs stop: one decision in one state",
-    learner_keywords=_keywords, with_prev_pose_bias=False, later={"cull_after": 0.0},
+    composite=_composite, stored_composite=_stored, with_prev_pose_bias=False, later={"cull_after": 0.0},
     demo={"method": "modelac", "policies": 2, "segment_steps": 5}))

@@ -18,4 +18,4 @@ VARIANT = register(Variant(
     name="prev-pose", settings=PrevPose, active=lambda c: c.prev_pose,
     summary="the previous pose in the state; the bias form of it (the default) learns faster",
     notebook="The heading, the toss, and the pose before",
-    with_prev_pose_bias=False, later={"prev_pose": False}, demo={"prev_pose": True}))
+    pose_states=lambda c: c.prev_pose, with_prev_pose_bias=False, later={"prev_pose": False}, demo={"prev_pose": True}))

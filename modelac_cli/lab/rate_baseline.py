@@ -5,8 +5,8 @@ each sum decayed by (1 - eta) per step (about 1 / eta steps of memory), taken be
 0 while it is negative or nothing has been counted. A step then pays only for what it earns beyond
 what its time would earn at the current pace, so even a learner that discounts per step maximises
 reward per second (at the fixed point rho is the policy's own rate: Dinkelbach's method for ratio
-objectives); the critic's model subtracts rho times each pair's mean duration. The learner takes it
-as its `time_cost` extension (core/learners.py): RunningRate below.
+objectives); the critic's model subtracts rho times each pair's mean duration. RunningRate below is
+the learner extension (core/learners.py) that does it.
 """
 
 from __future__ import annotations
@@ -28,9 +28,12 @@ class RateBaseline:
 class RunningRate:
     """The time cost of a learner: rho, the decayed reward per second of the steps so far.
 
-    eta: the fraction of each sum forgotten per step, in (0, 1). State: the decayed sums of reward
-    (the robot's reward unit) and duration (s), stored in the learner's state dict as rate_r and
-    rate_t beside rate_baseline = eta, the names runs stored before the lab existed use."""
+    A learner extension (core/learners.py): the TD error's reward is r - rho d, rho before this
+    step, d the step's duration (then the step goes into rho), and the critic's rewards are offset
+    by -rho x each pair's mean duration (untried pairs: the mean of all steps). eta: the fraction
+    of each sum forgotten per step, in (0, 1). State: the decayed sums of reward (the robot's
+    reward unit) and duration (s), stored in the learner's state dict as rate_r and rate_t beside
+    rate_baseline = eta, the names runs stored before the lab existed use."""
 
     def __init__(self, eta: float):
         if not 0.0 < eta < 1.0:
@@ -51,6 +54,14 @@ class RunningRate:
         self.rate_r = keep * self.rate_r + r
         self.rate_t = keep * self.rate_t + duration
 
+    def td_reward(self, r: float, duration: float) -> float:
+        rho = self.rate()
+        self.track(r, duration)
+        return r - rho * duration
+
+    def reward_offset(self, learner):
+        return -self.rate() * learner.step_durations()
+
     def state_dict(self) -> dict:
         return {"rate_baseline": self.eta, "rate_r": self.rate_r, "rate_t": self.rate_t}
 
@@ -62,18 +73,14 @@ def _check(config) -> None:
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
 
 
-def _keywords(config) -> dict:
-    return {"time_cost": RunningRate(config.rate_baseline)} if config.rate_baseline else {}
-
-
-def _stored(d) -> dict:
+def _stored(d):
     eta = float(d.get("rate_baseline", 0.0))
-    return {"time_cost": RunningRate(eta)} if eta else {}
+    return RunningRate(eta) if eta else None
 
 
 VARIANT = register(Variant(
     name="rate-baseline", settings=RateBaseline, active=lambda c: bool(c.rate_baseline), check=_check,
     summary="reward minus the running reward rate times the step's duration; level on fresh data",
     notebook="Time costs reward: the rate baseline",
-    learner_keywords=_keywords, stored_keywords=_stored,
+    extension=lambda c: RunningRate(c.rate_baseline) if c.rate_baseline else None, stored_extension=_stored,
     later={"rate_baseline": 0.0}, demo={"rate_baseline": 0.01}))

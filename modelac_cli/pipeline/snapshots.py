@@ -10,7 +10,7 @@ import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec, load_robot, load_robot_of
 from modelac_cli.core import Quantizer, TransitionModel, learner_from_state_dict
-from modelac_cli.lab import stored_extensions
+from modelac_cli.lab import stored_composite, stored_extensions
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.representation import Representation
 from modelac_cli.store.guard import file_kind, reading
@@ -92,7 +92,7 @@ def load_learner(snap: Snapshot):
     if "learner" not in snap.groups:
         raise InputError(f"{snap.path}: snapshot holds no learner state (written by {snap.attrs.get('stage')})")
     with reading(snap.path, "snapshot"):
-        return learner_from_state_dict(snap.groups["learner"], stored_extensions)
+        return learner_from_state_dict(snap.groups["learner"], stored_extensions, stored_composite)
 
 
 def robot_of(snap: Snapshot, robot: str | RobotSpec | None = None) -> RobotSpec:

@@ -37,9 +37,10 @@ def test_choice_tuples_match_the_pipeline():
     pipeline use."""
     from modelac_cli.backends.spec import available_robots
     from modelac_cli.cli import options
-    from modelac_cli.core import SHARES, TD_SCALES, UNTRIED_RULES
+    from modelac_cli.core import UNTRIED_RULES
     from modelac_cli.core.refine import SCORES
-    from modelac_cli.lab import population, td_scale
+    from modelac_cli.lab import population
+    from modelac_cli.lab.learners import population as population_learner
     from modelac_cli.pipeline.controllers import HELD_POSE_RULES
     from modelac_cli.pipeline.experiment.grid import PRESETS
     from modelac_cli.pipeline.fit_model import DEFAULT_THRESHOLD
@@ -48,7 +49,7 @@ def test_choice_tuples_match_the_pipeline():
 
     assert config.UNTRIED_RULES == UNTRIED_RULES and config.HELD_POSE_RULES == HELD_POSE_RULES
     assert config.SB3_METHODS == SB3_METHODS and config.DEFAULT_THRESHOLD == DEFAULT_THRESHOLD
-    assert td_scale.TD_SCALES == TD_SCALES and population.SHARES == SHARES
+    assert population_learner.SHARES == population.SHARES
     assert options.SPLIT_SCORES == SCORES and options.PRESETS == tuple(PRESETS)
     assert options.UNTRIED_RULES == UNTRIED_RULES and options.HELD_POSE_RULES == HELD_POSE_RULES
     assert options._robot_names() == tuple(available_robots())

@@ -1,10 +1,12 @@
-"""The actor options beyond the paper, each against an answer that can be computed."""
+"""The actor options beyond the paper, each against an answer that can be computed: the product's
+(the speed reward, the actor's floor and entropy gradient, the semi-Markov critic) and the lab
+variants' learner extensions, made here through the lab's learner keywords (modelac_cli/lab/learners)."""
 
 import numpy as np
 import pytest
 
-from modelac_cli.core import ChainWorld, SoftmaxActor, TransitionModel, make_learner
-from modelac_cli.core.factory import learner_from_state_dict
+from modelac_cli.core import ChainWorld, SoftmaxActor, TransitionModel
+from modelac_cli.lab.learners import learner_from_state_dict, make_learner
 
 from tests.core.test_learners import SparseWorld, assert_same_state, run
 
@@ -133,7 +135,7 @@ def test_options_survive_a_state_dict_round_trip(method):
     if method == "modelac":
         kw["model_actor"] = 0.01
     b = assert_resumes_exactly(lambda: make_learner(method, 6, 3, **kw), SparseWorld(6, 3, seed=2), 500, seed=5)
-    assert b.td_scale == "rms" and b.entropy == 0.02
+    assert [type(e).__name__ for e in b.extensions][:2] == ["RmsScale", "EntropyPull"] and b.extensions[1].c == 0.02
 
 
 class TwoPaces:
@@ -186,7 +188,7 @@ def test_the_semi_markov_critic_solves_the_discounted_system_by_hand():
 def test_a_population_keeps_its_best_policy_and_resumes_exactly():
     """Chain world: the best policy (always right) is found, the kept policy is the best-scored
     one, the shared model counts each step once, and a state-dict round trip continues exactly."""
-    from modelac_cli.core.population import ModelACPopulation
+    from modelac_cli.lab.learners.population import ModelACPopulation
 
     kw = {"alpha": 0.1, "policies": 3, "segment_steps": 50}
     pop = make_learner("modelac", 5, 2, **kw)
@@ -247,7 +249,7 @@ def test_a_probability_floor_keeps_every_offered_pose_and_its_gradient_is_exact(
 def test_the_floor_is_learned_with_and_survives_a_round_trip():
     b = assert_resumes_exactly(lambda: make_learner("modelac", 6, 3, alpha=0.05, prob_floor=0.3),
                                SparseWorld(6, 3, seed=7), 400, seed=2)
-    assert b.prob_floor == 0.3 and (b.actor.behaviour_policy() >= 0.1 - 1e-12).all()
+    assert b.actor.floor == 0.3 and (b.actor.behaviour_policy() >= 0.1 - 1e-12).all()
 
 
 @pytest.mark.parametrize("method", ["modelac", "ac"])

@@ -72,7 +72,9 @@ def test_a_bias_learner_resumes_exactly_from_its_state_dict(method):
 
 
 def test_a_bias_learner_refuses_what_needs_free_rows():
+    from modelac_cli.lab.learners import make_learner as lab_learner  # the entropy pull is a lab extension
+
     with pytest.raises(ValueError):
-        make_learner("ac", 2 * P, A, prev_pose_bias=True, entropy=1.0)
+        lab_learner("ac", 2 * P, A, prev_pose_bias=True, entropy=1.0)
     with pytest.raises(ValueError):
         PrevPoseBiasActor(2 * P + 1, A)

@@ -16,7 +16,7 @@ from functools import lru_cache
 
 from modelac_cli import checks
 from modelac_cli.errors import InputError
-from modelac_cli.lab import variants
+from modelac_cli.lab import pose_states, variants
 
 METHODS = ("modelac", "ac", "rnd-dp")
 ACTOR_CRITICS = ("modelac", "ac")
@@ -276,8 +276,9 @@ def config_from_dict(data: dict) -> TrainConfig:
 
 
 def uses_prev_pose(config: TrainConfig) -> bool:
-    """Whether the learner's states carry the pose commanded last (--prev-pose or --prev-pose-bias)."""
-    return config.prev_pose or config.prev_pose_bias
+    """Whether the learner's states carry the pose commanded last (--prev-pose-bias, or a lab
+    variant's states: lab train --prev-pose)."""
+    return config.prev_pose_bias or pose_states(config)
 
 
 def check_config(config: TrainConfig) -> None:

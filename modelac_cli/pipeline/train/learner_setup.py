@@ -11,7 +11,7 @@ from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.controllers import learner_states
 from modelac_cli.pipeline.representation import Representation, new_representation
-from modelac_cli.lab import gamma_per_s, variants
+from modelac_cli import lab
 from modelac_cli.pipeline.train.config import TrainConfig, uses_prev_pose
 
 RND_DP_GREEDY_PROB = 0.9
@@ -19,16 +19,19 @@ RND_DP_GREEDY_PROB = 0.9
 
 
 def learner_kwargs(config: TrainConfig) -> dict:
-    """make_learner's keyword arguments for `config.method`: the product's settings, then every lab
-    variant's (each its own, modelac_cli/lab)."""
-    if config.method == "rnd-dp":
-        return {"gamma": config.gamma, "untried": config.untried, **gamma_per_s.VARIANT.learner_keywords(config)}
-    kw = {"gamma": config.gamma, "alpha": config.alpha, "lam": config.lam, "tau": config.temperature, "untried": config.untried,
-          "speed_reward": config.speed_reward, "prev_pose_bias": config.prev_pose_bias}
-    for variant in variants():
-        kw.update(variant.learner_keywords(config))
+    """make_learner's keyword arguments for `config.method`: the product's settings, then the lab
+    variants' extensions and composite learner (each variant's own, modelac_cli/lab)."""
+    kw = {"gamma": config.gamma, "untried": config.untried}
+    if config.method != "rnd-dp":
+        kw.update(alpha=config.alpha, lam=config.lam, tau=config.temperature, speed_reward=config.speed_reward,
+                  prev_pose_bias=config.prev_pose_bias)
     if config.method == "ac":
         kw["beta"] = config.beta
+    extensions, composite = lab.extensions(config), lab.composite(config)
+    if extensions:
+        kw["extensions"] = extensions
+    if composite is not None:
+        kw["composite"] = composite
     return kw
 
 
@@ -64,7 +67,8 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     """The actor's start from a snapshot's policy, zeros on the points the training representation
     has beyond it: (S, A) theta; with --prev-pose-bias the points' table (the previous-pose table
     starts at zero), so it takes a policy on plain states (a plan of the fit-model snapshot); a
-    plain policy starts --prev-pose with each point's row after every previous pose."""
+    plain policy starts the lab's previous-pose states with each point's row after every previous
+    pose."""
     policy_snap = snapshots.read(path)
     snapshots.robot_of(policy_snap, spec)
     if "policy" not in policy_snap.groups:
@@ -72,7 +76,8 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     theta = policy_snap.groups["policy"]["theta"]
     points = policy_snap.groups["representation"]["points"]
     on_prev = bool(int(policy_snap.groups["representation"].get("prev_pose", 0)))
-    if on_prev and not config.prev_pose:
+    pose_table = lab.pose_states(config)  # states of a point and each previous pose, one plain table
+    if on_prev and not pose_table:
         wanted = "the previous-pose bias starts from a policy on plain states (plan the fit-model snapshot)" if config.prev_pose_bias else "train on it with --prev-pose"
         raise InputError(f"{path}: its policy is on states with the previous pose; {wanted}")
     per_point = A + 1 if on_prev else 1
@@ -81,7 +86,7 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
         raise InputError(f"{path}: its representation differs from the training representation (plan from the same --model)")
     full = np.zeros((n_points * per_point, A))
     full[: theta.shape[0]] = theta
-    if config.prev_pose and not on_prev:
+    if pose_table and not on_prev:
         full = np.repeat(full, A + 1, axis=0)
     return full
 

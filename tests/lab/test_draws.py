@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from modelac_cli.core import make_learner
-from modelac_cli.core.draws import Draws
+from modelac_cli.lab.learners import make_learner
+from modelac_cli.lab.learners.draws import Draws
 from modelac_cli.core.learners import ActorCritic
 
 from tests.core.test_actor_options import CHAIN, assert_resumes_exactly

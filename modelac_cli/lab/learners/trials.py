@@ -28,6 +28,8 @@ own variety no longer blurs, and the trials polish the table the actor learned. 
 is plain numbers and numpy arrays in the learner's state dict: resume and replay repeat a run
 exactly.
 
+`TrialsExtension` makes them a learner extension (core/learners.py) of an actor-critic.
+
 Measured on the crawler (docs/lab/notebook.md#21-flip-trials-a-hill-climb-on-the-robot-defeated-by-the-tables-many-limit-cycles), both forms end far below the plain actor:
 one deterministic table has several limit cycles, a trial throws the robot from one into
 another, and a segment's score says more about where it started than about the change tried.
@@ -187,3 +189,42 @@ class FlipTrials:
         self.last_visits = np.array(d["trial_last_visits"], dtype=np.float64)
         self.rejected = rejected
         return self
+
+
+class TrialsExtension:
+    """Flip trials as a learner extension (core/learners.py): the trial's state gets the trial's
+    pose (`act`; with polish, greedy once the trials began), every step is recorded after the model
+    counted it and a trial step (with polish, any step once they began) teaches the actor and V
+    nothing (`skip`), and the trials grow with the learner and live in its state dict (trial_*)."""
+
+    def __init__(self, length: int, *, after_s: float = 0.0, polish: bool = False):
+        if int(length) < 4:
+            raise ValueError(f"flip_trials (steps per segment) must be at least 4, got {length}")
+        self.length, self.after_s, self.polish = int(length), float(after_s), bool(polish)
+        self.trials: FlipTrials | None = None
+
+    def fresh(self) -> "TrialsExtension":
+        return TrialsExtension(self.length, after_s=self.after_s, polish=self.polish)
+
+    def bind(self, learner) -> None:
+        self.trials = FlipTrials(learner.n_states, learner.n_actions, self.length, after_s=self.after_s, polish=self.polish)
+
+    def act(self, learner, s: int, rng, allowed=None):
+        forced = self.trials.forced(s, learner.actor.theta, rng, allowed)
+        if forced is not None:
+            return forced
+        if self.trials.polish and self.trials.started():
+            return learner.actor.greedy(s, allowed)
+        return None
+
+    def skip(self, learner, s: int, r: float, duration: float) -> bool:
+        return self.trials.record(s, r, duration, learner.actor)
+
+    def grow(self, n_states: int) -> None:
+        self.trials.grow(n_states)
+
+    def state_dict(self) -> dict:
+        return self.trials.state_dict()
+
+    def load(self, d) -> None:
+        self.trials = FlipTrials.from_state_dict(d)

@@ -3,12 +3,17 @@
 import numpy as np
 import pytest
 
-from modelac_cli.core import make_learner
-from modelac_cli.core.trials import FlipTrials
+from modelac_cli.lab.learners import make_learner
+from modelac_cli.lab.learners.trials import FlipTrials, TrialsExtension
 
 from tests.conftest import load_bench
 from tests.core.test_actor_options import TwoPaces, assert_resumes_exactly
 from tests.core.test_learners import SparseWorld
+
+
+def trials_of(learner) -> FlipTrials:
+    """The flip trials of a learner (its TrialsExtension's)."""
+    return next(e.trials for e in learner.extensions if isinstance(e, TrialsExtension))
 
 
 def steps_on(learner, world, n, rng, s=0, allowed=None):
@@ -32,18 +37,18 @@ def test_a_trial_of_the_faster_pace_swaps_it_in(method):
     learner = make_learner(method, 1, 2, alpha=1e-12, theta=np.array([[20.0, 0.0]]), flip_trials=8)
     rng = np.random.default_rng(0)
     assert steps_on(learner, TwoPaces(), 8, rng) == [0] * 8
-    assert learner.trials.baseline == pytest.approx(2.0 / 0.1)
+    assert trials_of(learner).baseline == pytest.approx(2.0 / 0.1)
     theta, V = learner.actor.theta.copy(), learner.V.copy()
     assert steps_on(learner, TwoPaces(), 7, rng) == [1] * 7
     np.testing.assert_array_equal(learner.actor.theta, theta)  # the trial's steps teach the actor nothing
     np.testing.assert_array_equal(learner.V, V)
     assert steps_on(learner, TwoPaces(), 1, rng) == [1]
     np.testing.assert_allclose(learner.actor.theta, theta[:, ::-1])  # the last trial step judged it: swapped
-    assert (learner.trials.trials, learner.trials.swaps) == (1, 1)
+    assert (trials_of(learner).trials, trials_of(learner).swaps) == (1, 1)
     assert learner.model.count(0, 1) == 8 and learner.model.count(0, 0) == 8  # the model learned from all 16
-    assert learner.trials.baseline == pytest.approx(1.0 / 0.02)  # the winner's rate is the next trial's bar
+    assert trials_of(learner).baseline == pytest.approx(1.0 / 0.02)  # the winner's rate is the next trial's bar
     assert steps_on(learner, TwoPaces(), 8, rng) == [0] * 8  # the second trial: the long pace again, rejected
-    assert (learner.trials.trials, learner.trials.swaps) == (2, 1) and learner.trials.rejected.tolist() == [[True, False]]
+    assert (trials_of(learner).trials, trials_of(learner).swaps) == (2, 1) and trials_of(learner).rejected.tolist() == [[True, False]]
     assert steps_on(learner, TwoPaces(), 8, rng) == [1] * 8  # a normal segment: the actor takes the short pace
 
 
@@ -54,11 +59,11 @@ def test_a_losing_trial_is_rejected_and_the_actor_kept():
     theta = learner.actor.theta.copy()
     assert steps_on(learner, TwoPaces(), 8, rng) == [0] * 8
     np.testing.assert_array_equal(learner.actor.theta, theta)
-    assert learner.trials.rejected.tolist() == [[True, False]]
-    assert (learner.trials.trials, learner.trials.swaps) == (1, 0)
+    assert trials_of(learner).rejected.tolist() == [[True, False]]
+    assert (trials_of(learner).trials, trials_of(learner).swaps) == (1, 0)
     # every other pose of the visited state rejected: the next trial starts the sweep over
     assert steps_on(learner, TwoPaces(), 16, rng) == [0] * 8 + [1] * 8  # a second trial, then a normal segment
-    assert learner.trials.trials == 2 and learner.trials.rejected.tolist() == [[True, False]]
+    assert trials_of(learner).trials == 2 and trials_of(learner).rejected.tolist() == [[True, False]]
 
 
 def test_a_trial_needs_more_than_the_margin():
@@ -93,7 +98,7 @@ def test_a_trial_pose_the_robot_holds_is_left_to_the_actor():
     rng = np.random.default_rng(0)
     steps_on(learner, TwoPacesOf3(), 8, rng)
     learner.act(0, rng)  # the trial's first step draws its pair
-    trial_pose = learner.trials.action
+    trial_pose = trials_of(learner).action
     allowed = np.ones(3, dtype=bool)
     allowed[trial_pose] = False
     assert learner.act(0, rng, allowed) == 0  # the actor's choice where the trial's pose is held
@@ -111,13 +116,13 @@ class TwoPacesOf3(TwoPaces):
 @pytest.mark.parametrize("method", ["modelac", "ac"])
 def test_flip_trials_resume_exactly(method):
     b = assert_resumes_exactly(lambda: make_learner(method, 6, 3, alpha=0.05, flip_trials=12), SparseWorld(6, 3, seed=2), 505, seed=5)
-    assert b.trials.trials > 0 and b.trials.t == 1010
+    assert trials_of(b).trials > 0 and trials_of(b).t == 1010
 
 
 def test_flip_trials_grow_with_the_representation():
     learner = make_learner("modelac", 2, 2, flip_trials=8)
     learner.grow(5)
-    assert learner.trials.rejected.shape == (5, 2) and learner.trials.last_visits.shape == (5,)
+    assert trials_of(learner).rejected.shape == (5, 2) and trials_of(learner).last_visits.shape == (5,)
     with pytest.raises(ValueError, match="flip_trials"):
         make_learner("ac", 2, 2, flip_trials=3)
 
@@ -128,7 +133,7 @@ def test_trials_begin_once_the_actor_has_had_its_robot_time():
     learner = make_learner("modelac", 1, 2, alpha=1e-12, theta=np.array([[20.0, 0.0]]), flip_trials=8, flip_trials_after_s=0.95)
     rng = np.random.default_rng(0)
     assert steps_on(learner, TwoPaces(), 18, rng) == [0] * 18
-    assert learner.trials.t == 8 and learner.trials.baseline == pytest.approx(20.0)
+    assert trials_of(learner).t == 8 and trials_of(learner).baseline == pytest.approx(20.0)
     assert steps_on(learner, TwoPaces(), 1, rng) == [1]
 
 
@@ -141,7 +146,7 @@ def test_polish_freezes_the_actor_and_acts_greedily_once_the_trials_begin(method
                            flip_trials_polish=True)
     rng = np.random.default_rng(3)
     taken = 0
-    while not learner.trials.started():  # the actor's own time: sampled and learning
+    while not trials_of(learner).started():  # the actor's own time: sampled and learning
         taken += len(steps_on(learner, TwoPaces(), 1, rng))
     theta, V = learner.actor.theta.copy(), learner.V.copy()
     assert theta[0, 0] > theta[0, 1] and theta[0, 0] != 0.2  # it learned, and still prefers pose 0
@@ -170,4 +175,4 @@ def test_bench_segments_scores_a_segment_as_the_trials_do():
         durations.append(d)
         s = s2
     rates = segments.segment_rates(np.array(rewards), np.array(durations), 0, 12)
-    assert rates.size == 4 and learner.trials.baseline == pytest.approx(rates[3], rel=1e-12)
+    assert rates.size == 4 and trials_of(learner).baseline == pytest.approx(rates[3], rel=1e-12)

@@ -25,27 +25,36 @@ their start and their experience, and the shared model still gives each critic e
 
 Policies start from theta plus a fixed perturbation (policy k >= 1: N(0, init_noise^2) drawn from
 a generator seeded by k), so that they differ: identical policies would receive identical
-updates.  K = 1 is plain `ModelAC`.
+updates.  K = 1 is plain `ModelAC` (the lab does not wrap it). The population is a composite of
+core's factory: `ModelACPopulation.build(member, ...)` gets the function that makes one learner.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .learners import ModelAC, _check_step, _Members, _members_from_state, _members_state, _text
-
+from modelac_cli.core.learners import ModelAC, check_step, state_text
+from modelac_cli.lab.learners.members import Members, members_from_state, members_state
 SHARES = ("is", "own")
+"""What the policies learn from (lab/population.py spells them for --help; tests/cli/test_conventions.py)."""
+
 _OWN = ("policies", "segment_steps", "init_noise", "share", "behaviour", "seg_steps", "seg_reward", "seg_time", "steps",
         "cull_after_s", "robot_time", "culled")
 
 
-class ModelACPopulation(_Members):
+class ModelACPopulation(Members):
     """K model-based actor-critics sharing one model; the best one is kept (module docstring)."""
 
     method = "modelac"
 
-    def __init__(self, n_states, n_actions, *, policies=4, segment_steps=300, init_noise=1.0,
-                 share="is", cull_after_s=0.0, theta=None, model=None, **modelac_options):
+    @classmethod
+    def build(cls, member, **options) -> "ModelACPopulation":
+        """The population of `member()`s (core's make_learner composite); options: __init__'s."""
+        return cls(member, **options)
+
+    def __init__(self, member, *, policies=4, segment_steps=300, init_noise=1.0, share="is", cull_after_s=0.0):
+        """member(**overrides): one ModelAC of the run's settings (core's make_learner), with a
+        shared `model=` or another `theta=`."""
         if int(policies) < 2:
             raise ValueError(f"a population needs at least 2 policies, got {policies}")
         if int(segment_steps) < 1:
@@ -58,13 +67,14 @@ class ModelACPopulation(_Members):
             raise ValueError(f"cull_after_s must be >= 0, got {cull_after_s}")
         self.policies, self.segment_steps, self.init_noise = int(policies), int(segment_steps), float(init_noise)
         self.share = share
-        first = ModelAC(n_states, n_actions, theta=theta, model=model, **modelac_options)
+        first = member()
+        if not isinstance(first, ModelAC):
+            raise ValueError("several policies (policies > 1) are for method 'modelac'")
         self.model = first.model
         self.members = [first]
         for k in range(1, self.policies):
             noise = np.random.default_rng(k).normal(0.0, self.init_noise, size=first.actor.theta.shape)
-            self.members.append(ModelAC(n_states, n_actions, theta=first.actor.theta + noise, model=self.model,
-                                        **modelac_options))
+            self.members.append(member(theta=first.actor.theta + noise, model=self.model))
         self.behaviour = 0
         self.seg_steps, self.seg_reward, self.seg_time = 0, 0.0, 0.0
         self.scores = np.zeros(self.policies)  # reward per second of own segments, where `scored`
@@ -104,7 +114,7 @@ class ModelACPopulation(_Members):
         return self.best().policy()
 
     def update(self, s, a, r, s2, duration, allowed=None) -> dict:
-        _check_step(self.n_states, self.n_actions, s, a, s2)
+        check_step(self.n_states, self.n_actions, s, a, s2)
         self.model.update(s, a, s2, r, duration)
         for member in self.members:
             member.record_speed(s, a, r, duration)
@@ -154,16 +164,18 @@ class ModelACPopulation(_Members):
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
         d.update({k: getattr(self, k) for k in _OWN})
         d["scores"], d["scored"] = self.scores.copy(), self.scored.copy()
-        d.update(_members_state(self.model, self.members, "p"))
+        d.update(members_state(self.model, self.members, "p"))
         return d
 
     @classmethod
-    def from_state_dict(cls, d, extensions=None):
+    def from_state_dict(cls, d, member):
+        """The population `state_dict` wrote; member(d_k) rebuilds one policy (core's
+        learner_from_state_dict)."""
         K = int(d["policies"])
         self = cls.__new__(cls)
         self.policies, self.segment_steps, self.init_noise = K, int(d["segment_steps"]), float(d["init_noise"])
-        self.share = _text(d["share"]) if "share" in d else "is"
-        self.model, self.members = _members_from_state(d, ModelAC, K, "p", extensions)
+        self.share = state_text(d["share"]) if "share" in d else "is"
+        self.model, self.members = members_from_state(d, member, K, "p")
         self.behaviour, self.seg_steps = int(d["behaviour"]), int(d["seg_steps"])
         self.seg_reward, self.seg_time = float(d["seg_reward"]), float(d["seg_time"])
         self.scores = np.array(d["scores"], dtype=np.float64)

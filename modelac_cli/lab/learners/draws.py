@@ -21,21 +21,22 @@ gait, half in a fast one. `Draws` spends the first part of a run on K such tosse
     kept while actor and critic start over.
 
 `act`, `greedy_action`, `policy`, `actor` and `V` are the current member's: the draw under way,
-then the chosen one (what a snapshot stores). K = 1 is the plain learner (the factory does not
-wrap it).
+then the chosen one (what a snapshot stores). K = 1 is the plain learner (the lab does not wrap
+it). Draws are a composite of core's factory: `Draws.build(member, draws, ...)` gets the function
+that makes one learner.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .learners import LEARNERS, _Members, _members_from_state, _members_state, _text
+from modelac_cli.lab.learners.members import Members, members_from_state, members_state
 
 _OWN = ("draws", "draw_s", "draw_steps", "score_share", "at_episode_end", "floor", "has_floor", "current", "chosen", "draw_time",
         "score_r", "score_t")
 
 
-class Draws(_Members):
+class Draws(Members):
     """K starts of one learner in turn, the best-scored one continued (module docstring)."""
 
     def __init__(self, members: list, *, draw_s: float = 0.0, draw_steps: int = 0, score_share: float = 0.2,
@@ -61,13 +62,14 @@ class Draws(_Members):
         self.scores = np.zeros(self.draws)  # reward per second of each finished draw (members < current while drawing)
 
     @classmethod
-    def build(cls, method: str, n_states: int, n_actions: int, draws: int, *, draw_s: float = 0.0, draw_steps: int = 0,
-              score_share: float = 0.2, at_episode_end: bool = False, floor: float | None = None, **kwargs) -> "Draws":
-        """`draws` learners of `method` made with the same keyword arguments, the first one's
-        model shared by all."""
-        first = LEARNERS[method](n_states, n_actions, **kwargs)
-        kwargs["model"] = first.model
-        members = [first] + [LEARNERS[method](n_states, n_actions, **kwargs) for _ in range(int(draws) - 1)]
+    def build(cls, member, draws: int, *, draw_s: float = 0.0, draw_steps: int = 0,
+              score_share: float = 0.2, at_episode_end: bool = False, floor: float | None = None) -> "Draws":
+        """`draws` learners `member()` makes (core's make_learner composite: one learner of the
+        run's method and settings), the first one's model shared by all."""
+        first = member()
+        if not hasattr(first, "actor"):
+            raise ValueError("draws (draws > 1) are for one actor-critic: method 'modelac' or 'ac', one policy")
+        members = [first] + [member(model=first.model) for _ in range(int(draws) - 1)]
         return cls(members, draw_s=draw_s, draw_steps=draw_steps, score_share=score_share, at_episode_end=at_episode_end,
                    floor=floor)
 
@@ -149,12 +151,14 @@ class Draws(_Members):
         d = {"method": self.method, "n_states": self.n_states, "n_actions": self.n_actions}
         d.update({k: getattr(self, k) for k in _OWN})
         d["scores"] = self.scores.copy()
-        d.update(_members_state(self.model, self.members, "d"))
+        d.update(members_state(self.model, self.members, "d"))
         return d
 
     @classmethod
-    def from_state_dict(cls, d, extensions=None) -> "Draws":
-        _, members = _members_from_state(d, LEARNERS[_text(d["method"])], int(d["draws"]), "d", extensions)
+    def from_state_dict(cls, d, member) -> "Draws":
+        """The draws `state_dict` wrote; member(d_k) rebuilds one learner (core's
+        learner_from_state_dict)."""
+        _, members = members_from_state(d, member, int(d["draws"]), "d")
         self = cls(members, draw_s=float(d["draw_s"]), draw_steps=int(d["draw_steps"]), score_share=float(d["score_share"]),
                    at_episode_end=bool(d["at_episode_end"]), floor=float(d["floor"]) if bool(d.get("has_floor", False)) else None)
         self.current, self.chosen = int(d["current"]), int(d["chosen"])
