@@ -5,6 +5,7 @@ refused by `train` (whose options are the product's), and read as off from runs 
 import json
 from dataclasses import fields
 
+import numpy as np
 import pytest
 
 from modelac_cli.lab import ORDER, lab_fields, variants
@@ -49,6 +50,26 @@ def test_each_variant_runs_a_few_steps_through_lab_train(variant, tmp_path):
     assert variant.active(config)
     for name, value in variant.demo.items():
         assert getattr(config, name) == value
+    # what the variant made of the learner, read back from the stored snapshot by the lab's hooks
+    # (the route resume and replay take), and by an independent one: the lab's learner keywords
+    from modelac_cli.pipeline import snapshots
+    from modelac_cli.pipeline.train.learner_setup import learner_kwargs
+
+    snap = snapshots.read(out / "snapshot.h5")
+    learner = snapshots.load_learner(snap)
+    stored = {k: v for k, v in snap.groups["learner"].items()}
+    again = learner.state_dict()
+    assert set(again) == set(stored)
+    for key, value in again.items():
+        assert np.array_equal(np.asarray(value), np.asarray(stored[key]), equal_nan=np.asarray(value).dtype.kind == "f"), key
+    made = learner_kwargs(config)
+    if variant.composite(config) is not None:
+        assert "composite" in made and type(learner).__name__ in ("ModelACPopulation", "Draws")
+    elif variant.extension(config) is not None:
+        kinds = [type(e) for e in made["extensions"]]
+        assert type(variant.extension(config)) in kinds and [type(e) for e in learner.extensions] == kinds
+    else:
+        assert variant.pose_states(config) and int(snap.groups["representation"]["prev_pose"]) == 1
 
 
 @pytest.mark.parametrize("variant", variants(), ids=lambda v: v.name)
