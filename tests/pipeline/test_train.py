@@ -389,9 +389,12 @@ def test_automatic_draws_leave_the_chosen_one_a_third_of_the_budget():
         check_config(TrainConfig(minutes=15, draws=2, draw_resets=True, episode_steps=0))
     from modelac_cli.pipeline.train.learner_setup import learner_kwargs
 
-    kw = learner_kwargs(TrainConfig(minutes=15, draws=2, draw_floor=0.0))
-    assert (kw["draws"], kw["draw_s"], kw["floor"], kw["at_episode_end"]) == (2, 300.0, 0.0, False)
-    assert "draws" not in learner_kwargs(TrainConfig(minutes=15))  # the default: one learner, not wrapped
+    from modelac_cli.lab.learners.draws import Draws
+
+    made = learner_kwargs(TrainConfig(minutes=15, draws=2, draw_floor=0.0))["composite"]  # the lab's composite learner
+    assert made.func == Draws.build
+    assert {k: made.keywords[k] for k in ("draws", "draw_s", "floor", "at_episode_end")} == {"draws": 2, "draw_s": 300.0, "floor": 0.0, "at_episode_end": False}
+    assert "composite" not in learner_kwargs(TrainConfig(minutes=15))  # the default: one learner, not wrapped
 
 
 def test_draws_end_mid_episode_by_default(tmp_path):
