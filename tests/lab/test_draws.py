@@ -7,8 +7,9 @@ from modelac_cli.lab.learners import make_learner
 from modelac_cli.lab.learners.draws import Draws
 from modelac_cli.core.learners import ActorCritic
 
-from tests.core.test_actor_options import CHAIN, assert_resumes_exactly
+from tests.core.test_actor_options import CHAIN
 from tests.core.test_learners import SparseWorld
+from tests.lab.test_actor_extensions import assert_resumes_exactly
 
 
 def walk(learner, world, steps, seed):

@@ -7,8 +7,9 @@ from modelac_cli.lab.learners import make_learner
 from modelac_cli.lab.learners.trials import FlipTrials, TrialsExtension
 
 from tests.conftest import load_bench
-from tests.core.test_actor_options import TwoPaces, assert_resumes_exactly
+from tests.core.test_actor_options import TwoPaces
 from tests.core.test_learners import SparseWorld
+from tests.lab.test_actor_extensions import assert_resumes_exactly
 
 
 def trials_of(learner) -> FlipTrials:
