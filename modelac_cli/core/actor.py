@@ -227,9 +227,10 @@ class PrevPoseBiasActor(SoftmaxActor):
     tables are small). `theta` and `pi` are kept in sync over all S P learner states, so sampling,
     the greedy action and a stored policy are those of the plain actor on them."""
 
-    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, floor: float = 0.0, point=None):
+    def __init__(self, n_states: int, n_actions: int, tau: float = 1.0, floor: float = 0.0, point=None, prev=None):
         """`point`: the points' table to start from ((n_states / (A + 1), A), e.g. a plan's
-        theta on the plain states); None: zeros. The previous-pose table starts at zero."""
+        theta on the plain states); None: zeros. `prev`: the previous-pose table to start from
+        ((A + 1, A), e.g. bias_tables.split_tables of a plan on previous-pose states); None: zeros."""
         self.n_prev = int(n_actions) + 1
         if int(n_states) % self.n_prev:
             raise ValueError(f"{n_states} learner states are not points x {self.n_prev} previous poses")
@@ -238,7 +239,9 @@ class PrevPoseBiasActor(SoftmaxActor):
         self.point = np.zeros(shape) if point is None else np.array(point, dtype=np.float64)
         if self.point.shape != shape:
             raise ValueError(f"the points' table must be {shape}, got {self.point.shape}")
-        self.prev = np.zeros((self.n_prev, int(n_actions)))
+        self.prev = np.zeros((self.n_prev, int(n_actions))) if prev is None else np.array(prev, dtype=np.float64)
+        if self.prev.shape != (self.n_prev, int(n_actions)):
+            raise ValueError(f"the previous-pose table must be {(self.n_prev, int(n_actions))}, got {self.prev.shape}")
         self.point_trace = np.zeros_like(self.point)
         self.prev_trace = np.zeros_like(self.prev)
         self.refresh()

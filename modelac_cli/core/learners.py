@@ -224,7 +224,7 @@ class _PolicyGradientLearner(_ModelLearner):
                  untried, optimistic_reward, prior_count, theta=None, model=None,
                  td_scale="none", td_scale_rate=0.01, entropy=0.0, gamma_per_s=0.0, prob_floor=0.0,
                  count_bonus=0.0, time_cost=None, speed_reward=0.0, flip_trials=0, flip_trials_after_s=0.0,
-                 flip_trials_polish=False, prev_pose_bias=False):
+                 flip_trials_polish=False, prev_pose_bias=False, bias_prev=None):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          gamma_per_s=gamma_per_s)
@@ -252,7 +252,9 @@ class _PolicyGradientLearner(_ModelLearner):
         if self.prev_pose_bias:  # theta, when given, is the points' table (PrevPoseBiasActor)
             if entropy:
                 raise ValueError("prev_pose_bias has no entropy pull")
-            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, floor=prob_floor, point=theta)
+            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, floor=prob_floor, point=theta, prev=bias_prev)
+        elif bias_prev is not None:
+            raise ValueError("bias_prev is the previous-pose bias actor's table (prev_pose_bias)")
         else:
             self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, floor=prob_floor)
         self.V = np.zeros(n_states)

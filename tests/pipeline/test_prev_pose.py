@@ -101,7 +101,7 @@ def test_a_plain_model_gives_its_points_and_not_its_counts(model13, tmp_path):
 
 @pytest.mark.parametrize("args, says", [
     (("lab", "train", "--no-prev-pose-bias", "--model", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose or --prev-pose-bias"),
-    (("train", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "the previous-pose bias starts from a policy on plain states"),
+    (("train", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "its representation differs from the training representation"),
     (("lab", "train", "--no-prev-pose-bias", "--init-policy", "{snap}", "--steps", "5", "--out", "{tmp}/t"), "train on it with --prev-pose"),
     (("lab", "train", "--method", "ppo", "--prev-pose", "--steps", "5", "--out", "{tmp}/t"), "--prev-pose is an option of modelac's learners"),
 ])

@@ -75,7 +75,14 @@ class Settings:
     model: str | None = None
     """Snapshot giving the initial states and transition counts (fit-model, split)."""
     init_policy: str | None = None
-    """Snapshot whose policy starts the actor (from plan)."""
+    """Snapshot whose policy starts the actor (from plan).
+
+    A plan on plain states starts the actor's point preferences; a plan on previous-pose states
+    (fit-model --prev-pose of the data of --model, the same points) starts the previous-pose bias
+    actor from its two tables fitted to the plan by least squares weighted by the plan model's
+    visits per state (core/bias_tables.py)."""
+    init_scale: float = 1.0
+    """Multiply the --init-policy's preferences by this: below 1 a less sure start (pi ~ plan^scale), 0 a uniform one."""
     freeze_states: bool = False
     """Keep the states of --model fixed (the paper's comparisons)."""
     fresh_model: bool = False
@@ -268,7 +275,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"task": DEFAULT_TASK, "prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
+LATER_FIELDS = {"task": DEFAULT_TASK, "init_scale": 1.0, "prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
                 **{k: v for variant in variants() for k, v in variant.later.items()}}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
@@ -322,6 +329,9 @@ def check_config(config: TrainConfig) -> None:
         variant.check(config)
     if config.checkpoint_every <= 0 or config.curve_every <= 0:
         raise InputError("--checkpoint-every and --curve-every must be positive")
+    checks.number("--init-scale", config.init_scale, low=0)
+    if config.init_scale != 1.0 and not config.init_policy:
+        raise InputError("--init-scale scales the preferences of an --init-policy; give --init-policy")
     if config.init_policy and config.method == "rnd-dp":
         raise InputError("--init-policy is for the actor-critic methods; rnd-dp acts at random")
     if config.freeze_states and not config.model:
