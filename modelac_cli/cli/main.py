@@ -32,6 +32,7 @@ from modelac_cli.cli import interop as _interop  # noqa: F401
 from modelac_cli.cli import lab as _lab  # noqa: F401
 from modelac_cli.cli import learning as _learning  # noqa: F401
 from modelac_cli.cli import plot as _plot  # noqa: F401
+from modelac_cli.cli import reuse as _reuse  # noqa: F401
 from modelac_cli.cli import show as _show  # noqa: F401
 from modelac_cli.cli import split as _split  # noqa: F401
 from modelac_cli.cli.app import app
@@ -46,7 +47,7 @@ def version() -> None:
     typer.echo(__version__)
 
 
-PIPELINE_ORDER = ("collect", "fit-model", "split", "plan", "train", "evaluate", "inspect", "show", "plot", "experiment",
+PIPELINE_ORDER = ("collect", "fit-model", "split", "plan", "train", "reuse", "evaluate", "inspect", "show", "plot", "experiment",
                   "emulate", "version")
 """`modelac --help` lists the commands in the order a pipeline runs them (then export, import, lab)."""
 

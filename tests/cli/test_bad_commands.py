@@ -409,6 +409,31 @@ BAD += [
     ("collect --append --task backward --out {log} --steps 3", "cannot append, the log's rewards are for the task forward"),
 ]
 
+BAD += [
+    # reuse (a new task from stored experience): every check before the first file
+    ("reuse {log_no_poses} --task backward --out {dir}/r", "holds no body poses"),
+    ("reuse {log} --task backward --out {dir}/r", "does not keep each step's start pose"),
+    ("reuse {log} {log_a1} --task forward --out {dir}/r", "robot 'a1' differs"),
+    ("reuse {log} --task sideways --out {dir}/r", "--task must be one of forward, backward, turn-left, turn-right, got 'sideways'"),
+    ("reuse {log} --out {dir}/r", "--task"),
+    ("reuse --task forward --out {dir}/r", "Missing argument 'logs'"),
+    ("reuse {log} --task forward --out {dir}/robots", "already exists and is not empty (give --force to replace an earlier reuse run"),
+    ("reuse {log} --task forward --force --out {dir}/robots", "is not a reuse run folder"),
+    ("reuse {log} --task forward --force --out {dir}", "holds the log"),
+    ("reuse {log} --task forward --out {log}", "is a file"),
+    ("reuse {log} --task forward --out {dir}/missing/r", "does not exist"),
+    ("reuse {dir}/nosuch.h5 --task forward --out {dir}/r", "no such file"),
+    ("reuse {model} --task forward --out {dir}/r", "snapshot"),
+    ("reuse {log} --task forward --minutes -1 --out {dir}/r", "--minutes"),
+    ("reuse {log} --task forward --steps 0 --out {dir}/r", "--steps"),
+    ("reuse {log} --task forward --states 0 --out {dir}/r", "--states"),
+    ("reuse {log} --task forward --penalty -1 --out {dir}/r", "--penalty"),
+    ("reuse {log} --task forward --greedy-prob 1 --out {dir}/r", "--greedy-prob"),
+    ("reuse {log} --task forward --greedy-prob 0.1 --out {dir}/r", "--greedy-prob must be at least 1/8"),
+    ("reuse {log} --task forward --init-scale -1 --out {dir}/r", "--init-scale"),
+    ("reuse {log} --task forward --seed -1 --out {dir}/r", "--seed"),
+]
+
 GRIDS = {
     "grid_lam": "trials = 1\n[train]\nlam = 5.0\n",
     "grid_trials_text": 'trials = "5"\n',
@@ -457,6 +482,7 @@ def files(tmp_path_factory) -> dict[str, str]:
     out["log_no_joint_names"] = _edit(log, d / "log-no-joints.h5", lambda f: f.attrs.__delitem__("joint_names"))
     out["log_obs_dim_text"] = _edit(log, d / "log-obs-text.h5", lambda f: f.attrs.__setitem__("obs_dim", "twelve"))
     out["log_no_poses"] = _edit(log, d / "log-no-poses.h5", _unknown_poses)
+    out["log_a1"] = str(write_random_log(d / "log-a1.h5", 20, robot="a1"))
     out["model_n_states_text"] = _edit(model, d / "model-states-text.h5", lambda f: f["model"].attrs.__setitem__("n_states", "many"))
     out["model_bad_json"] = _edit(model, d / "model-bad-json.h5", lambda f: f.attrs.__setitem__("inputs", "[{"))
 

@@ -44,10 +44,15 @@ from modelac_cli.store.episode_log import ExperienceLog, read_log
 
 
 def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressFn | None = None, resume: bool = False,
-          budgets: dict | None = None) -> dict:
+          budgets: dict | None = None, started_by: dict | None = None) -> dict:
     """Train on a robot; with resume, continue the run in `config.out` (its stored config wins,
     but for `budgets`: a new `steps` and/or `minutes` budget, see run_config.extended_config).
-    Resuming a run that has nothing left to run changes no file."""
+    Resuming a run that has nothing left to run changes no file.
+
+    started_by (a new run only): the command that made the run's inputs in its folder (`reuse`):
+    {"command": name, "files": the names of its files already in the folder, "inputs": input
+    records (its logs), "record": what config.json keeps of it}; its inputs are recorded in every
+    snapshot before --model's and --init-policy's, its record in config.json under its name."""
     started = time.perf_counter()
     folder = Path(config.out)
     if budgets and "steps" in budgets:
@@ -75,8 +80,9 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
         if not budget_left(config, run.step, run.curve.robot_time) and (folder / "snapshot.h5").is_file():
             return run.summary({"n_steps": 0, "note": "nothing left to run"}, time.perf_counter() - started)
     else:
-        prepare_folder(folder)
-        run, log = TrainRun.start(config, spec, command_line=command_line, folder=folder), None
+        prepare_folder(folder, allowed=started_by["files"] if started_by else ())
+        run = TrainRun.start(config, spec, command_line=command_line, folder=folder, first_inputs=tuple(started_by["inputs"]) if started_by else ())
+        log = None
     if not budget_left(config, run.step, run.curve.robot_time):  # killed before its snapshot was written
         return run.finish({"n_steps": 0, "note": "nothing left to run"}, time.perf_counter() - started)
     # the robot before the folder: one that cannot be reached leaves nothing behind to block a rerun
@@ -84,7 +90,7 @@ def train(config: TrainConfig, *, command_line: str = "", on_progress: ProgressF
     try:
         folder.mkdir(exist_ok=True)
         if not resume:
-            write_config(folder, config, command_line)
+            write_config(folder, config, command_line, {started_by["command"]: started_by["record"]} if started_by else None)
         obs = robot.reset(config.seed) if log is None or run.step == 0 else _restore_robot(robot, run, log)
         stats = _learn(run, robot, obs, on_progress, append=resume)
     finally:

@@ -187,20 +187,21 @@ def _controller(learner, rep: Representation, rng: np.random.Generator, config: 
     return LearningController(learner, rep, rng, freeze_states=config.freeze_states, held=HeldPose.of(spec, config.held_pose), episode=episode)
 
 
-def prepare_folder(out: Path) -> None:
-    """Refuse a run folder that cannot be made, or holds something already."""
+def prepare_folder(out: Path, allowed=()) -> None:
+    """Refuse a run folder that cannot be made, or holds something already (but the names in `allowed`)."""
     parent = out.parent if str(out.parent) else Path(".")
     if parent.exists() and not parent.is_dir():
         raise InputError(f"{out}: {parent} is not a folder")
     if not parent.is_dir():
         raise InputError(f"{out}: folder {parent} does not exist")
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+    if out.exists() and (not out.is_dir() or any(p.name not in allowed for p in out.iterdir())):
         raise InputError(f"{out}: already exists and is not empty (use --resume to continue that run, or choose another folder)")
     check_writable_folder(parent, out)
 
 
-def write_config(folder: Path, config: TrainConfig, command_line: str) -> None:
-    write_text_atomic(folder / "config.json", json.dumps({"config": asdict(config), "command_line": command_line}, indent=2) + "\n")
+def write_config(folder: Path, config: TrainConfig, command_line: str, extra: dict | None = None) -> None:
+    """config.json: the resolved config and the command line (and `extra`'s keys: what made the run's inputs)."""
+    write_text_atomic(folder / "config.json", json.dumps({"config": asdict(config), "command_line": command_line, **(extra or {})}, indent=2) + "\n")
 
 
 def read_run_config(folder: Path) -> TrainConfig:
