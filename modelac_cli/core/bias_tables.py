@@ -5,6 +5,13 @@ prev[p, a]. A plan made on the same states (`plan` of a previous-pose model) giv
 table theta; `split_tables` finds the two tables whose sum is closest to it, in least squares
 weighted by how often each state was seen, so that a planned start can seed the default learner.
 An additive theta (one that is a point table plus a previous-pose table) comes back exactly.
+
+A conservative plan's theta is far from additive: its unsupported actions sit 20 below the
+supported ones, and in least squares those large entries outweigh the few units by which the
+planned action leads (on 600 random crawler steps relabelled for backward, the split's greedy
+action was the plan's on 28% of the visits). `below_best` first floors every preference at
+`depth` below its row's best (softmax rows do not change by a constant, so the rows are also
+centred): at depth 5 the split kept the plan's greedy action on 69% of the visits.
 """
 
 from __future__ import annotations
@@ -47,3 +54,18 @@ def split_tables(theta, n_prev: int, weights=None):
         prev[w_prev > 0] -= (w_prev[:, None] * prev).sum(axis=0) / total
     point = (rhs_point - w @ prev) * inv[:, None]
     return point, prev
+
+
+PLAN_DEPTH = 5.0
+"""How far below its row's best a plan's preference counts, for the split (`below_best`): e^-5,
+an action about 150 times less likely than the best; deeper ones are floored there."""
+
+
+def below_best(theta, depth: float = PLAN_DEPTH):
+    """(N, A) theta with each row's preferences floored at `depth` below the row's maximum, then
+    each row centred (mean 0): the same softmax where no preference lies deeper than `depth`."""
+    theta = np.asarray(theta, dtype=np.float64)
+    if not depth > 0:
+        raise ValueError(f"depth must be > 0, got {depth}")
+    floored = np.maximum(theta - theta.max(axis=1, keepdims=True), -depth)
+    return floored - floored.mean(axis=1, keepdims=True)

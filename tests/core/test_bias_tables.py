@@ -61,3 +61,14 @@ def test_unseen_points_get_zero_rows_and_bad_shapes_are_refused():
         split_tables(np.ones((5, 2)), 3)
     with pytest.raises(ValueError):
         split_tables(theta, 3, -np.ones(6))
+
+
+def test_below_best_floors_deep_preferences_and_centres_rows():
+    """Row [0, -1, -20] at depth 5: [0, -1, -5] centred, [2, 1, -3]; a row within the depth only
+    loses its mean, so its softmax is the same."""
+    from modelac_cli.core.bias_tables import below_best
+
+    out = below_best(np.array([[0.0, -1.0, -20.0], [3.0, 2.0, 1.0]]), depth=5.0)
+    np.testing.assert_allclose(out, [[2.0, 1.0, -3.0], [1.0, 0.0, -1.0]])
+    with pytest.raises(ValueError):
+        below_best(np.zeros((1, 2)), depth=0.0)

@@ -10,7 +10,7 @@ import pytest
 
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.core.actor import softmax_rows
-from modelac_cli.core.bias_tables import split_tables
+from modelac_cli.core.bias_tables import PLAN_DEPTH, below_best, split_tables
 from modelac_cli.pipeline import snapshots
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model
 from modelac_cli.pipeline.train.config import train_config
@@ -50,38 +50,43 @@ def test_both_fits_have_the_same_points(models):
 
 
 def test_an_additive_plan_comes_back_as_the_actors_policy_exactly(models, tmp_path):
-    """theta[s P + p] = point[s] + prev[p] drawn at random: the actor's two tables sum back to it on
-    every state (all 13 points and all A + 1 poses before are visited in 2000 random steps), so
-    its policy is the plan's softmax; the split puts prev's visit-weighted mean at zero."""
+    """theta[s P + p] = point[s] + prev[p] drawn at random (no preference PLAN_DEPTH below its
+    row's best): the actor's two tables sum back to it on every state up to each row's mean (all
+    13 points and all A + 1 poses before are visited in 2000 random steps), so its policy is the
+    plan's softmax; the split puts prev's visit-weighted mean at zero."""
     plain, prev_model, plan = models
     rng = np.random.default_rng(3)
-    point, prev = rng.normal(0, 2, (13, A)), rng.normal(0, 2, (P, A))
+    point, prev = rng.normal(0, 0.5, (13, A)), rng.normal(0, 0.5, (P, A))
     theta = (point[:, None, :] + prev[None, :, :]).reshape(-1, A)
+    assert (theta.max(axis=1) - theta.min(axis=1)).max() < PLAN_DEPTH
     additive = with_theta(plan, theta, tmp_path / "additive.h5")
     learner, rep = new_learner(train_config(model=str(plain), init_policy=str(additive)), SPEC)
     assert learner.prev_pose_bias and rep.prev_pose and learner.actor.theta.shape == theta.shape
-    np.testing.assert_allclose(learner.actor.theta, theta, atol=1e-9)
+    np.testing.assert_allclose(learner.actor.theta, theta - theta.mean(axis=1, keepdims=True), atol=1e-9)
     np.testing.assert_allclose(learner.actor.pi, softmax_rows(theta, learner.actor.tau), atol=1e-12)
     visits = snapshots.load_model(read_snapshot(prev_model)).visits().sum(axis=1).reshape(13, P)
     assert (visits.sum(axis=1) > 0).all() and (visits.sum(axis=0) > 0).all()
     np.testing.assert_allclose(visits.sum(axis=0) @ learner.actor.prev, 0.0, atol=1e-8)
     # --init-scale: pi ~ plan^scale, i.e. the preferences scaled
     half, _ = new_learner(train_config(model=str(plain), init_policy=str(additive), init_scale=0.5), SPEC)
-    np.testing.assert_allclose(half.actor.theta, 0.5 * theta, atol=1e-9)
+    np.testing.assert_allclose(half.actor.theta, 0.5 * (theta - theta.mean(axis=1, keepdims=True)), atol=1e-9)
 
 
 def test_a_conservative_plan_starts_the_tables_split_by_its_visits(models):
-    """The conservative plan's theta is not additive: the start is split_tables of it, weighted
-    by the visits of each (point, pose before) state of the plan's model."""
+    """The conservative plan's theta is not additive, and its unsupported actions sit 20 below:
+    the start is split_tables of it floored at PLAN_DEPTH below each row's best, weighted by the
+    visits of each (point, pose before) state of the plan's model."""
     plain, _, plan = models
     snap = read_snapshot(plan)
     theta = snap.groups["policy"]["theta"]
     weights = snapshots.load_model(snap).visits().sum(axis=1)
-    want_point, want_prev = split_tables(theta, P, weights)
+    assert (theta.max(axis=1, keepdims=True) - theta).max() >= 20.0  # the unsupported actions
+    floored = np.maximum(theta - theta.max(axis=1, keepdims=True), -PLAN_DEPTH)
+    want_point, want_prev = split_tables(floored - floored.mean(axis=1, keepdims=True), P, weights)
     learner, _ = new_learner(train_config(model=str(plain), init_policy=str(plan)), SPEC)
     np.testing.assert_allclose(learner.actor.point, want_point, atol=1e-12)
     np.testing.assert_allclose(learner.actor.prev, want_prev, atol=1e-12)
-    unweighted, _ = split_tables(theta, P)
+    unweighted, _ = split_tables(below_best(theta), P)
     assert not np.allclose(unweighted, want_point)  # the weights matter
 
 
@@ -94,7 +99,7 @@ def test_train_starts_from_the_plan_on_the_crawler(models, tmp_path):
     assert result.returncode == 0, result.stderr
     snap = read_snapshot(out / "snapshot.h5")
     plan_snap = read_snapshot(plan)
-    want_point, want_prev = split_tables(plan_snap.groups["policy"]["theta"], P, snapshots.load_model(plan_snap).visits().sum(axis=1))
+    want_point, want_prev = split_tables(below_best(plan_snap.groups["policy"]["theta"]), P, snapshots.load_model(plan_snap).visits().sum(axis=1))
     learner = snap.groups["learner"]
     n = want_point.shape[0]
     np.testing.assert_allclose(learner["bias_point"][:n], want_point, atol=1e-6)

@@ -7,7 +7,7 @@ import numpy as np
 
 from modelac_cli.backends.spec import RobotSpec
 from modelac_cli.core import make_learner, theta_from_q
-from modelac_cli.core.bias_tables import split_tables
+from modelac_cli.core.bias_tables import below_best, split_tables
 from modelac_cli.errors import InputError
 from modelac_cli.tasks import task_of
 from modelac_cli.pipeline import snapshots
@@ -83,8 +83,9 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     """The actor's start from a snapshot's policy, times --init-scale, zeros on the points the
     training representation has beyond it: (theta, prev). theta is (S, A); prev is None but for
     the previous-pose bias started from a plan on previous-pose states, where theta is the points'
-    table and prev the (A + 1, A) previous-pose table, the two fitted to the plan's theta by least
-    squares weighted by the visits of each state in the plan's model (bias_tables.split_tables).
+    table and prev the (A + 1, A) previous-pose table, the two fitted to the plan's theta (floored
+    at PLAN_DEPTH below each row's best) by least squares weighted by the visits of each state in
+    the plan's model (_bias_start).
     With the bias, a policy on plain states is the points' table (the previous-pose table starts
     at zero); a plain policy starts --prev-pose with each point's row after every previous pose."""
     policy_snap = snapshots.read(path)
@@ -95,7 +96,7 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     if own != spec.task:
         raise InputError(f"{path}: its policy was learned for the task {own}, this run's task is {spec.task}: "
                          f"plan in a model of {spec.task} (fit-model LOGS --task {spec.task}, then plan)")
-    theta = config.init_scale * np.asarray(policy_snap.groups["policy"]["theta"], dtype=np.float64)
+    theta = np.asarray(policy_snap.groups["policy"]["theta"], dtype=np.float64)
     points = policy_snap.groups["representation"]["points"]
     on_prev = bool(int(policy_snap.groups["representation"].get("prev_pose", 0)))
     if on_prev and not (config.prev_pose or config.prev_pose_bias):
@@ -105,9 +106,10 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
     if theta.shape[0] > n_points * per_point or not np.array_equal(points, rep.quantizer.points[: points.shape[0]]):
         raise InputError(f"{path}: its representation differs from the training representation (plan from the same --model)")
     if on_prev and config.prev_pose_bias:
-        return _bias_start(policy_snap, theta, n_points, A)
+        point, prev = _bias_start(policy_snap, theta, n_points, A)
+        return config.init_scale * point, config.init_scale * prev
     full = np.zeros((n_points * per_point, A))
-    full[: theta.shape[0]] = theta
+    full[: theta.shape[0]] = config.init_scale * theta
     if config.prev_pose and not on_prev:
         full = np.repeat(full, A + 1, axis=0)
     return full, None
@@ -115,14 +117,16 @@ def _initial_theta(path: str, rep: Representation, A: int, spec: RobotSpec, conf
 
 def _bias_start(policy_snap, theta: np.ndarray, n_points: int, A: int) -> tuple[np.ndarray, np.ndarray]:
     """The previous-pose bias actor's (point (n_points, A), prev (A + 1, A)) tables from a policy
-    theta on previous-pose states, weighted by the visits per state of the snapshot's model (all
-    states alike where the model holds none); points beyond the policy's start at zero."""
+    theta on previous-pose states: split_tables of theta floored at PLAN_DEPTH below each row's
+    best (bias_tables.below_best: a conservative plan's unsupported actions sit 20 below), weighted
+    by the visits per state of the snapshot's model (all states alike where the model holds
+    none); points beyond the policy's start at zero."""
     weights = None
     if "model" in policy_snap.groups:
         visits = snapshots.load_model(policy_snap).visits().sum(axis=1).astype(np.float64)
         if visits.shape[0] == theta.shape[0] and visits.sum() > 0:
             weights = visits
-    point, prev = split_tables(theta, A + 1, weights)
+    point, prev = split_tables(below_best(theta), A + 1, weights)
     full = np.zeros((n_points, A))
     full[: point.shape[0]] = point
     return full, prev
