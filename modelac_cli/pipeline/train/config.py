@@ -275,7 +275,7 @@ def temperature_at(config: TrainConfig, step: int, robot_time_s: float) -> float
     return config.temperature * (config.temperature_end / config.temperature) ** min(max(used, 0.0), 1.0)
 
 
-LATER_FIELDS = {"task": DEFAULT_TASK, "init_scale": 1.0, "prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
+LATER_FIELDS = {"task": DEFAULT_TASK, "prev_pose_bias": False, "temperature_end": 0.0, "reset_warmup": 0, "speed_reward": 0.0, "temperature_from": 0.0,
                 **{k: v for variant in variants() for k, v in variant.later.items()}}
 """Settings added after runs were first stored, with the value every run that does not name them
 ran with (whatever today's default is), so that resuming or replaying an old run repeats it."""
