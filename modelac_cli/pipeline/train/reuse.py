@@ -176,7 +176,7 @@ def reuse(config: ReuseConfig, *, command_line: str = "", on_progress: ProgressF
     plain = FitConfig(logs=tuple(config.logs), out=str(files[PLAIN_MODEL_FILE]), states=config.states, task=config.task)
     stage("fit_plain", f"fit the same {config.states} points without the pose before (train's --model)", lambda: _without_visits(fit_model(plain, command_line=command_line)))
     _check_same_points(files[MODEL_FILE], files[PLAIN_MODEL_FILE])
-    planned = stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
+    stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
                     lambda: _without_states(plan(plan_config, command_line=command_line)))
     if train_settings is None:
         summary["train"] = None
@@ -187,7 +187,6 @@ def reuse(config: ReuseConfig, *, command_line: str = "", on_progress: ProgressF
         budget = f"{config.minutes:g} robot-minutes" + (f" or {config.steps} steps" if config.steps is not None else "")
         stage("train", f"fine-tune {config.task} on the robot from the plan for {budget}",
               lambda: train(train_settings, command_line=command_line, on_progress=report, started_by=started_by))
-    summary["plan_states_planned"] = planned["states_planned"]
     summary["wall_time_s"] = round(time.perf_counter() - started, 3)
     return summary
 
