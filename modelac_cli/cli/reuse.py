@@ -12,7 +12,9 @@ from modelac_cli.cli.options import JsonOpt, Task
 
 CONSERVATIVE_PENALTY = 20.0
 """plan --conservative's default --penalty (pipeline/plan.py's), spelled here so that --help loads no numpy."""
-STAGES = {"fit": "1/4", "fit_plain": "2/4", "plan": "3/4", "train": "4/4"}
+STAGES = {"fit": ("1/4", "relabel + fit with the pose before"), "fit_plain": ("2/4", "fit the points alone"), "plan": ("3/4", "conservative plan"),
+          "train": ("4/4", "fine-tune")}
+"""Each stage's number and short name, as the progress lines show them."""
 
 
 @app.command()
@@ -45,17 +47,36 @@ def reuse(
 
     config = ReuseConfig(logs=tuple(str(p) for p in logs), task=task, out=str(out), minutes=minutes, steps=steps, seed=seed, states=states,
                          penalty=penalty, greedy_prob=greedy_prob, init_scale=init_scale, force=force)
+    status = None  # the running stage's spinner: transient, so that an error stays the only line
+
+    def stop_status() -> None:
+        nonlocal status
+        if status is not None:
+            status.stop()
+            status = None
+
     with step_progress(f"reuse 4/4 train {task}", 1) as bar:
         def progress(info: dict) -> None:
+            nonlocal status
             if "stage" not in info:
                 bar(info)
             elif progress_enabled():
+                number, name = STAGES[info["stage"]]
+                head = f"[bold]reuse {number}[/bold]"
                 if info.get("done"):
-                    err_console.print(f"  [dim]{_done_text(info['stage'], info['result'])}[/dim]")
+                    stop_status()
+                    if info["stage"] != "train":  # the bar and the summary show the run
+                        err_console.print(f"{head} {name}: {_done_text(info['stage'], info['result'])}")
+                elif info["stage"] == "train":
+                    err_console.print(f"{head} {info['text']}")
                 else:
-                    err_console.print(f"[bold]reuse {STAGES[info['stage']]}[/bold] {info['text']}")
+                    status = err_console.status(f"{head} {info['text']}")
+                    status.start()
 
-        summary = run(config, command_line=command_line(), on_progress=progress)
+        try:
+            summary = run(config, command_line=command_line(), on_progress=progress)
+        finally:
+            stop_status()
     if json_out:
         print_json(summary)
         return
@@ -68,13 +89,11 @@ def reuse(
 
 
 def _done_text(stage: str, result: dict) -> str:
-    """One line of what a stage made."""
+    """One line of what a stage made (the stage's file first)."""
     if stage in ("fit", "fit_plain"):
         return f"{result['out']}: {result['n_states']} states, {result['tried_pairs']} tried pairs ({result['wall_time_s']:.1f} s)"
     if stage == "plan":
         key, rate = next(((k, v) for k, v in result.items() if k.startswith("model_")), ("model rate", 0.0))
         return (f"{result['out']}: {result['states_planned']} states planned, {result['states_halted']} halts, "
                 f"{result['visits_in_planned_states']:.0%} of the visits in planned states, {key} {rate:.1f} ({result['wall_time_s']:.1f} s)")
-    speed = next(((k, v) for k, v in result.items() if k.startswith("train_") and k.endswith(("_mm_s", "_deg_s")) and v is not None), None)
-    return (f"{result['snapshot']}: {result['steps']} steps, {result['robot_time_s']:.1f} robot-s"
-            + (f", {speed[0]} {speed[1]:.1f}" if speed else "") + f" ({result['wall_time_s']:.1f} s)")
+    return ""

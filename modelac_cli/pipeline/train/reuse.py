@@ -155,8 +155,23 @@ def reuse(config: ReuseConfig, *, command_line: str = "", on_progress: ProgressF
     out = Path(config.out)
     if replace_old:
         shutil.rmtree(out)
+    made_folder = not out.exists()
     out.mkdir(exist_ok=True)
     files = folder_files(out)
+    try:
+        return _stages(config, out, files, spec, records, n_steps, plan_config, train_settings, command_line, report, started)
+    except InputError:  # the data refused a fit or the plan before the robot moved: nothing of this run stays
+        if not (out / "log.h5").exists():  # the folder was new or empty: all it holds is this run's
+            for path in out.iterdir():
+                shutil.rmtree(path) if path.is_dir() else path.unlink()
+            if made_folder:
+                out.rmdir()
+        raise
+
+
+def _stages(config: ReuseConfig, out: Path, files: dict, spec, records: list, n_steps: int, plan_config: PlanConfig, train_settings,
+            command_line: str, report, started: float) -> dict:
+    """The four stages, in a folder that passed every check."""
     summary = {"out": str(out), "robot": spec.name, "task": config.task, "logs": records, "n_steps": n_steps}
     record = {"config": asdict(config), "command_line": command_line, "logs": records}
 
@@ -177,7 +192,7 @@ def reuse(config: ReuseConfig, *, command_line: str = "", on_progress: ProgressF
     stage("fit_plain", f"fit the same {config.states} points without the pose before (train's --model)", lambda: _without_visits(fit_model(plain, command_line=command_line)))
     _check_same_points(files[MODEL_FILE], files[PLAIN_MODEL_FILE])
     stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
-                    lambda: _without_states(plan(plan_config, command_line=command_line)))
+          lambda: _without_states(plan(plan_config, command_line=command_line)))
     if train_settings is None:
         summary["train"] = None
     else:
