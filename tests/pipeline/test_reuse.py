@@ -75,6 +75,9 @@ def test_minutes_zero_stops_after_the_plan_and_the_plan_evaluates(random_log, tm
     result = run_modelac("reuse", random_log, "--task", "turn-left", "--minutes", 0, "--out", out, "--json")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["train"] is None
+    for line in ("reuse 1/4 relabel + fit with the pose before", "reuse 2/4 fit the points alone", "reuse 3/4 conservative plan"):
+        assert line in result.stderr, result.stderr  # the stages on stderr, JSON alone on stdout
+    assert "reuse 4/4" not in result.stderr
     assert sorted(p.name for p in out.iterdir()) == ["model-plain.h5", "model.h5", "plan.h5", "reuse.json"]
     result = run_modelac("evaluate", out / "plan.h5", "--task", "turn-left", "--steps", 20, "--trials", 1, "--json")
     assert result.returncode == 0, result.stderr
