@@ -204,7 +204,7 @@ class _PolicyGradientLearner(_ModelLearner):
 
     def __init__(self, n_states, n_actions, *, gamma, alpha, lam, tau, trace_prune,
                  untried, optimistic_reward, prior_count, theta=None, model=None,
-                 speed_reward=0.0, prev_pose_bias=False, extensions=()):
+                 speed_reward=0.0, prev_pose_bias=False, bias_prev=None, extensions=()):
         super().__init__(n_states, n_actions, gamma=gamma, untried=untried,
                          optimistic_reward=optimistic_reward, prior_count=prior_count, model=model,
                          extensions=extensions)
@@ -221,7 +221,9 @@ class _PolicyGradientLearner(_ModelLearner):
         for hook in self._hooks["actor_options"]:
             actor_options.update(hook())
         if self.prev_pose_bias:  # theta, when given, is the points' table (PrevPoseBiasActor)
-            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, point=theta, **actor_options)
+            self.actor = PrevPoseBiasActor(n_states, n_actions, tau=tau, point=theta, prev=bias_prev, **actor_options)
+        elif bias_prev is not None:
+            raise ValueError("bias_prev is the previous-pose bias actor's table (prev_pose_bias)")
         else:
             self.actor = SoftmaxActor(n_states, n_actions, tau=tau, theta=theta, **actor_options)
         self.V = np.zeros(n_states)
