@@ -91,6 +91,22 @@ class Variant:
 _REGISTRY: dict[str, Variant] = {}
 
 
+def scalar_extension(key: str, make: Callable[[float], object]) -> dict:
+    """A Variant's `extension` and `stored_extension` where one number turns the variant on (0:
+    off) and is its extension's argument, kept in the learner's state dict under the same `key`
+    (a field of the variant's settings): `make(value)`, or None while the value is 0."""
+
+    def extension(config):
+        value = getattr(config, key)
+        return make(value) if value else None
+
+    def stored(d):
+        value = float(d.get(key, 0.0))
+        return make(value) if value else None
+
+    return {"extension": extension, "stored_extension": stored}
+
+
 def register(variant: Variant) -> Variant:
     if variant.name in _REGISTRY:
         raise ValueError(f"lab variant {variant.name!r} registered twice")

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from modelac_cli import checks
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, register, scalar_extension
 
 
 @dataclass(frozen=True)
@@ -41,14 +41,10 @@ def _check(config) -> None:
     checks.number("--count-bonus", config.count_bonus, low=0)
 
 
-def _stored(d):
-    c = float(d.get("count_bonus", 0.0))
-    return RarityBonus(c) if c else None
-
 
 VARIANT = register(Variant(
     name="count-bonus", settings=CountBonus, active=lambda c: bool(c.count_bonus), check=_check,
     summary="an exploration bonus on rarely tried pairs; below the defaults",
     notebook="Where the runs stop: one decision in one state",
-    extension=lambda c: RarityBonus(c.count_bonus) if c.count_bonus else None, stored_extension=_stored,
+    **scalar_extension("count_bonus", RarityBonus),
     demo={"count_bonus": 20.0}))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from modelac_cli import checks
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, register, scalar_extension
 
 
 @dataclass(frozen=True)
@@ -44,14 +44,10 @@ def _check(config) -> None:
     checks.number("--entropy", config.entropy, low=0)
 
 
-def _stored(d):
-    c = float(d.get("entropy", 0.0))
-    return EntropyPull(c) if c else None
-
 
 VARIANT = register(Variant(
     name="entropy", settings=Entropy, active=lambda c: bool(c.entropy), check=_check,
     summary="an entropy pull toward uniform; narrower spread, no run reached the fast gait",
     notebook="Where the runs stop: one decision in one state",
-    extension=lambda c: EntropyPull(c.entropy) if c.entropy else None, stored_extension=_stored,
+    **scalar_extension("entropy", EntropyPull),
     with_prev_pose_bias=False, demo={"entropy": 3.0}))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from modelac_cli import checks
-from modelac_cli.lab import METHODS, Variant, register
+from modelac_cli.lab import METHODS, Variant, register, scalar_extension
 
 
 @dataclass(frozen=True)
@@ -42,14 +42,10 @@ def _check(config) -> None:
     checks.number("--gamma-per-s", config.gamma_per_s, low=0, below=1)
 
 
-def _stored(d):
-    gamma_s = float(d.get("gamma_per_s", 0.0))
-    return PerSecondDiscount(gamma_s) if gamma_s else None
-
 
 VARIANT = register(Variant(
     name="gamma-per-s", settings=GammaPerS, active=lambda c: bool(c.gamma_per_s), check=_check,
     summary="discount per second of robot time; 0.3 led on one shared representation, not on fresh data",
     notebook="Discounting per second, at a horizon that sees a gait cycle",
-    extension=lambda c: PerSecondDiscount(c.gamma_per_s) if c.gamma_per_s else None, stored_extension=_stored,
+    **scalar_extension("gamma_per_s", PerSecondDiscount),
     methods=(*METHODS, "rnd-dp"), later={"gamma_per_s": 0.0}, demo={"gamma_per_s": 0.3}))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from modelac_cli import checks
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, register, scalar_extension
 
 
 @dataclass(frozen=True)
@@ -41,14 +41,10 @@ def _check(config) -> None:
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
 
 
-def _stored(d):
-    floor = float(d.get("prob_floor", 0.0))
-    return UniformFloor(floor) if floor else None
-
 
 VARIANT = register(Variant(
     name="prob-floor", settings=ProbFloor, active=lambda c: bool(c.prob_floor), check=_check,
     summary="a floor of uniform exploration under the softmax; no run reached the fast gait with it",
     notebook="Where the runs stop: one decision in one state",
-    extension=lambda c: UniformFloor(c.prob_floor) if c.prob_floor else None, stored_extension=_stored,
+    **scalar_extension("prob_floor", UniformFloor),
     demo={"prob_floor": 0.1}))

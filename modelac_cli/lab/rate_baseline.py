@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from modelac_cli import checks
-from modelac_cli.lab import Variant, register
+from modelac_cli.lab import Variant, register, scalar_extension
 
 
 @dataclass(frozen=True)
@@ -73,14 +73,10 @@ def _check(config) -> None:
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
 
 
-def _stored(d):
-    eta = float(d.get("rate_baseline", 0.0))
-    return RunningRate(eta) if eta else None
-
 
 VARIANT = register(Variant(
     name="rate-baseline", settings=RateBaseline, active=lambda c: bool(c.rate_baseline), check=_check,
     summary="reward minus the running reward rate times the step's duration; level on fresh data",
     notebook="Time costs reward: the rate baseline",
-    extension=lambda c: RunningRate(c.rate_baseline) if c.rate_baseline else None, stored_extension=_stored,
+    **scalar_extension("rate_baseline", RunningRate),
     later={"rate_baseline": 0.0}, demo={"rate_baseline": 0.01}))
