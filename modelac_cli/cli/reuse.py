@@ -8,10 +8,8 @@ from typing import Annotated, Optional
 import typer
 
 from modelac_cli.cli.app import app, command_line
+from modelac_cli.cli.learning import CONSERVATIVE_PENALTY  # plan's, in a module --help loads without numpy
 from modelac_cli.cli.options import JsonOpt, Task
-
-CONSERVATIVE_PENALTY = 20.0
-"""plan --conservative's default --penalty (pipeline/plan.py's), spelled here so that --help loads no numpy."""
 STAGES = {"fit": ("1/4", "relabel + fit with the pose before"), "fit_plain": ("2/4", "fit the points alone"), "plan": ("3/4", "conservative plan"),
           "train": ("4/4", "fine-tune")}
 """Each stage's number and short name, as the progress lines show them."""
