@@ -25,6 +25,19 @@ collected and paid for T, the model fitted, trained and evaluated for T, and eve
 (backward speed in mm/s, a turn rate in deg/s), against T's best open-loop gait
 (best_gait-T.json from bench/best_gait.py --task T --write). Its files are named for T, so a
 forward row's representation and runs in the same --out are never reused for it.
+
+--reuse-from DIR (issue 28: a new task from stored experience) adds two methods for a task T other
+than forward, run by `modelac reuse` (pipeline/train/reuse.py) instead of train: `reuse` starts seed
+k from the stored experience of the finished forward run DIR/ac-sk (an --own-data row of DIR: its
+log.h5 and the random log it was fitted on, DIR/data-sk/random.h5), `reuse-random` from that random
+log alone (the paper's failure: a model built with random actions). Each relabels the logs for T,
+fits --states points with the pose before, plans conservatively and fine-tunes T on the robot from
+the plan for --minutes (train seed k; --minutes 0: the plan alone, no robot time). Minute 0 of its curve is the planned start; its result also
+holds the plan alone (`plan_<speed>`: the plan's own policy, evaluated as the final snapshots are).
+The robot-minutes counted are the fine-tuning's; the forward run's are already spent.
+
+    .venv/bin/python bench/learning.py --own-data --minutes 15 --seeds 10 --methods ac --out F
+    .venv/bin/python bench/learning.py --task backward --methods reuse,reuse-random --reuse-from F --minutes 5 --seeds 10 --out R
 """
 
 from __future__ import annotations
@@ -46,6 +59,8 @@ from modelac_cli.pipeline.train.loop import TrainConfig, train, train_config
 from modelac_cli.tasks import DEFAULT_TASK, TASK_NAMES, task_info
 
 METHODS = ("modelac", "ac", "rnd-dp")
+REUSE_METHODS = ("reuse", "reuse-random")
+"""Methods of --reuse-from: a forward run's stored experience (its log and its random log), or the random log alone."""
 SB3_METHODS = ("ppo", "dqn", "a2c")
 SB3_CHECKPOINT_STEPS = 10
 """Checkpoint spacing of SB3 runs in the benchmark (decision steps): the curve's point at k minutes
@@ -152,6 +167,8 @@ def train_and_evaluate(job: dict) -> dict:
         import shutil
 
         shutil.rmtree(out)
+    if job["method"] in REUSE_METHODS:
+        return reuse_and_evaluate(job, out, started)
     cfg = train_config(
         job.get("preset", "default"), robot=job.get("robot", "crawler"), method=job["method"], seed=job["seed"], steps=10**7, minutes=job["minutes"], out=str(out),
         model=job["model"], freeze_states=job.get("freeze", True), checkpoint_every=job.get("checkpoint_every", 10**6), **job.get("overrides", {}),
@@ -166,6 +183,41 @@ def train_and_evaluate(job: dict) -> dict:
         result[n["greedy"] if greedy else n["stochastic"]] = ev[task_info(task).speed_key]
     result["wall_s"] = time.perf_counter() - started
     result["job"] = asked
+    (out / "result.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
+def reuse_logs(source: Path, method: str, seed: int) -> list[str]:
+    """The logs `method` reuses for seed k: the forward run source/ac-sk's log and the random log
+    its representation was fitted on (source/data-sk/random.h5); reuse-random the random log alone."""
+    random_log = source / f"data-s{seed}" / "random.h5"
+    logs = [random_log] if method == "reuse-random" else [source / f"ac-s{seed}" / "log.h5", random_log]
+    for log in logs:
+        if not log.is_file():
+            raise SystemExit(f"--reuse-from {source}: no {log}; run the forward row there first (--own-data --methods ac)")
+    return [str(log) for log in logs]
+
+
+def reuse_and_evaluate(job: dict, out: Path, started: float) -> dict:
+    """One `modelac reuse` run (relabel, fit, conservative plan, fine-tune for job["minutes"]), its
+    plan alone and its final snapshot evaluated as train_and_evaluate's runs are."""
+    from modelac_cli.pipeline.train.reuse import PLAN_FILE, ReuseConfig, reuse
+
+    task, n = job_task(job), names(job_task(job))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    summary = reuse(ReuseConfig(logs=tuple(job["logs"]), task=task, out=str(out), minutes=job["minutes"], seed=job["seed"]),
+                    command_line=f"bench/learning.py {job['method']}")
+    trained = summary["train"] or {"steps": 0, "robot_time_s": 0.0, "train_reward_per_s": None, "train_reward_per_s_last_window": None}
+    result = {"method": job["method"], "seed": job["seed"], "reused_steps": summary["n_steps"], "plan_states": summary["plan"]["states_planned"],
+              "train_steps": trained["steps"], "train_robot_min": trained["robot_time_s"] / 60,
+              "train_reward_per_s": trained["train_reward_per_s"], "train_reward_per_s_last_window": trained["train_reward_per_s_last_window"]}
+    ev = evaluate(EvaluateConfig(snapshot=str(out / PLAN_FILE), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"], task=task))
+    result[f"plan_{task_info(task).speed_key}"] = ev[task_info(task).speed_key]
+    for greedy in (True, False):  # --minutes 0: the plan is the policy (its own action probabilities, both rows)
+        ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"], task) if summary["train"] else ev
+        result[n["greedy"] if greedy else n["stochastic"]] = ev[task_info(task).speed_key]
+    result["wall_s"] = time.perf_counter() - started
+    result["job"] = {k: v for k, v in job.items() if k != "folder"}
     (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
 
@@ -413,7 +465,10 @@ def table(results: list[dict], states: int = 13, robot: str = "crawler", task: s
         rows = [r for r in results if r["method"] == method]
         if not rows:
             continue
-        for key, label in ((n["greedy"], "greedy"), (n["stochastic"], "sampled")):
+        plan_key = f"plan_{task_info(task).speed_key}"
+        for key, label in ((plan_key, "plan alone"), (n["greedy"], "greedy"), (n["stochastic"], "sampled")):
+            if label == "plan alone" and method not in REUSE_METHODS:
+                continue
             if method == "random" and label == "greedy":
                 continue
             if method == "rnd-dp" and label == "sampled":
@@ -445,6 +500,8 @@ def main() -> None:
     p.add_argument("--adjust", type=int, default=0, help="fit-model --adjust K for the representation(s): K rounds of Adj")
     p.add_argument("--checkpoint-minutes", type=float, default=1.0, help="evaluate every run at every this many robot-minutes (0 = only at the end)")
     p.add_argument("--curve-policy", choices=("sampled", "greedy"), default="sampled", help="policy evaluated at the checkpoints (rnd-dp: always greedy)")
+    p.add_argument("--reuse-from", default=None, help="an --own-data forward row's --out whose runs (ac-sK) the methods reuse and reuse-random "
+                   "start a non-forward --task from (modelac reuse; module docstring)")
     p.add_argument("--out", default="bench/out/learning")
     args = p.parse_args()
     folder = Path(args.out)
@@ -453,21 +510,31 @@ def main() -> None:
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     task = args.task
     references(args.states, args.robot, task)  # the task's best gait is there before any run starts
-    if args.own_data:
+    methods = args.methods.split(",")
+    reusing = [m for m in methods if m in REUSE_METHODS]
+    if reusing and (args.reuse_from is None or task == DEFAULT_TASK):
+        raise SystemExit(f"--methods {','.join(reusing)}: give --reuse-from (a forward --own-data row) and a --task other than forward")
+    if reusing and (overrides or args.preset != "default"):
+        raise SystemExit(f"--methods {','.join(reusing)}: reuse fine-tunes at train's defaults; --set and --preset are for the other methods' own row")
+    logs = {(m, s): reuse_logs(Path(args.reuse_from), m, s) for m in reusing for s in seeds}
+    if len(reusing) == len(methods):
+        models = dict.fromkeys(seeds, None)  # reuse fits its own representation from the logs
+    elif args.own_data:
         models = {s: shared_model(folder / f"data-s{s}", args.random_steps, args.states, data_seed=2000 + s, robot=args.robot, adjust=args.adjust, task=task)
                   for s in seeds}
     else:
         models = dict.fromkeys(seeds, shared_model(folder, args.random_steps, args.states, robot=args.robot, adjust=args.adjust, task=task))
     named = {} if task == DEFAULT_TASK else {"task": task}
     jobs = [
-        {"method": m, "seed": s, "minutes": args.minutes, "model": str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
-         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot, **named}
-        for s in seeds for m in args.methods.split(",")
+        {"method": m, "seed": s, "minutes": args.minutes, "model": None if models[s] is None else str(models[s]), "folder": str(folder), "eval_steps": args.eval_steps,
+         "overrides": overrides, "preset": args.preset, "freeze": not args.own_data, "robot": args.robot, **named,
+         **({"logs": logs[m, s]} if m in REUSE_METHODS else {})}
+        for s in seeds for m in methods
     ]
     for job in jobs:
         if job["method"] in SB3_METHODS and args.checkpoint_minutes > 0:
             job["checkpoint_every"] = SB3_CHECKPOINT_STEPS  # SB3 cannot be replayed: checkpoints as it goes
-        if args.checkpoint_minutes > 0:
+        if args.checkpoint_minutes > 0 and args.minutes > 0:
             job["curve"] = {"every_min": args.checkpoint_minutes, "policy": args.curve_policy}
     check_folders(jobs)
     started = time.perf_counter()
@@ -482,7 +549,7 @@ def main() -> None:
     print(f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results, args.states, args.robot, task))
-    if args.checkpoint_minutes > 0:
+    if args.checkpoint_minutes > 0 and args.minutes > 0:
         best, _ = references(args.states, args.robot, task)
         eff = efficiency(results, best, args.minutes, task)
         title = f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data}, preset {args.preset}, seeds {seeds.start}-{seeds.stop - 1}"

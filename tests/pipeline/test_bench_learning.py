@@ -191,3 +191,38 @@ def test_best_gait_ranks_cycles_by_the_tasks_speed():
     assert measured["turn-left"] == pytest.approx(-measured["turn-right"], rel=1e-12)
     assert measured["backward"] == pytest.approx(-measured["forward"], rel=1e-12)
     assert abs(measured["turn-left"]) > 5.0  # deg/s: cycle 4,3 turns, so the signs say something
+
+
+def test_a_reuse_row_starts_from_the_forward_runs_logs_and_its_curve_from_the_planned_start(tmp_path):
+    """--reuse-from: seed k reuses the forward run ac-sk's log and its random log (reuse-random
+    the random log alone), the run folder records them, minute 0 of the curve is the planned
+    start (the learner train builds from the plan, before any step), the last checkpoint is the
+    final learner, and the plan alone is evaluated beside it."""
+    from modelac_cli.pipeline.train.reuse import PLAN_FILE
+    from tests.h5data import datasets
+
+    bench = load_bench("learning")
+    source = tmp_path / "fwd"
+    model = bench.shared_model(source / "data-s3", 300, 8, data_seed=2003)
+    bench.trial({"method": "ac", "seed": 3, "minutes": 0.2, "model": str(model), "eval_steps": 20, "overrides": {}, "preset": "default",
+                 "freeze": False, "robot": "crawler", "folder": str(source)})
+    logs = bench.reuse_logs(source, "reuse", 3)
+    assert logs == [str(source / "ac-s3" / "log.h5"), str(source / "data-s3" / "random.h5")]
+    assert bench.reuse_logs(source, "reuse-random", 3) == [str(source / "data-s3" / "random.h5")]
+    with pytest.raises(SystemExit, match="no .*ac-s4"):
+        bench.reuse_logs(source, "reuse", 4)
+    job = {"method": "reuse", "seed": 3, "minutes": 0.1, "model": None, "eval_steps": 20, "overrides": {}, "preset": "default", "freeze": False,
+           "robot": "crawler", "task": "backward", "logs": logs, "folder": str(tmp_path / "back"), "curve": {"every_min": 0.05, "policy": "sampled"}}
+    result = bench.trial(job)
+    run = tmp_path / "back" / "reuse-s3-backward"
+    recorded = json.loads((run / "reuse.json").read_text())["logs"]
+    assert [r["path"] for r in recorded] == logs
+    points = result["curve"]["points"]
+    assert [p["minute"] for p in points] == pytest.approx([0, 0.05, 0.1]) and points[0]["step"] == 0
+    assert points[-1]["step"] == result["train_steps"] and points[-1]["backward_speed_mm_s"] == result["stochastic_backward_speed_mm_s"]
+    start = datasets(run / "minutes" / "minute-000.00.h5")
+    assert np.any(start["policy/theta"])  # the planned start, not the untrained actor
+    final = datasets(run / "snapshot.h5")
+    np.testing.assert_array_equal(datasets(sorted((run / "minutes").glob("minute-*.h5"))[-1])["policy/theta"], final["policy/theta"])
+    plan_alone = bench.evaluate(bench.EvaluateConfig(snapshot=str(run / PLAN_FILE), steps=20, trials=3, seed=10_003, task="backward"))
+    assert result["plan_backward_speed_mm_s"] == plan_alone["backward_speed_mm_s"]
