@@ -193,7 +193,19 @@ def test_best_gait_ranks_cycles_by_the_tasks_speed():
     assert abs(measured["turn-left"]) > 5.0  # deg/s: cycle 4,3 turns, so the signs say something
 
 
-def test_a_reuse_row_starts_from_the_forward_runs_logs_and_its_curve_from_the_planned_start(tmp_path):
+@pytest.fixture(scope="module")
+def forward_row(tmp_path_factory):
+    """A forward --own-data row of one seed (3): its random data and model in data-s3, an ac run of
+    0.2 robot-minutes in ac-s3 (growing states), evaluated over 20 steps."""
+    bench = load_bench("learning")
+    source = tmp_path_factory.mktemp("forward-row")
+    model = bench.shared_model(source / "data-s3", 300, 8, data_seed=2003)
+    bench.trial({"method": "ac", "seed": 3, "minutes": 0.2, "model": str(model), "eval_steps": 20, "overrides": {}, "preset": "default",
+                 "freeze": False, "robot": "crawler", "folder": str(source)})
+    return bench, source
+
+
+def test_a_reuse_row_starts_from_the_forward_runs_logs_and_its_curve_from_the_planned_start(forward_row, tmp_path):
     """--reuse-from: seed k reuses the forward run ac-sk's log and its random log (reuse-random
     the random log alone), the run folder records them, minute 0 of the curve is the planned
     start (the learner train builds from the plan, before any step), the last checkpoint is the
@@ -201,11 +213,7 @@ def test_a_reuse_row_starts_from_the_forward_runs_logs_and_its_curve_from_the_pl
     from modelac_cli.pipeline.train.reuse import PLAN_FILE
     from tests.h5data import datasets
 
-    bench = load_bench("learning")
-    source = tmp_path / "fwd"
-    model = bench.shared_model(source / "data-s3", 300, 8, data_seed=2003)
-    bench.trial({"method": "ac", "seed": 3, "minutes": 0.2, "model": str(model), "eval_steps": 20, "overrides": {}, "preset": "default",
-                 "freeze": False, "robot": "crawler", "folder": str(source)})
+    bench, source = forward_row
     logs = bench.reuse_logs(source, "reuse", 3)
     assert logs == [str(source / "ac-s3" / "log.h5"), str(source / "data-s3" / "random.h5")]
     assert bench.reuse_logs(source, "reuse-random", 3) == [str(source / "data-s3" / "random.h5")]
@@ -226,3 +234,35 @@ def test_a_reuse_row_starts_from_the_forward_runs_logs_and_its_curve_from_the_pl
     np.testing.assert_array_equal(datasets(sorted((run / "minutes").glob("minute-*.h5"))[-1])["policy/theta"], final["policy/theta"])
     plan_alone = bench.evaluate(bench.EvaluateConfig(snapshot=str(run / PLAN_FILE), steps=20, trials=3, seed=10_003, task="backward"))
     assert result["plan_backward_speed_mm_s"] == plan_alone["backward_speed_mm_s"]
+
+
+def test_offline_plans_of_a_row_use_the_runs_model_its_log_and_its_random_log(forward_row):
+    """bench/offline_plan.py: per seed the own plan is planned on the run's snapshot (its grown
+    points, the pose before), the fit plan on a fit of the run's log alone, the random plans on
+    the random log (rnd-dp without the pose before); every plan is evaluated with the run's own
+    protocol (its result.json's evaluation steps and seeds), and a stored result is reused."""
+    import subprocess
+    import sys
+
+    from modelac_cli.pipeline import snapshots
+    from tests.conftest import REPO
+
+    _, source = forward_row
+    run = subprocess.run([sys.executable, str(REPO / "bench" / "offline_plan.py"), "--runs", str(source), "--states", "8", "--jobs", "1"],
+                         capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert run.returncode == 0, run.stderr
+    result = json.loads((source / "offline" / "s3.json").read_text())
+    trained = json.loads((source / "ac-s3" / "result.json").read_text())
+    assert result["trained_mm_s"] == trained["stochastic_mm_s"] and result["settings"]["eval_steps"] == 20
+    rep = {k: snapshots.read(source / "offline" / f"plan-{k}-s3.h5").groups["representation"] for k in ("own", "fit", "random", "rnd-dp")}
+    run_points = snapshots.read(source / "ac-s3" / "snapshot.h5").groups["representation"]["points"]
+    np.testing.assert_array_equal(rep["own"]["points"], run_points)
+    random_points = snapshots.read(source / "data-s3" / "model-8.h5").groups["representation"]["points"]
+    np.testing.assert_array_equal(rep["random"]["points"], random_points)  # the README pipeline's points of that log
+    assert int(rep["rnd-dp"]["prev_pose"]) == 0
+    assert all(int(rep[k]["prev_pose"]) == 1 for k in ("own", "fit", "random"))
+    own = result["plans_mm_s"]["own"]
+    assert f"| 3 | {trained['stochastic_mm_s']:.1f} | {own:.1f} | {own / trained['stochastic_mm_s']:.2f} |" in run.stdout
+    again = subprocess.run([sys.executable, str(REPO / "bench" / "offline_plan.py"), "--runs", str(source), "--states", "8", "--jobs", "1"],
+                           capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert again.stdout == run.stdout

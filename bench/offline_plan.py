@@ -1,0 +1,121 @@
+"""Policies from stored experience (issue 27, done-when 2): conservative plans from a learning row's runs.
+
+    .venv/bin/python bench/offline_plan.py --runs DIR [--method ac] [--penalty K] [--states 13] [--eval-steps N] [--jobs 2] [--out DIR/offline]
+
+DIR is a `bench/learning.py --own-data` row's --out (run folders METHOD-sK with log.h5,
+snapshot.h5 and result.json; data-sK/random.h5 the random log the run started from). Per seed k,
+with no robot time:
+
+- `own`: `plan --conservative` on the run's snapshot (its own model: the learner's states, points x
+  the pose commanded last, with the counts of every step it took);
+- `fit`: `fit-model --prev-pose --states N` of the run's log.h5 alone, then `plan --conservative`;
+- `random`: `fit-model --prev-pose --states N` of the random log alone (the README pipeline's
+  3000 steps), then `plan --conservative` (and `rnd-dp`: the paper's plain plan on the points alone).
+
+Every plan is evaluated greedy (a plan's default) with the learning benchmark's protocol
+(`evaluate_run`: 3 trials x --eval-steps, seeds 10000 + k + trial), the protocol the run's own
+sampled evaluation in result.json used, so `own / trained` and `fit / trained` are ratios of the
+same measurement. Prints a markdown table per seed, the median ratios, the seeds at >= 0.9 of the
+trained policy and the random plans that go forward (> 0); writes offline-plan.json beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.learning import evaluate_run, names  # noqa: E402
+from modelac_cli.pipeline.fit_model import FitConfig, fit_model  # noqa: E402
+from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY, PlanConfig, plan  # noqa: E402
+
+KINDS = ("own", "fit", "random", "rnd-dp")
+
+
+def plans_of_seed(job: dict) -> dict:
+    """Fit, plan and evaluate the four plans of one seed (reused when stored with the same settings)."""
+    run, out, seed = Path(job["run"]), Path(job["out"]), job["seed"]
+    out.mkdir(parents=True, exist_ok=True)
+    stored = out / f"s{seed}.json"
+    settings = {k: v for k, v in job.items() if k != "out"}
+    if stored.exists() and json.loads(stored.read_text()).get("settings") == settings:
+        return json.loads(stored.read_text())
+    trained = json.loads((run / "result.json").read_text())
+    random_log = Path(job["random_log"])
+    fits = {"fit": (run / "log.h5", True), "random": (random_log, True), "rnd-dp": (random_log, False)}
+    models = {"own": run / "snapshot.h5"}
+    for kind, (log, prev) in fits.items():
+        models[kind] = out / f"model-{kind}-s{seed}.h5"
+        if not models[kind].exists():
+            fit_model(FitConfig(logs=(str(log),), out=str(models[kind]), states=job["states"], prev_pose=prev), command_line="bench/offline_plan.py")
+    speeds, planned = {}, {}
+    for kind in KINDS:
+        path = out / f"plan-{kind}-s{seed}.h5"
+        conservative = kind != "rnd-dp"
+        summary = plan(PlanConfig(model=str(models[kind]), out=str(path), conservative=conservative, penalty=job["penalty"], force=True),
+                       command_line="bench/offline_plan.py")
+        planned[kind] = {k: summary[k] for k in ("states_planned", "states_halted") if k in summary}
+        speeds[kind] = evaluate_run(path, seed, True, job["eval_steps"])["forward_speed_mm_s"]
+    result = {"seed": seed, "settings": settings, "trained_mm_s": trained[names()["stochastic"]], "plans_mm_s": speeds, "planned": planned}
+    stored.write_text(json.dumps(result, indent=2))
+    return result
+
+
+def table(results: list[dict]) -> str:
+    lines = ["| seed | trained (sampled) | own plan | own / trained | fit plan | fit / trained | random plan | rnd-dp |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        t, p = r["trained_mm_s"], r["plans_mm_s"]
+        lines.append(f"| {r['seed']} | {t:.1f} | {p['own']:.1f} | {p['own'] / t:.2f} | {p['fit']:.1f} | {p['fit'] / t:.2f} | {p['random']:.1f} | {p['rnd-dp']:.1f} |")
+    own = np.array([r["plans_mm_s"]["own"] / r["trained_mm_s"] for r in results])
+    fit = np.array([r["plans_mm_s"]["fit"] / r["trained_mm_s"] for r in results])
+    rand = np.array([r["plans_mm_s"]["random"] for r in results])
+    rnd = np.array([r["plans_mm_s"]["rnd-dp"] for r in results])
+    n = len(results)
+    lines += ["", f"median own / trained {np.median(own):.2f} ({int((own >= 0.9).sum())}/{n} seeds at >= 0.9); "
+              f"median fit / trained {np.median(fit):.2f} ({int((fit >= 0.9).sum())}/{n}); "
+              f"random data alone: forward (> 0) on {int((rand > 0).sum())}/{n} seeds (median {np.median(rand):.1f} mm/s), "
+              f"rnd-dp on {int((rnd > 0).sum())}/{n} (median {np.median(rnd):.1f})"]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", required=True, help="a bench/learning.py --own-data row's --out")
+    p.add_argument("--method", default="ac", help="the method whose run folders (METHOD-sK) are planned from")
+    p.add_argument("--penalty", type=float, default=CONSERVATIVE_PENALTY, help="plan --conservative's penalty K")
+    p.add_argument("--states", type=int, default=13, help="points of the fit and random plans' representations")
+    p.add_argument("--eval-steps", type=int, default=None, help="default: the runs' own (their result.json), so the ratios compare one protocol")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--out", default=None, help="default: RUNS/offline")
+    args = p.parse_args()
+    runs = Path(args.runs)
+    out = Path(args.out) if args.out else runs / "offline"
+    folders = sorted((f for f in runs.glob(f"{args.method}-s*") if (f / "result.json").is_file()), key=lambda f: int(f.name.split("-s")[1].split("-")[0]))
+    if not folders:
+        raise SystemExit(f"--runs {runs}: no finished run folders {args.method}-sK (result.json)")
+    jobs = []
+    for f in folders:
+        seed = int(f.name.split("-s")[1])
+        random_log = runs / f"data-s{seed}" / "random.h5"
+        if not random_log.is_file():
+            raise SystemExit(f"--runs {runs}: no {random_log}; give an --own-data row")
+        steps = args.eval_steps or json.loads((f / "result.json").read_text())["job"]["eval_steps"]
+        jobs.append({"run": str(f), "seed": seed, "random_log": str(random_log), "penalty": args.penalty, "states": args.states,
+                     "eval_steps": steps, "out": str(out)})
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(plans_of_seed, jobs))
+    text = table(results)
+    print(f"conservative plans (penalty {args.penalty:g}) from {runs}'s {args.method} runs, seeds {results[0]['seed']}-{results[-1]['seed']}; "
+          f"greedy, {jobs[0]['eval_steps']} steps x 3 trials, seeds 10000 + k\n\n{text}")
+    (out / "offline-plan.json").write_text(json.dumps({"runs": str(runs), "penalty": args.penalty, "results": results}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
