@@ -34,7 +34,14 @@ log alone (the paper's failure: a model built with random actions). Each relabel
 fits --states points with the pose before, plans conservatively and fine-tunes T on the robot from
 the plan for --minutes (train seed k; --minutes 0: the plan alone, no robot time). Minute 0 of its curve is the planned start; its result also
 holds the plan alone (`plan_<speed>`: the plan's own policy, evaluated as the final snapshots are).
-The robot-minutes counted are the fine-tuning's; the forward run's are already spent.
+The robot-minutes counted are the fine-tuning's; the forward run's are already spent. With
+--task forward, `reuse-random` is the planned start of issue 27 (train --init-policy from a
+conservative plan of the random data's model), to be compared seed by seed with the row's own `ac`
+runs (the same random log, the same points, a uniform start).
+
+A finished run's result is kept while its settings are unchanged; its evaluation curve is not one
+of them (it is rebuilt from the run's log into eval-curve.json), so a row run with
+--checkpoint-minutes 0 gains its curves when run again with checkpoints, without training again.
 
     .venv/bin/python bench/learning.py --own-data --minutes 15 --seeds 10 --methods ac --out F
     .venv/bin/python bench/learning.py --task backward --methods reuse,reuse-random --reuse-from F --minutes 5 --seeds 10 --out R
@@ -131,12 +138,21 @@ def run_folder(job: dict) -> Path:
     return Path(job["folder"]) / f"{job['method']}-s{job['seed']}{names(job_task(job))['suffix']}"
 
 
+def run_settings(job: dict) -> dict:
+    """What a run depends on: the job without its folder and its evaluation curve (the curve is
+    rebuilt from the run's log and stored apart, eval-curve.json, so a finished run gains one or
+    another without training again)."""
+    return {k: v for k, v in job.items() if k not in ("folder", "curve")}
+
+
 def stored_job(job: dict) -> tuple[dict, dict | None]:
-    """(the job as a stored result names it, the result stored in its run folder or None)."""
+    """(the job as a stored result names it, the result stored in its run folder or None, its
+    "job" compared by run_settings)."""
     out = run_folder(job)
-    asked = {k: v for k, v in job.items() if k != "folder"}
     stored = json.loads((out / "result.json").read_text()) if (out / "result.json").exists() else None
-    return asked, stored
+    if stored is not None and "job" in stored:
+        stored = {**stored, "job": run_settings(stored["job"])}
+    return run_settings(job), stored
 
 
 def check_folders(jobs: list[dict]) -> None:
@@ -217,7 +233,7 @@ def reuse_and_evaluate(job: dict, out: Path, started: float) -> dict:
         ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"], task) if summary["train"] else ev
         result[n["greedy"] if greedy else n["stochastic"]] = ev[task_info(task).speed_key]
     result["wall_s"] = time.perf_counter() - started
-    result["job"] = {k: v for k, v in job.items() if k != "folder"}
+    result["job"] = run_settings(job)
     (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
 
@@ -512,8 +528,8 @@ def main() -> None:
     references(args.states, args.robot, task)  # the task's best gait is there before any run starts
     methods = args.methods.split(",")
     reusing = [m for m in methods if m in REUSE_METHODS]
-    if reusing and (args.reuse_from is None or task == DEFAULT_TASK):
-        raise SystemExit(f"--methods {','.join(reusing)}: give --reuse-from (a forward --own-data row) and a --task other than forward")
+    if reusing and args.reuse_from is None:
+        raise SystemExit(f"--methods {','.join(reusing)}: give --reuse-from (a forward --own-data row)")
     if reusing and (overrides or args.preset != "default"):
         raise SystemExit(f"--methods {','.join(reusing)}: reuse fine-tunes at train's defaults; --set and --preset are for the other methods' own row")
     logs = {(m, s): reuse_logs(Path(args.reuse_from), m, s) for m in reusing for s in seeds}

@@ -162,6 +162,22 @@ def test_a_stored_curve_is_reused_and_a_changed_one_recomputed(short_runs):
     assert coarser["curve"]["points"][-1]["speed_mm_s"] == curved["curve"]["points"][-1]["speed_mm_s"]
 
 
+def test_a_run_without_a_curve_gains_one_without_training_again(short_runs):
+    """A row run with --checkpoint-minutes 0 keeps its run when asked again with checkpoints: the
+    curve is rebuilt from its log, the log and snapshot stay the files they were."""
+    bench, plain, curved, d = short_runs
+    run = d / "plain" / "ac-s1"
+    before = {name: (run / name).stat().st_mtime_ns for name in ("log.h5", "snapshot.h5", "result.json")}
+    job = {"method": "ac", "seed": 1, "minutes": 0.3, "model": str(d / "data" / "model-13.h5"), "eval_steps": 20, "overrides": {},
+           "preset": "default", "freeze": True, "robot": "crawler", "folder": str(d / "plain")}
+    bench.check_folders([{**job, "curve": {"every_min": 0.1, "policy": "sampled"}}])  # not "other settings"
+    gained = bench.trial({**job, "curve": {"every_min": 0.1, "policy": "sampled"}})
+    assert {name: (run / name).stat().st_mtime_ns for name in before} == before
+    assert gained["curve"]["points"] == curved["curve"]["points"]  # the same run, the same curve
+    with pytest.raises(SystemExit, match="other settings"):
+        bench.check_folders([{**job, "minutes": 0.4}])  # a changed run is still refused
+
+
 def test_a_task_row_collects_fits_and_names_its_files_and_figures_for_its_task(tmp_path):
     """bench/learning.py --task backward: its random data is paid for backward, its model is
     backward's, its files and run folders carry the task, and its result keys name the task's
