@@ -34,7 +34,9 @@ log alone (the paper's failure: a model built with random actions). Each relabel
 fits --states points with the pose before, plans conservatively and fine-tunes T on the robot from
 the plan for --minutes (train seed k; --minutes 0: the plan alone, no robot time). Minute 0 of its curve is the planned start; its result also
 holds the plan alone (`plan_<speed>`: the plan's own policy, evaluated as the final snapshots are).
-The robot-minutes counted are the fine-tuning's; the forward run's are already spent. With
+The robot-minutes counted are the fine-tuning's; the forward run's are already spent. In a row of
+reuse methods alone, --set reaches `modelac reuse`'s options (states, penalty, greedy_prob,
+init_scale), e.g. --set init_scale=3. With
 --task forward, `reuse-random` is the planned start of issue 27 (train --init-policy from a
 conservative plan of the random data's model), to be compared seed by seed with the row's own `ac`
 runs (the same random log, the same points, a uniform start).
@@ -123,9 +125,20 @@ def job_task(job: dict) -> str:
     return job.get("task", DEFAULT_TASK)
 
 
-def set_value(key: str, text: str):
+REUSE_SETTINGS = ("states", "penalty", "greedy_prob", "init_scale")
+"""ReuseConfig fields --set reaches in a row of reuse methods only."""
+
+
+def set_value(key: str, text: str, reusing: bool = False):
     """A --set KEY=VALUE value in the type of TrainConfig's field (true/false for a flag; a number
-    where the default is None)."""
+    where the default is None); in a row of reuse methods only, one of REUSE_SETTINGS of
+    ReuseConfig (`modelac reuse`'s options)."""
+    if reusing:
+        from modelac_cli.pipeline.train.reuse import ReuseConfig
+
+        if key not in REUSE_SETTINGS:
+            raise SystemExit(f"--set {key}: a row of reuse methods takes --set for {', '.join(REUSE_SETTINGS)} (modelac reuse's options)")
+        return type(getattr(ReuseConfig(), key))(text)
     default = getattr(TrainConfig(), key)
     if isinstance(default, bool):
         if text.lower() not in ("true", "false", "1", "0"):
@@ -221,7 +234,7 @@ def reuse_and_evaluate(job: dict, out: Path, started: float) -> dict:
 
     task, n = job_task(job), names(job_task(job))
     out.parent.mkdir(parents=True, exist_ok=True)
-    summary = reuse(ReuseConfig(logs=tuple(job["logs"]), task=task, out=str(out), minutes=job["minutes"], seed=job["seed"]),
+    summary = reuse(ReuseConfig(logs=tuple(job["logs"]), task=task, out=str(out), minutes=job["minutes"], seed=job["seed"], **job.get("overrides", {})),
                     command_line=f"bench/learning.py {job['method']}")
     trained = summary["train"] or {"steps": 0, "robot_time_s": 0.0, "train_reward_per_s": None, "train_reward_per_s_last_window": None}
     result = {"method": job["method"], "seed": job["seed"], "reused_steps": summary["n_steps"], "plan_states": summary["plan"]["states_planned"],
@@ -522,16 +535,18 @@ def main() -> None:
     args = p.parse_args()
     folder = Path(args.out)
     folder.mkdir(parents=True, exist_ok=True)
-    overrides = {k: set_value(k, v) for k, v in (item.split("=", 1) for item in args.set)}
+    methods = args.methods.split(",")
+    reusing = [m for m in methods if m in REUSE_METHODS]
+    if reusing and len(reusing) != len(methods) and args.set:
+        raise SystemExit("--set: give a row of reuse methods its own run (their --set names modelac reuse's options, the others' train's)")
+    overrides = {k: set_value(k, v, bool(reusing)) for k, v in (item.split("=", 1) for item in args.set)}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     task = args.task
     references(args.states, args.robot, task)  # the task's best gait is there before any run starts
-    methods = args.methods.split(",")
-    reusing = [m for m in methods if m in REUSE_METHODS]
     if reusing and args.reuse_from is None:
         raise SystemExit(f"--methods {','.join(reusing)}: give --reuse-from (a forward --own-data row)")
-    if reusing and (overrides or args.preset != "default"):
-        raise SystemExit(f"--methods {','.join(reusing)}: reuse fine-tunes at train's defaults; --set and --preset are for the other methods' own row")
+    if reusing and args.preset != "default":
+        raise SystemExit(f"--methods {','.join(reusing)}: reuse fine-tunes at train's defaults; --preset is for the other methods' own row")
     logs = {(m, s): reuse_logs(Path(args.reuse_from), m, s) for m in reusing for s in seeds}
     if len(reusing) == len(methods):
         models = dict.fromkeys(seeds, None)  # reuse fits its own representation from the logs
