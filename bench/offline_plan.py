@@ -1,6 +1,6 @@
 """Policies from stored experience (issue 27, done-when 2): conservative plans from a learning row's runs.
 
-    .venv/bin/python bench/offline_plan.py --runs DIR [--method ac] [--penalty K] [--states 13] [--eval-steps N] [--jobs 2] [--out DIR/offline]
+    .venv/bin/python bench/offline_plan.py --runs DIR [--method ac] [--penalty K] [--min-share F] [--states 13] [--eval-steps N] [--jobs 2] [--out DIR/offline]
 
 DIR is a `bench/learning.py --own-data` row's --out (run folders METHOD-sK with log.h5,
 snapshot.h5 and result.json; data-sK/random.h5 the random log the run started from). Per seed k,
@@ -58,7 +58,8 @@ def plans_of_seed(job: dict) -> dict:
     for kind in KINDS:
         path = out / f"plan-{kind}-s{seed}.h5"
         conservative = kind != "rnd-dp"
-        summary = plan(PlanConfig(model=str(models[kind]), out=str(path), conservative=conservative, penalty=job["penalty"], force=True),
+        extra = {"min_share": job["min_share"]} if conservative else {}
+        summary = plan(PlanConfig(model=str(models[kind]), out=str(path), conservative=conservative, penalty=job["penalty"], force=True, **extra),
                        command_line="bench/offline_plan.py")
         planned[kind] = {k: summary[k] for k in ("states_planned", "states_halted") if k in summary}
         speeds[kind] = evaluate_run(path, seed, True, job["eval_steps"])["forward_speed_mm_s"]
@@ -90,6 +91,7 @@ def main() -> None:
     p.add_argument("--runs", required=True, help="a bench/learning.py --own-data row's --out")
     p.add_argument("--method", default="ac", help="the method whose run folders (METHOD-sK) are planned from")
     p.add_argument("--penalty", type=float, default=CONSERVATIVE_PENALTY, help="plan --conservative's penalty K")
+    p.add_argument("--min-share", type=float, default=0.0, help="plan --conservative's --min-share: a pair counts only where the logged behaviour took it in this share of the state's visits")
     p.add_argument("--states", type=int, default=13, help="points of the fit and random plans' representations")
     p.add_argument("--eval-steps", type=int, default=None, help="default: the runs' own (their result.json), so the ratios compare one protocol")
     p.add_argument("--jobs", type=int, default=2)
@@ -107,12 +109,12 @@ def main() -> None:
         if not random_log.is_file():
             raise SystemExit(f"--runs {runs}: no {random_log}; give an --own-data row")
         steps = args.eval_steps or json.loads((f / "result.json").read_text())["job"]["eval_steps"]
-        jobs.append({"run": str(f), "seed": seed, "random_log": str(random_log), "penalty": args.penalty, "states": args.states,
+        jobs.append({"run": str(f), "seed": seed, "random_log": str(random_log), "penalty": args.penalty, "min_share": args.min_share, "states": args.states,
                      "eval_steps": steps, "out": str(out)})
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(plans_of_seed, jobs))
     text = table(results)
-    print(f"conservative plans (penalty {args.penalty:g}) from {runs}'s {args.method} runs, seeds {results[0]['seed']}-{results[-1]['seed']}; "
+    print(f"conservative plans (penalty {args.penalty:g}, min share {args.min_share:g}) from {runs}'s {args.method} runs, seeds {results[0]['seed']}-{results[-1]['seed']}; "
           f"greedy, {jobs[0]['eval_steps']} steps x 3 trials, seeds 10000 + k\n\n{text}")
     (out / "offline-plan.json").write_text(json.dumps({"runs": str(runs), "penalty": args.penalty, "results": results}, indent=2))
 
