@@ -35,8 +35,8 @@ fits --states points with the pose before, plans conservatively and fine-tunes T
 the plan for --minutes (train seed k; --minutes 0: the plan alone, no robot time). Minute 0 of its curve is the planned start; its result also
 holds the plan alone (`plan_<speed>`: the plan's own policy, evaluated as the final snapshots are).
 The robot-minutes counted are the fine-tuning's; the forward run's are already spent. In a row of
-reuse methods alone, --set reaches `modelac reuse`'s options (states, penalty, greedy_prob,
-init_scale), e.g. --set init_scale=3. With
+reuse methods alone, --set reaches `modelac reuse`'s settings (states, penalty, greedy_prob,
+init_scale, plan_speed_reward), e.g. --set init_scale=3. With
 --task forward, `reuse-random` is the planned start of issue 27 (train --init-policy from a
 conservative plan of the random data's model), to be compared seed by seed with the row's own `ac`
 runs (the same random log, the same points, a uniform start).
@@ -125,7 +125,7 @@ def job_task(job: dict) -> str:
     return job.get("task", DEFAULT_TASK)
 
 
-REUSE_SETTINGS = ("states", "penalty", "greedy_prob", "init_scale")
+REUSE_SETTINGS = ("states", "penalty", "greedy_prob", "init_scale", "plan_speed_reward")
 """ReuseConfig fields --set reaches in a row of reuse methods only."""
 
 

@@ -89,7 +89,9 @@ def reuse(
 def _done_text(stage: str, result: dict) -> str:
     """One line of what a stage made (the stage's file first)."""
     if stage in ("fit", "fit_plain"):
-        return f"{result['out']}: {result['n_states']} states, {result['tried_pairs']} tried pairs ({result['wall_time_s']:.1f} s)"
+        asked = result.get("states_asked", result["n_points"])
+        near = "" if asked == result["n_points"] else f"; {result['n_points']} points, the nearest count to --states {asked} a threshold gives on these logs"
+        return f"{result['out']}: {result['n_states']} states, {result['tried_pairs']} tried pairs{near} ({result['wall_time_s']:.1f} s)"
     if stage == "plan":
         key, rate = next(((k, v) for k, v in result.items() if k.startswith("model_")), ("model rate", 0.0))
         return (f"{result['out']}: {result['states_planned']} states planned, {result['states_halted']} halts, "

@@ -102,3 +102,22 @@ def test_same_seed_same_run(reused, random_log, tmp_path):
     again = tmp_path / "back"
     assert run_modelac("reuse", random_log, "--task", "backward", "--steps", 30, "--seed", 2, "--out", again).returncode == 0
     assert_same_datasets(out / "snapshot.h5", again / "snapshot.h5")
+
+
+def test_states_no_threshold_gives_exactly_take_the_nearest_count(random_log, tmp_path):
+    """On the session's random log no threshold gives exactly 19 points (the count jumps from 18
+    past 19), so reuse --states 19 fits 18, the nearest count below before the one above, both
+    models on those points, and says so; 4 points are below the 8 pose points and more than 3
+    away from any count a threshold gives: one line, exit 2, no folder."""
+    from modelac_cli.errors import InputError
+
+    with pytest.raises(InputError, match="no threshold gives exactly 19"):
+        fit_model(FitConfig(logs=(str(random_log),), out=str(tmp_path / "m19.h5"), states=19, task="backward"))
+    result = run_modelac("reuse", random_log, "--task", "backward", "--states", 19, "--minutes", 0, "--out", tmp_path / "r19", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["fit"]["states_asked"] == 19 and summary["fit"]["n_points"] == 18
+    assert read_snapshot(tmp_path / "r19" / "model-plain.h5").groups["representation"]["points"].shape[0] == 18
+    refused = run_modelac("reuse", random_log, "--task", "backward", "--states", 4, "--minutes", 0, "--out", tmp_path / "r4")
+    assert_one_line_error(refused, "no threshold gives between 1 and 7 points")
+    assert not (tmp_path / "r4").exists()

@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from modelac_cli import checks
@@ -64,13 +64,17 @@ class ReuseConfig:
     out: str = "runs/reuse"
     """Run folder: the models, the plan, reuse.json, then train's files."""
     states: int = DEFAULT_STATES
-    """Points of the representation fitted to the logs (fit-model --states)."""
+    """Points of the representation fitted to the logs (fit-model --states; the nearest count within
+    NEAR_STATES where no threshold gives exactly this many on the logs)."""
     penalty: float = CONSERVATIVE_PENALTY
     """Conservative plan's uncertainty penalty K (task's reward unit per step): a pair seen N times loses K / sqrt(N)."""
     greedy_prob: float = 0.7
     """Probability the plan gives its planned action among the supported ones (plan --greedy-prob)."""
     init_scale: float = 1.0
     """The planned start's preferences times this (train --init-scale): below 1 less sure."""
+    plan_speed_reward: float = 0.0
+    """The plan's --speed-reward D (s): plan on each step's reward times D / max(duration, D), as
+    train's speed reward pays its learner; 0: the reward as logged (research setting: bench/learning.py --set)."""
     minutes: float = DEFAULT_MINUTES
     """Robot-minutes of fine-tuning from the plan; 0: stop after the plan."""
     steps: int | None = None
@@ -139,7 +143,7 @@ def reuse(config: ReuseConfig, *, command_line: str = "", on_progress: ProgressF
     report = on_progress or (lambda info: None)
     check_config(config)
     plan_config = PlanConfig(model=str(Path(config.out) / MODEL_FILE), out=str(Path(config.out) / PLAN_FILE), conservative=True, penalty=config.penalty,
-                             greedy_prob=config.greedy_prob, task=config.task)
+                             greedy_prob=config.greedy_prob, task=config.task, speed_reward=config.plan_speed_reward)
     check_plan(plan_config)
     replace_old = check_folder(config)
     spec, logs = read_logs(config.logs, fields=STEP_KEYS + RELABEL_KEYS)
@@ -187,9 +191,10 @@ def _stages(config: ReuseConfig, out: Path, files: dict, spec, records: list, n_
 
     fit = FitConfig(logs=tuple(config.logs), out=str(files[MODEL_FILE]), states=config.states, prev_pose=True, task=config.task)
     fitted = stage("fit", f"relabel {len(config.logs)} log(s), {n_steps} steps, for {config.task}; fit {config.states} points x the pose before",
-                   lambda: _without_visits(fit_model(fit, command_line=command_line)))
-    plain = FitConfig(logs=tuple(config.logs), out=str(files[PLAIN_MODEL_FILE]), states=config.states, task=config.task)
-    stage("fit_plain", f"fit the same {config.states} points without the pose before (train's --model)", lambda: _without_visits(fit_model(plain, command_line=command_line)))
+                   lambda: _without_visits(_fit_near(fit, command_line)))
+    points = fitted["n_points"]  # --states, or the nearest count a threshold gives on these logs
+    plain = FitConfig(logs=tuple(config.logs), out=str(files[PLAIN_MODEL_FILE]), states=points, task=config.task)
+    stage("fit_plain", f"fit the same {points} points without the pose before (train's --model)", lambda: _without_visits(fit_model(plain, command_line=command_line)))
     _check_same_points(files[MODEL_FILE], files[PLAIN_MODEL_FILE])
     stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
           lambda: _without_states(plan(plan_config, command_line=command_line)))
@@ -204,6 +209,28 @@ def _stages(config: ReuseConfig, out: Path, files: dict, spec, records: list, n_
               lambda: train(train_settings, command_line=command_line, on_progress=report, started_by=started_by))
     summary["wall_time_s"] = round(time.perf_counter() - started, 3)
     return summary
+
+
+NEAR_STATES = 3
+"""How far from --states the fit may go where no threshold gives exactly --states points on the logs."""
+
+
+def _fit_near(fit: FitConfig, command_line: str) -> dict:
+    """fit-model of --states points, or where no threshold gives exactly that many on these logs
+    (the count can jump past a number as the threshold moves), of the nearest count that one does,
+    N - 1, N + 1, N - 2, ... up to NEAR_STATES away; the summary says which (`states_asked`)."""
+    wanted = fit.states
+    for delta in [0] + [d for k in range(1, NEAR_STATES + 1) for d in (-k, k)]:
+        if wanted + delta < 1:
+            continue
+        try:
+            summary = fit_model(replace(fit, states=wanted + delta), command_line=command_line)
+        except InputError as e:
+            if not str(e).startswith("no threshold gives exactly"):
+                raise
+            continue
+        return {**summary, "states_asked": wanted}
+    raise InputError(f"no threshold gives between {max(wanted - NEAR_STATES, 1)} and {wanted + NEAR_STATES} points on these logs; give another --states")
 
 
 def _without_visits(fit_summary: dict) -> dict:
