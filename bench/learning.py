@@ -498,6 +498,8 @@ def table(results: list[dict], states: int = 13, robot: str = "crawler", task: s
         for key, label in ((plan_key, "plan alone"), (n["greedy"], "greedy"), (n["stochastic"], "sampled")):
             if label == "plan alone" and method not in REUSE_METHODS:
                 continue
+            if method in REUSE_METHODS and label != "plan alone" and all(r["train_steps"] == 0 for r in rows):
+                continue  # --minutes 0: the plan is the policy
             if method == "random" and label == "greedy":
                 continue
             if method == "rnd-dp" and label == "sampled":
@@ -575,7 +577,8 @@ def main() -> None:
     for r in results:
         print(json.dumps({k: v for k, v in r.items() if k != "curve"}))
     print()
-    data = "own data per seed (2000 + seed), states grow" if args.own_data else "shared states"
+    data = ("states fitted by reuse to each seed's reused logs" if len(reusing) == len(methods) else
+            "own data per seed (2000 + seed), states grow" if args.own_data else "shared states")
     adj = f", Adj {args.adjust} rounds" if args.adjust else ""
     print(f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
