@@ -102,3 +102,29 @@ def test_caption_glyphs_write_white_on_black_in_the_corner():
     corner = frame[:30, :60]
     assert corner.max() > 200 and corner.min() == 0  # antialiased white text on black
     assert (frame[50:, 100:] == 128).all()
+
+
+def test_the_caption_names_the_tasks_speed_in_its_unit():
+    """The caption's running speed is the robot's task's, named and in the unit its summaries use:
+    100 mrad of left turn over 2 s of robot time is 2.86 deg/s ("left"), 100 mm forward 50 mm/s."""
+    from types import SimpleNamespace
+
+    from modelac_cli.pipeline.pictures.video import CaptionedController
+
+    class Inner:
+        def act(self, obs, step):
+            return 1
+
+        def observe(self, obs, action, result):
+            pass
+
+    shown = {}
+    for task in ("turn-left", "forward"):
+        recorder = SimpleNamespace(caption="")
+        captioned = CaptionedController(Inner(), recorder, ["p0", "p1"], task)
+        captioned.act(None, 0)
+        captioned.observe(None, 1, SimpleNamespace(progress=100.0, duration_s=2.0))
+        captioned.act(None, 1)
+        shown[task] = recorder.caption.splitlines()[-1]
+    assert shown["turn-left"] == "left    +2.9 deg/s"  # 50 mrad/s x 0.0573 deg/mrad
+    assert shown["forward"] == "fwd   +50.0 mm/s"

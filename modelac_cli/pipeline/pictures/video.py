@@ -242,22 +242,26 @@ class VideoRecorder:
 
 class CaptionedController:
     """Wraps a controller so that the recorder's caption shows the pose being commanded and the
-    running forward speed (mm of progress per second of robot time) since recording started."""
+    running speed of the robot's task since recording started, named and in the unit every
+    summary gives it (forward: "fwd ... mm/s"; turn-left: "left ... deg/s"; tasks.TaskInfo)."""
 
-    def __init__(self, inner, recorder: VideoRecorder, patterns: list[str]):
+    def __init__(self, inner, recorder: VideoRecorder, patterns: list[str], task: str = "forward"):
+        from modelac_cli.tasks import task_info
+
         self.inner, self.recorder, self.patterns = inner, recorder, patterns
+        self.info = task_info(task)
         self.travel = 0.0
         self.robot_time_s = 0.0
 
     def act(self, obs: np.ndarray, step: int) -> int:
         action = int(self.inner.act(obs, step))
-        speed = self.travel / self.robot_time_s if self.robot_time_s > 0 else 0.0
+        speed = self.info.speed_per_progress * self.travel / self.robot_time_s if self.robot_time_s > 0 else 0.0
         self.recorder.caption = (f"t {self.robot_time_s:6.1f} s  step {step}\n"
-                                 f"pose {action} {self.patterns[action]}\nspeed {speed:+7.1f} mm/s")
+                                 f"pose {action} {self.patterns[action]}\n{self.info.short} {speed:+7.1f} {self.info.speed_unit}")
         return action
 
     def observe(self, obs: np.ndarray, action: int, result) -> None:
-        self.travel += result.progress  # forward travel along the reset heading, as every reported speed
+        self.travel += result.progress  # the task's progress (forward: travel along the reset heading), as every reported speed
         self.robot_time_s += result.duration_s
         self.inner.observe(obs, action, result)
 
@@ -271,6 +275,6 @@ def recorded_rollout(settings: VideoSettings, robot, controller, n_steps: int, *
 
     with VideoRecorder(settings, robot) as recorder:
         recorder.grab()  # the posture the recording starts from
-        captioned = CaptionedController(controller, recorder, robot.spec.poses.patterns())
+        captioned = CaptionedController(controller, recorder, robot.spec.poses.patterns(), robot.spec.task)
         stats = rollout(robot, captioned, n_steps, **rollout_kwargs)
     return stats, recorder.summary()
