@@ -282,3 +282,39 @@ def test_offline_plans_of_a_row_use_the_runs_model_its_log_and_its_random_log(fo
     again = subprocess.run([sys.executable, str(REPO / "bench" / "offline_plan.py"), "--runs", str(source), "--states", "8", "--jobs", "1"],
                            capture_output=True, text=True, cwd=REPO, timeout=600)
     assert again.stdout == run.stdout
+
+
+def test_compare_rows_pairs_seeds_by_hand(tmp_path):
+    """bench/compare_rows.py on two hand-made rows of 5 seeds: medians of minutes to half (a seed
+    that never got there counted beyond the budget), their ratio, and the signed-rank test of the
+    speeds at the asked minute, the second row 10 faster on every seed."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    def row(name: str, halves: list[float], speeds: list[float], budget: float):
+        folder = tmp_path / name
+        folder.mkdir()
+        per_seed = {str(s): {"to_quarter": 0.5, "to_half": h} for s, h in enumerate(halves)}
+        for s, v in enumerate(speeds):
+            (folder / f"ac-s{s}-backward").mkdir()
+            points = [{"minute": 0.0, "step": 0, "robot_time_s": 0.0, "backward_speed_mm_s": 0.0},
+                      {"minute": 5.0, "step": 9, "robot_time_s": 300.0, "backward_speed_mm_s": v}]
+            (folder / f"ac-s{s}-backward" / "eval-curve.json").write_text(json.dumps({"points": points}))
+        data = {"task": "backward", "best_gait_backward_speed_mm_s": 500.0, "budget_min": budget,
+                "methods": {"ac": {"per_seed": per_seed, "curve": {"median": [0.0, float(np.median(speeds))]}}}}
+        path = folder / "sample-efficiency-backward.json"
+        path.write_text(json.dumps(data))
+        return path
+
+    inf = float("inf")
+    a = row("scratch", [6.0, 9.0, inf, 12.0, inf], [100.0, 120.0, 80.0, 150.0, 60.0], 15.0)
+    b = row("reuse", [1.0, 2.0, 3.0, 4.0, inf], [110.0, 130.0, 90.0, 160.0, 70.0], 5.0)
+    run = subprocess.run([sys.executable, str(REPO / "bench" / "compare_rows.py"), str(a), str(b), "--label", "scratch", "--label", "reuse"],
+                         capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "| scratch | 5 | 0.5 | 5/5 | 12.0 | 3/5 | 100.0 | 100.0 | 6.0 9.0 >15 12.0 >15 |" in run.stdout
+    assert "| reuse | 5 | 0.5 | 5/5 | 3.0 | 4/5 | 110.0 | 110.0 | 1.0 2.0 3.0 4.0 >5 |" in run.stdout
+    assert "median minutes to half 12.0 against 3.0 (ratio 4.00)" in run.stdout
+    assert "median of the differences +10.0 (reuse minus scratch), Wilcoxon signed-rank p = 0.062 over 5 pairs" in run.stdout
