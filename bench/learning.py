@@ -26,8 +26,7 @@ collected and paid for T, the model fitted, trained and evaluated for T, and eve
 (best_gait-T.json from bench/best_gait.py --task T --write). Its files are named for T, so a
 forward row's representation and runs in the same --out are never reused for it.
 
---reuse-from DIR (issue 28: a new task from stored experience) adds two methods for a task T other
-than forward, run by `modelac reuse` (pipeline/train/reuse.py) instead of train: `reuse` starts seed
+--reuse-from DIR (issue 28: a new task from stored experience) adds two methods for a task T, run by `modelac reuse` (pipeline/train/reuse.py) instead of train: `reuse` starts seed
 k from the stored experience of the finished forward run DIR/ac-sk (an --own-data row of DIR: its
 log.h5 and the random log it was fitted on, DIR/data-sk/random.h5), `reuse-random` from that random
 log alone (the paper's failure: a model built with random actions). Each relabels the logs for T,

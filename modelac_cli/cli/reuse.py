@@ -23,7 +23,7 @@ def reuse(
     minutes: Annotated[float, typer.Option("--minutes", help="Robot-minutes of fine-tuning from the plan; 0 stops after the plan.")] = 5.0,
     steps: Annotated[Optional[int], typer.Option("--steps", help="Most decision steps of fine-tuning (the first of --steps and --minutes ends it) [default: no limit].")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the fine-tuning run (the fits and the plan draw nothing).")] = 0,
-    states: Annotated[int, typer.Option("--states", help="Points of the representation fitted to the logs (fit-model --states).")] = 13,
+    states: Annotated[int, typer.Option("--states", help="Points of the representation fitted to the logs (fit-model --states); where no threshold gives exactly that many, the nearest count within 3.")] = 13,
     penalty: Annotated[float, typer.Option("--penalty", help="Conservative plan's uncertainty penalty K in the task's reward unit per step: a pair seen N times loses K / sqrt(N).")] = CONSERVATIVE_PENALTY,
     greedy_prob: Annotated[float, typer.Option("--greedy-prob", help="Probability the plan gives its planned action among the actions the logs support (plan --greedy-prob).")] = 0.7,
     init_scale: Annotated[float, typer.Option("--init-scale", help="The planned start's preferences times this: below 1 a less sure start, 0 a uniform one.")] = 1.0,

@@ -432,7 +432,7 @@ BAD += [
     ("reuse {log} --task forward --greedy-prob 0.1 --out {dir}/r", "--greedy-prob must be at least 1/8"),
     ("reuse {log} --task forward --init-scale -1 --out {dir}/r", "--init-scale"),
     ("reuse {log} --task forward --seed -1 --out {dir}/r", "--seed"),
-    ("reuse {log} --task forward --states 100000 --out {dir}/r", "no threshold gives exactly 100000 states"),
+    ("reuse {log} --task forward --states 100000 --out {dir}/r", "no threshold gives between 99997 and 100003 points"),
 ]
 
 GRIDS = {
