@@ -24,6 +24,17 @@ DEFAULT_THRESHOLD = 2.0
 """The paper's distance threshold for generating a new state."""
 
 
+NO_EXACT_STATES = "no threshold gives exactly"
+"""How fit-model's refusal of --states N begins where no threshold gives exactly N states on the
+data (the count jumps past N as the threshold moves, or the data hold fewer observations)."""
+
+
+def no_exact_states(error: InputError) -> bool:
+    """Whether `error` is that refusal: callers that can use other data or another count retry on
+    it alone, not on every refused input."""
+    return str(error).startswith(NO_EXACT_STATES)
+
+
 @dataclass(frozen=True)
 class FitConfig:
     """Resolved settings of one `fit-model` run; stored in the snapshot."""
@@ -166,14 +177,14 @@ def fit(config: FitConfig, spec: RobotSpec, steps: dict) -> tuple[Representation
     if config.states is not None:
         init = rep.quantizer.points
         if config.states > len(init) + len(Zs):  # every observation a state is the most there can be
-            raise InputError(f"no threshold gives exactly {config.states} states on this data: it holds {len(Zs)} observations")
+            raise InputError(f"{NO_EXACT_STATES} {config.states} states on this data: it holds {len(Zs)} observations")
         threshold = find_threshold(Zs, config.states, init_points=init if len(init) else None)
         init = init if len(init) else None
         got = count_points(Zs, threshold, init_points=init, limit=config.states)  # stops early when far off
         if got != config.states:
             closest = got if got <= config.states else f"more than {config.states}"
             raise InputError(
-                f"no threshold gives exactly {config.states} states on this data (closest: {closest} at threshold {threshold:.4g})"
+                f"{NO_EXACT_STATES} {config.states} states on this data (closest: {closest} at threshold {threshold:.4g})"
             )
     rep.quantizer.threshold = float(DEFAULT_THRESHOLD if threshold is None else threshold)
     idx = rep.quantizer.assign_many(Zs)

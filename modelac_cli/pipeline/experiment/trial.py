@@ -81,6 +81,8 @@ def shared_representation(payload: dict, states: int, out: Path, folder: Path, c
     seed's random data set. Some data sets hold no threshold that gives exactly N states (the
     count jumps from N-1 to N+1); then the next data set of the seed is tried, up to
     DATA_ATTEMPTS. Returns (snapshot, log, data seed used)."""
+    from modelac_cli.pipeline.fit_model import no_exact_states
+
     first = payload["data_seed"] + payload["seed"]
     for attempt in range(DATA_ATTEMPTS):
         seed = first + attempt * DATA_SEED_STRIDE
@@ -88,7 +90,7 @@ def shared_representation(payload: dict, states: int, out: Path, folder: Path, c
         try:
             return fit_representation(log, states, out), log, seed
         except InputError as exc:
-            if "no threshold gives exactly" not in str(exc) or attempt == DATA_ATTEMPTS - 1:
+            if not no_exact_states(exc) or attempt == DATA_ATTEMPTS - 1:
                 raise
 
 

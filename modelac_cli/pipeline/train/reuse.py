@@ -30,7 +30,7 @@ from pathlib import Path
 from modelac_cli import checks
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
-from modelac_cli.pipeline.fit_model import STEP_KEYS, FitConfig, fit_model, logs_task, read_logs
+from modelac_cli.pipeline.fit_model import STEP_KEYS, FitConfig, fit_model, logs_task, no_exact_states, read_logs
 from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY, PlanConfig, check_config as check_plan, plan
 from modelac_cli.pipeline.relabel import RELABEL_KEYS
 from modelac_cli.pipeline.rollout import ProgressFn
@@ -226,7 +226,7 @@ def _fit_near(fit: FitConfig, command_line: str) -> dict:
         try:
             summary = fit_model(replace(fit, states=wanted + delta), command_line=command_line)
         except InputError as e:
-            if not str(e).startswith("no threshold gives exactly"):
+            if not no_exact_states(e):
                 raise
             continue
         return {**summary, "states_asked": wanted}
