@@ -18,9 +18,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.learning import median_minutes, shown_minutes  # noqa: E402
 
 
 def read_row(arg: str) -> dict:
@@ -55,10 +60,6 @@ def speed_at(row: dict, minute: float) -> dict[str, float]:
     return out
 
 
-def shown(value: float, budget: float) -> str:
-    return f">{budget:g}" if not math.isfinite(value) else f"{value:.1f}"
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("rows", nargs="+", help="sample-efficiency*.json[:METHOD]")
@@ -78,17 +79,17 @@ def main() -> None:
         q = [s["to_quarter"] for s in r["per_seed"].values()]
         h = [s["to_half"] for s in r["per_seed"].values()]
         med_at = f"{np.median(list(a.values())):.1f}" if a else "n/a"
-        print(f"| {label} | {len(h)} | {shown(float(np.median(q)), r['budget'])} | {sum(map(math.isfinite, q))}/{len(q)} | "
-              f"{shown(float(np.median(h)), r['budget'])} | {sum(map(math.isfinite, h))}/{len(h)} | {med_at} | {r['curve']['median'][-1]:.1f} | "
-              f"{' '.join(shown(x, r['budget']) for x in h)} |")
+        print(f"| {label} | {len(h)} | {shown_minutes(median_minutes(q), r['budget'])} | {sum(map(math.isfinite, q))}/{len(q)} | "
+              f"{shown_minutes(median_minutes(h), r['budget'])} | {sum(map(math.isfinite, h))}/{len(h)} | {med_at} | {r['curve']['median'][-1]:.1f} | "
+              f"{' '.join(shown_minutes(x, r['budget']) for x in h)} |")
     first = rows[0]
     for label, r, a in zip(labels[1:], rows[1:], at[1:]):
         seeds = sorted(set(first["per_seed"]) & set(r["per_seed"]), key=int)
-        h0 = float(np.median([first["per_seed"][s]["to_half"] for s in seeds]))
-        h1 = float(np.median([r["per_seed"][s]["to_half"] for s in seeds]))
+        h0 = median_minutes([first["per_seed"][s]["to_half"] for s in seeds])
+        h1 = median_minutes([r["per_seed"][s]["to_half"] for s in seeds])
         ratio = "n/a (neither median reached half)" if not (math.isfinite(h0) or math.isfinite(h1)) else (
             f"{h0 / h1:.2f}" if math.isfinite(h0) and math.isfinite(h1) else ("more than " + f"{first['budget'] / h1:.2f}" if math.isfinite(h1) else "below " + f"{h0 / r['budget']:.2f}"))
-        line = f"\n{labels[0]} against {label} on {len(seeds)} shared seeds: median minutes to half {shown(h0, first['budget'])} against {shown(h1, r['budget'])} (ratio {ratio})"
+        line = f"\n{labels[0]} against {label} on {len(seeds)} shared seeds: median minutes to half {shown_minutes(h0, first['budget'])} against {shown_minutes(h1, r['budget'])} (ratio {ratio})"
         both = [s for s in seeds if s in at[0] and s in a]
         if len(both) >= 5:
             from scipy.stats import wilcoxon

@@ -82,10 +82,10 @@ def names(task: str = DEFAULT_TASK) -> dict:
     file and key (bench/best_gait.py --write)."""
     info = task_info(task)
     if task == DEFAULT_TASK:
-        return {"greedy": "greedy_mm_s", "stochastic": "stochastic_mm_s", "curve": "speed_mm_s", "unit": "mm/s", "name": "forward speed",
-                "suffix": "", "best_file": "best_gait.json", "best_key": "speed_mm_s"}
-    return {"greedy": f"greedy_{info.speed_key}", "stochastic": f"stochastic_{info.speed_key}", "curve": info.speed_key, "unit": info.speed_unit,
-            "name": info.speed_name, "suffix": f"-{task}", "best_file": f"best_gait-{task}.json", "best_key": info.speed_key}
+        return {"greedy": "greedy_mm_s", "stochastic": "stochastic_mm_s", "plan": f"plan_{info.speed_key}", "curve": "speed_mm_s", "unit": "mm/s",
+                "name": "forward speed", "suffix": "", "best_file": "best_gait.json", "best_key": "speed_mm_s"}
+    return {"greedy": f"greedy_{info.speed_key}", "stochastic": f"stochastic_{info.speed_key}", "plan": f"plan_{info.speed_key}", "curve": info.speed_key,
+            "unit": info.speed_unit, "name": info.speed_name, "suffix": f"-{task}", "best_file": f"best_gait-{task}.json", "best_key": info.speed_key}
 
 
 def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 1000, robot: str = "crawler", adjust: int = 0,
@@ -239,8 +239,8 @@ def reuse_and_evaluate(job: dict, out: Path, started: float) -> dict:
     result = {"method": job["method"], "seed": job["seed"], "reused_steps": summary["n_steps"], "plan_states": summary["plan"]["states_planned"],
               "train_steps": trained["steps"], "train_robot_min": trained["robot_time_s"] / 60,
               "train_reward_per_s": trained["train_reward_per_s"], "train_reward_per_s_last_window": trained["train_reward_per_s_last_window"]}
-    ev = evaluate(EvaluateConfig(snapshot=str(out / PLAN_FILE), steps=job["eval_steps"], trials=3, seed=10_000 + job["seed"], task=task))
-    result[f"plan_{task_info(task).speed_key}"] = ev[task_info(task).speed_key]
+    ev = evaluate_run(out / PLAN_FILE, job["seed"], True, job["eval_steps"], task)  # greedy: a plan's own default
+    result[n["plan"]] = ev[task_info(task).speed_key]
     for greedy in (True, False):  # --minutes 0: the plan is the policy (its own action probabilities, both rows)
         ev = evaluate_run(out / "snapshot.h5", job["seed"], greedy, job["eval_steps"], task) if summary["train"] else ev
         result[n["greedy"] if greedy else n["stochastic"]] = ev[task_info(task).speed_key]
@@ -493,8 +493,7 @@ def table(results: list[dict], states: int = 13, robot: str = "crawler", task: s
         rows = [r for r in results if r["method"] == method]
         if not rows:
             continue
-        plan_key = f"plan_{task_info(task).speed_key}"
-        for key, label in ((plan_key, "plan alone"), (n["greedy"], "greedy"), (n["stochastic"], "sampled")):
+        for key, label in ((n["plan"], "plan alone"), (n["greedy"], "greedy"), (n["stochastic"], "sampled")):
             if label == "plan alone" and method not in REUSE_METHODS:
                 continue
             if method in REUSE_METHODS and label != "plan alone" and all(r["train_steps"] == 0 for r in rows):

@@ -51,7 +51,7 @@ def plans_of_seed(job: dict) -> dict:
     fits = {"fit": (run / "log.h5", True), "random": (random_log, True), "rnd-dp": (random_log, False)}
     models = {"own": run / "snapshot.h5"}
     for kind, (log, prev) in fits.items():
-        models[kind] = out / f"model-{kind}-s{seed}.h5"
+        models[kind] = out / f"model-{kind}-{job['states']}-s{seed}.h5"  # a fit of another --states in the same --out is another file
         if not models[kind].exists():
             fit_model(FitConfig(logs=(str(log),), out=str(models[kind]), states=job["states"], prev_pose=prev), command_line="bench/offline_plan.py")
     speeds, planned = {}, {}
@@ -99,12 +99,13 @@ def main() -> None:
     args = p.parse_args()
     runs = Path(args.runs)
     out = Path(args.out) if args.out else runs / "offline"
-    folders = sorted((f for f in runs.glob(f"{args.method}-s*") if (f / "result.json").is_file()), key=lambda f: int(f.name.split("-s")[1].split("-")[0]))
-    if not folders:
-        raise SystemExit(f"--runs {runs}: no finished run folders {args.method}-sK (result.json)")
+    seeds = sorted(int(f.name[len(f"{args.method}-s"):]) for f in runs.glob(f"{args.method}-s*")
+                   if f.name[len(f"{args.method}-s"):].isdigit() and (f / "result.json").is_file())  # forward runs: METHOD-sK, no task suffix
+    if not seeds:
+        raise SystemExit(f"--runs {runs}: no finished forward run folders {args.method}-sK (result.json)")
     jobs = []
-    for f in folders:
-        seed = int(f.name.split("-s")[1])
+    for seed in seeds:
+        f = runs / f"{args.method}-s{seed}"
         random_log = runs / f"data-s{seed}" / "random.h5"
         if not random_log.is_file():
             raise SystemExit(f"--runs {runs}: no {random_log}; give an --own-data row")
