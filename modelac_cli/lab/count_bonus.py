@@ -41,7 +41,6 @@ def _check(config) -> None:
     checks.number("--count-bonus", config.count_bonus, low=0)
 
 
-
 VARIANT = register(Variant(
     name="count-bonus", settings=CountBonus, active=lambda c: bool(c.count_bonus), check=_check,
     summary="an exploration bonus on rarely tried pairs; below the defaults",

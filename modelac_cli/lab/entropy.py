@@ -44,7 +44,6 @@ def _check(config) -> None:
     checks.number("--entropy", config.entropy, low=0)
 
 
-
 VARIANT = register(Variant(
     name="entropy", settings=Entropy, active=lambda c: bool(c.entropy), check=_check,
     summary="an entropy pull toward uniform; narrower spread, no run reached the fast gait",

@@ -42,7 +42,6 @@ def _check(config) -> None:
     checks.number("--gamma-per-s", config.gamma_per_s, low=0, below=1)
 
 
-
 VARIANT = register(Variant(
     name="gamma-per-s", settings=GammaPerS, active=lambda c: bool(c.gamma_per_s), check=_check,
     summary="discount per second of robot time; 0.3 led on one shared representation, not on fresh data",

@@ -41,7 +41,6 @@ def _check(config) -> None:
     checks.number("--prob-floor", config.prob_floor, low=0, below=1)
 
 
-
 VARIANT = register(Variant(
     name="prob-floor", settings=ProbFloor, active=lambda c: bool(c.prob_floor), check=_check,
     summary="a floor of uniform exploration under the softmax; no run reached the fast gait with it",

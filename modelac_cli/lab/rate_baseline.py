@@ -73,7 +73,6 @@ def _check(config) -> None:
     checks.number("--rate-baseline", config.rate_baseline, low=0, below=1)
 
 
-
 VARIANT = register(Variant(
     name="rate-baseline", settings=RateBaseline, active=lambda c: bool(c.rate_baseline), check=_check,
     summary="reward minus the running reward rate times the step's duration; level on fresh data",
