@@ -35,7 +35,7 @@ the plan for --minutes (train seed k; --minutes 0: the plan alone, no robot time
 holds the plan alone (`plan_<speed>`: the plan's own policy, evaluated as the final snapshots are).
 The robot-minutes counted are the fine-tuning's; the forward run's are already spent. In a row of
 reuse methods alone, --set reaches `modelac reuse`'s settings (states, penalty, greedy_prob,
-init_scale, plan_speed_reward), e.g. --set init_scale=3. With
+init_scale, plan_speed_reward, start), e.g. --set init_scale=3 or --set start=cycle. With
 --task forward, `reuse-random` is the planned start of issue 27 (train --init-policy from a
 conservative plan of the random data's model), to be compared seed by seed with the row's own `ac`
 runs (the same random log, the same points, a uniform start).
@@ -124,7 +124,7 @@ def job_task(job: dict) -> str:
     return job.get("task", DEFAULT_TASK)
 
 
-REUSE_SETTINGS = ("states", "penalty", "greedy_prob", "init_scale", "plan_speed_reward")
+REUSE_SETTINGS = ("states", "penalty", "greedy_prob", "init_scale", "plan_speed_reward", "start")
 """ReuseConfig fields --set reaches in a row of reuse methods only."""
 
 

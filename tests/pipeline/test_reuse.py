@@ -121,3 +121,49 @@ def test_states_no_threshold_gives_exactly_take_the_nearest_count(random_log, tm
     refused = run_modelac("reuse", random_log, "--task", "backward", "--states", 4, "--minutes", 0, "--out", tmp_path / "r4")
     assert_one_line_error(refused, "no threshold gives between 1 and 7 points")
     assert not (tmp_path / "r4").exists()
+
+
+def test_the_cycle_start_follows_the_logs_best_cycle(random_log, tmp_path):
+    """start = "cycle" (a research setting): plan.h5 follows the cycle that core/cycles.py ranks
+    first on the log relabelled for turn-left, recomputed here from the log and the relabelling;
+    train starts from it (its first steps command the cycle at the plan's probability or more)."""
+    from modelac_cli.core.cycles import pair_stats, ranked_cycles
+    from modelac_cli.pipeline.fit_model import STEP_KEYS, read_logs
+    from modelac_cli.pipeline.relabel import RELABEL_KEYS, rewards_for
+    from modelac_cli.pipeline.robot_check.gait_search import cycles
+    from modelac_cli.pipeline.train.reuse import CYCLE_MIN_VISITS, ReuseConfig, reuse
+
+    spec, (log,) = read_logs([str(random_log)], fields=STEP_KEYS + RELABEL_KEYS)
+    turn = rewards_for(log.path, log.attrs, log.steps, spec.with_task("turn-left"), "turn-left")
+    A = spec.poses.n_actions
+    stats = pair_stats(log.steps["action"], turn, log.steps["duration_s"], log.steps["episode"], A)
+    rate, best, _ = ranked_cycles(stats, cycles(A, 4), CYCLE_MIN_VISITS)[0]
+    out = tmp_path / "cycle"
+    summary = reuse(ReuseConfig(logs=(str(random_log),), task="turn-left", out=str(out), start="cycle", steps=60, seed=1))
+    assert summary["plan"]["cycle"] == "cycle:" + ",".join(map(str, best)) and summary["plan"]["rate_mrad_per_s"] == pytest.approx(rate)
+    assert summary["plan"]["top"][0]["cycle"] == summary["plan"]["cycle"] and len(summary["plan"]["top"]) == 10
+    plan_snap = read_snapshot(out / "plan.h5")
+    assert plan_snap.attrs["task"] == "turn-left" and plan_snap.groups["policy"]["source"] == "cycle"
+    theta = plan_snap.groups["policy"]["theta"]
+    after = {c: best[(j + 1) % len(best)] for j, c in enumerate(best)}
+    assert theta.shape == (13 * (A + 1), A)  # 13 points x the pose before (or none), as model.h5's states
+    assert [int(np.argmax(row)) for row in theta] == [after.get(p, best[0]) for p in range(A + 1)] * (theta.shape[0] // (A + 1))
+    commanded = read_log_actions(out / "log.h5")
+    follows = np.mean([commanded[i + 1] == after.get(commanded[i], best[0]) for i in range(len(commanded) - 1)])
+    assert follows >= 0.6  # 0.7 planned, less where an episode starts anew
+    assert json.loads((out / "reuse.json").read_text())["config"]["start"] == "cycle"
+
+
+def read_log_actions(path):
+    from modelac_cli.store.episode_log import read_log
+
+    return read_log(path, fields=("action",)).steps["action"].tolist()
+
+
+def test_an_unknown_start_is_refused_before_any_file(random_log, tmp_path):
+    from modelac_cli.errors import InputError
+    from modelac_cli.pipeline.train.reuse import ReuseConfig, reuse
+
+    with pytest.raises(InputError, match="start must be one of plan, cycle"):
+        reuse(ReuseConfig(logs=(str(random_log),), task="turn-left", out=str(tmp_path / "x"), start="best", minutes=0))
+    assert not (tmp_path / "x").exists()

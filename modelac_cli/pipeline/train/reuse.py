@@ -51,6 +51,14 @@ STEPS_UNDER_MINUTES = 10**8
 """The step budget of the fine-tuning when only --minutes is given (as train's): the minutes end it."""
 DEFAULT_STATES = 13
 DEFAULT_MINUTES = 5.0
+STARTS = ("plan", "cycle")
+"""ReuseConfig.start: the conservative plan, or the logs' best open-loop cycle."""
+CYCLE_MAX_POSES = 4
+"""The cycle start ranks cycles of 2 up to this many poses (as bench/best_gait.py searches)."""
+CYCLE_MIN_VISITS = 5
+"""The cycle start ranks only cycles whose every consecutive pair of commands the logs hold this often."""
+CYCLE_TOP = 10
+"""Cycles of the ranking kept in reuse.json."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,10 @@ class ReuseConfig:
     plan_speed_reward: float = 0.0
     """The plan's --speed-reward D (s): plan on each step's reward times D / max(duration, D), as
     train's speed reward pays its learner; 0: the reward as logged (research setting: bench/learning.py --set)."""
+    start: str = "plan"
+    """The fine-tuning's start: plan, the conservative plan; cycle, the open-loop cycle of 2 to
+    CYCLE_MAX_POSES poses the logs' pose-commanded-last statistics rank first (core/cycles.py;
+    research setting: bench/learning.py --set start=cycle, docs/lab/offline-planning.md section 6)."""
     minutes: float = DEFAULT_MINUTES
     """Robot-minutes of fine-tuning from the plan; 0: stop after the plan."""
     steps: int | None = None
@@ -101,6 +113,8 @@ def check_config(config: ReuseConfig) -> None:
         checks.integer("--steps", config.steps, low=1)
     checks.seed(config.seed)
     checks.number("--init-scale", config.init_scale, low=0)
+    if config.start not in STARTS:
+        raise InputError(f"start must be one of {', '.join(STARTS)}, got {config.start!r}")
 
 
 def check_folder(config: ReuseConfig) -> bool:
@@ -196,8 +210,12 @@ def _stages(config: ReuseConfig, out: Path, files: dict, spec, records: list, n_
     plain = FitConfig(logs=tuple(config.logs), out=str(files[PLAIN_MODEL_FILE]), states=points, task=config.task)
     stage("fit_plain", f"fit the same {points} points without the pose before (train's --model)", lambda: _without_visits(fit_model(plain, command_line=command_line)))
     _check_same_points(files[MODEL_FILE], files[PLAIN_MODEL_FILE])
-    stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
-          lambda: _without_states(plan(plan_config, command_line=command_line)))
+    if config.start == "cycle":
+        stage("plan", f"rank open-loop cycles of 2 to {CYCLE_MAX_POSES} poses by the logs' reward per second after each pose; start from the first",
+              lambda: _cycle_plan(config, files, command_line))
+    else:
+        stage("plan", f"plan conservatively on {fitted['n_states']} states (penalty {config.penalty:g})",
+              lambda: _without_states(plan(plan_config, command_line=command_line)))
     if train_settings is None:
         summary["train"] = None
     else:
@@ -231,6 +249,42 @@ def _fit_near(fit: FitConfig, command_line: str) -> dict:
             continue
         return {**summary, "states_asked": wanted}
     raise InputError(f"no threshold gives between {max(wanted - NEAR_STATES, 1)} and {wanted + NEAR_STATES} points on these logs; give another --states")
+
+
+def _cycle_plan(config: ReuseConfig, files: dict, command_line: str) -> dict:
+    """The cycle start (ReuseConfig.start = "cycle"): the logs relabelled for the task, ranked by
+    core/cycles.py, the first cycle written as the plan (a policy on model.h5's states that follows
+    it with probability greedy_prob); the summary keeps the top CYCLE_TOP."""
+    import numpy as np
+
+    from modelac_cli.core.cycles import add, cycle_theta, pair_stats, ranked_cycles
+    from modelac_cli.pipeline.relabel import rewards_for
+    from modelac_cli.pipeline.robot_check.gait_search import cycles
+    from modelac_cli.tasks import task_info
+
+    snap = snapshots.read(files[MODEL_FILE])
+    spec = snapshots.robot_of(snap)
+    A = snap.n_actions
+    _, logs = read_logs(config.logs, fields=STEP_KEYS + RELABEL_KEYS)
+    stats = None
+    for log in logs:
+        steps = log.steps
+        one = pair_stats(steps["action"], rewards_for(log.path, log.attrs, steps, spec, config.task), steps["duration_s"], steps["episode"], A)
+        stats = one if stats is None else add(stats, one)
+    ranked = ranked_cycles(stats, cycles(A, CYCLE_MAX_POSES), CYCLE_MIN_VISITS)
+    if not ranked:
+        raise InputError(f"the logs hold no cycle of 2 to {CYCLE_MAX_POSES} poses whose every step was seen {CYCLE_MIN_VISITS} times: no cycle to start from")
+    rate, best, fewest = ranked[0]
+    n_points = int(np.asarray(snap.groups["representation"]["points"]).shape[0])
+    theta = cycle_theta(n_points, A, best, 1.0, config.greedy_prob)
+    groups = {"representation": snap.groups["representation"], "model": snap.groups["model"],
+              "policy": {"theta": theta, "temperature": 1.0, "source": "cycle", "greedy_default": 1}}
+    snapshots.save(files[PLAN_FILE], stage="plan", spec=spec, config=config, seed=-1, command_line=command_line,
+                   inputs=[snapshots.input_record(files[MODEL_FILE])] + [snapshots.input_record(p) for p in config.logs], groups=groups)
+    unit = f"{task_info(config.task).reward_unit}_per_s"
+    name = lambda c: "cycle:" + ",".join(map(str, c))  # noqa: E731
+    return {"out": str(files[PLAN_FILE]), "start": "cycle", "cycle": name(best), f"rate_{unit}": rate, "fewest_pair_visits": fewest,
+            "cycles_ranked": len(ranked), "states_planned": int(theta.shape[0]), "top": [{"cycle": name(c), f"rate_{unit}": r, "fewest_pair_visits": n} for r, c, n in ranked[:CYCLE_TOP]]}
 
 
 def _without_visits(fit_summary: dict) -> dict:
