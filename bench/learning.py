@@ -62,7 +62,7 @@ from modelac_cli.backends.spec import load_robot
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline.collect import CollectConfig, collect
 from modelac_cli.pipeline.evaluate import EvaluateConfig, evaluate
-from modelac_cli.pipeline.fit_model import FitConfig, fit_model
+from modelac_cli.pipeline.fit_model import FitConfig, fit_model, no_exact_states
 from modelac_cli.pipeline.train.loop import TrainConfig, train, train_config
 from modelac_cli.tasks import DEFAULT_TASK, TASK_NAMES, task_info
 
@@ -107,7 +107,9 @@ def shared_model(folder: Path, random_steps: int, states: int, data_seed: int = 
         try:
             fit_model(FitConfig(logs=(str(log),), out=str(model), states=states, adjust=adjust, task=None if task == DEFAULT_TASK else task))
             return model
-        except InputError:
+        except InputError as e:
+            if not no_exact_states(e):
+                raise
             continue
     raise InputError(f"no data set of seeds {data_seed} + 10000 j (j < 5) gives exactly {states} states")
 
@@ -575,10 +577,10 @@ def main() -> None:
     for r in results:
         print(json.dumps({k: v for k, v in r.items() if k != "curve"}))
     print()
-    data = ("states fitted by reuse to each seed's reused logs" if len(reusing) == len(methods) else
-            "own data per seed (2000 + seed), states grow" if args.own_data else "shared states")
     adj = f", Adj {args.adjust} rounds" if args.adjust else ""
-    print(f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data} (fit from {args.random_steps} random steps{adj}), preset {args.preset}, {args.minutes:g} min of robot time per run, "
+    data = ("states fitted by reuse to each seed's reused logs (--reuse-from)" if len(reusing) == len(methods) else
+            f"{'own data per seed (2000 + seed), states grow' if args.own_data else 'shared states'} (fit from {args.random_steps} random steps{adj})")
+    print(f"{load_robot(args.robot).name}{'' if task == DEFAULT_TASK else f', task {task}'}, {args.states} {data}, preset {args.preset}, {args.minutes:g} min of robot time per run, "
           f"seeds {seeds.start}-{seeds.stop - 1}, evaluation {args.eval_steps} steps x 3 trials; overrides {overrides or 'none'}; wall {time.perf_counter() - started:.0f} s")
     print(table(results, args.states, args.robot, task))
     if args.checkpoint_minutes > 0 and args.minutes > 0:
