@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup test test-slow fuzz baselines test-baselines demo bench clean
+.PHONY: setup test test-slow fuzz baselines test-baselines demo bench sample-efficiency clean
 .DELETE_ON_ERROR:
 
 setup: $(STAMP)
@@ -89,6 +89,16 @@ demo: $(DEMO)/eval-random.json $(DEMO)/eval-plan.json $(DEMO)/eval-train.json
 
 bench: setup
 	$(BIN)/python bench/sim_speed.py
+
+# The README's sample-efficiency figure (issue 27): evaluated forward speed against robot-minutes
+# for modelac, ac, PPO and DQN (and random poses), the median and inter-quartile band over seeds
+# 300-304, each seed with its own random data (the README pipeline), every run evaluated on fresh
+# robots at every robot-minute (bench/learning.py's docstring). About an hour on 2 cores.
+EFFICIENCY := runs/sample-efficiency
+
+sample-efficiency: $(BASELINES)
+	$(BIN)/python bench/learning.py --own-data --minutes 15 --seeds 5 --first-seed 300 --methods modelac,ac,ppo,dqn --checkpoint-minutes 1 --jobs 2 --out $(EFFICIENCY)
+	cp $(EFFICIENCY)/sample-efficiency.png docs/sample-efficiency.png
 
 clean:
 	rm -rf $(DEMO)

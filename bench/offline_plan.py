@@ -8,9 +8,14 @@ with no robot time:
 
 - `own`: `plan --conservative` on the run's snapshot (its own model: the learner's states, points x
   the pose commanded last, with the counts of every step it took);
+- `follow`: the same with `--follow` the run's log.h5 (its last quarter's most taken action in every
+  state it visited, the own plan elsewhere);
 - `fit`: `fit-model --prev-pose --states N` of the run's log.h5 alone, then `plan --conservative`;
 - `random`: `fit-model --prev-pose --states N` of the random log alone (the README pipeline's
   3000 steps), then `plan --conservative` (and `rnd-dp`: the paper's plain plan on the points alone).
+
+A row of shared states (bench/learning.py without --own-data) works too: its one random log,
+DIR/random.h5, stands for every seed's.
 
 Every plan is evaluated greedy (a plan's default) with the learning benchmark's protocol
 (`evaluate_run`: 3 trials x --eval-steps, seeds 10000 + k + trial), the protocol the run's own
@@ -35,21 +40,25 @@ from bench.learning import evaluate_run, names  # noqa: E402
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model  # noqa: E402
 from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY, PlanConfig, plan  # noqa: E402
 
-KINDS = ("own", "fit", "random", "rnd-dp")
+KINDS = ("own", "follow", "fit", "random", "rnd-dp")
 
 
 def plans_of_seed(job: dict) -> dict:
-    """Fit, plan and evaluate the four plans of one seed (reused when stored with the same settings)."""
+    """Fit, plan and evaluate the plans of one seed; a plan stored with the same settings (an
+    earlier run of this script, perhaps with fewer KINDS) is not made again."""
     run, out, seed = Path(job["run"]), Path(job["out"]), job["seed"]
     out.mkdir(parents=True, exist_ok=True)
     stored = out / f"s{seed}.json"
     settings = {k: v for k, v in job.items() if k != "out"}
-    if stored.exists() and json.loads(stored.read_text()).get("settings") == settings:
-        return json.loads(stored.read_text())
+    earlier = json.loads(stored.read_text()) if stored.exists() else {}
+    if earlier.get("settings") != settings:
+        earlier = {}
+    if earlier and all(kind in earlier["plans_mm_s"] for kind in KINDS):
+        return earlier
     trained = json.loads((run / "result.json").read_text())
     random_log = Path(job["random_log"])
     fits = {"fit": (run / "log.h5", True), "random": (random_log, True), "rnd-dp": (random_log, False)}
-    models = {"own": run / "snapshot.h5"}
+    models = {"own": run / "snapshot.h5", "follow": run / "snapshot.h5"}
     for kind, (log, prev) in fits.items():
         models[kind] = out / f"model-{kind}-{job['states']}-s{seed}.h5"  # a fit of another --states in the same --out is another file
         if not models[kind].exists():
@@ -57,8 +66,13 @@ def plans_of_seed(job: dict) -> dict:
     speeds, planned = {}, {}
     for kind in KINDS:
         path = out / f"plan-{kind}-s{seed}.h5"
+        if kind in earlier.get("plans_mm_s", {}) and path.exists():
+            speeds[kind], planned[kind] = earlier["plans_mm_s"][kind], earlier["planned"].get(kind, {})
+            continue
         conservative = kind != "rnd-dp"
         extra = {"min_share": job["min_share"]} if conservative else {}
+        if kind == "follow":
+            extra["follow"] = str(run / "log.h5")
         summary = plan(PlanConfig(model=str(models[kind]), out=str(path), conservative=conservative, penalty=job["penalty"], force=True, **extra),
                        command_line="bench/offline_plan.py")
         planned[kind] = {k: summary[k] for k in ("states_planned", "states_halted") if k in summary}
@@ -69,17 +83,19 @@ def plans_of_seed(job: dict) -> dict:
 
 
 def table(results: list[dict]) -> str:
-    lines = ["| seed | trained (sampled) | own plan | own / trained | fit plan | fit / trained | random plan | rnd-dp |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| seed | trained (sampled) | own plan | own / trained | follow plan | follow / trained | fit plan | fit / trained | random plan | rnd-dp |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         t, p = r["trained_mm_s"], r["plans_mm_s"]
-        lines.append(f"| {r['seed']} | {t:.1f} | {p['own']:.1f} | {p['own'] / t:.2f} | {p['fit']:.1f} | {p['fit'] / t:.2f} | {p['random']:.1f} | {p['rnd-dp']:.1f} |")
+        lines.append(f"| {r['seed']} | {t:.1f} | {p['own']:.1f} | {p['own'] / t:.2f} | {p['follow']:.1f} | {p['follow'] / t:.2f} | {p['fit']:.1f} | {p['fit'] / t:.2f} | {p['random']:.1f} | {p['rnd-dp']:.1f} |")
     own = np.array([r["plans_mm_s"]["own"] / r["trained_mm_s"] for r in results])
+    follow = np.array([r["plans_mm_s"]["follow"] / r["trained_mm_s"] for r in results])
     fit = np.array([r["plans_mm_s"]["fit"] / r["trained_mm_s"] for r in results])
     rand = np.array([r["plans_mm_s"]["random"] for r in results])
     rnd = np.array([r["plans_mm_s"]["rnd-dp"] for r in results])
     n = len(results)
     lines += ["", f"median own / trained {np.median(own):.2f} ({int((own >= 0.9).sum())}/{n} seeds at >= 0.9); "
+              f"median follow / trained {np.median(follow):.2f} ({int((follow >= 0.9).sum())}/{n}); "
               f"median fit / trained {np.median(fit):.2f} ({int((fit >= 0.9).sum())}/{n}); "
               f"random data alone: forward (> 0) on {int((rand > 0).sum())}/{n} seeds (median {np.median(rand):.1f} mm/s), "
               f"rnd-dp on {int((rnd > 0).sum())}/{n} (median {np.median(rnd):.1f})"]
@@ -88,7 +104,7 @@ def table(results: list[dict]) -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--runs", required=True, help="a bench/learning.py --own-data row's --out")
+    p.add_argument("--runs", required=True, help="a bench/learning.py row's --out (--own-data or shared states)")
     p.add_argument("--method", default="ac", help="the method whose run folders (METHOD-sK) are planned from")
     p.add_argument("--penalty", type=float, default=CONSERVATIVE_PENALTY, help="plan --conservative's penalty K")
     p.add_argument("--min-share", type=float, default=0.0, help="plan --conservative's --min-share: a pair counts only where the logged behaviour took it in this share of the state's visits")
@@ -108,7 +124,9 @@ def main() -> None:
         f = runs / f"{args.method}-s{seed}"
         random_log = runs / f"data-s{seed}" / "random.h5"
         if not random_log.is_file():
-            raise SystemExit(f"--runs {runs}: no {random_log}; give an --own-data row")
+            random_log = runs / "random.h5"  # a row of shared states
+        if not random_log.is_file():
+            raise SystemExit(f"--runs {runs}: neither data-s{seed}/random.h5 nor random.h5; give a bench/learning.py row")
         steps = args.eval_steps or json.loads((f / "result.json").read_text())["job"]["eval_steps"]
         jobs.append({"run": str(f), "seed": seed, "random_log": str(random_log), "penalty": args.penalty, "min_share": args.min_share, "states": args.states,
                      "eval_steps": steps, "out": str(out)})

@@ -13,6 +13,8 @@ from modelac_cli.cli.render import key_value_table, out_console, print_json, ste
 
 CONSERVATIVE_PENALTY = 20.0
 """plan's default --penalty (pipeline/plan.py's), spelled here so that --help loads no numpy (test_conventions checks)."""
+FOLLOW_LAST = 0.25
+"""plan's default --follow-last (pipeline/plan.py's), spelled here for the same reason."""
 
 UntriedOpt = Annotated[
     Untried,
@@ -74,6 +76,8 @@ def plan(
     min_visits: Annotated[int, typer.Option("--min-visits", help="With --conservative: a pair needs this many logged visits to be chosen.", rich_help_panel="Conservative planning")] = 1,
     min_share: Annotated[float, typer.Option("--min-share", help="With --conservative: ... and the logged behaviour must have taken it in at least this share of its state's visits (0 = any).", rich_help_panel="Conservative planning")] = 0.0,
     speed_reward: Annotated[float, typer.Option("--speed-reward", help="With --conservative: plan on each step's reward times D / max(its duration, D) (D in s), the reward train --speed-reward pays its learner, so slow steps stop paying (0 = the reward as logged).", rich_help_panel="Conservative planning")] = 0.0,
+    follow: Annotated[Optional[Path], typer.Option("--follow", help="With --conservative: a log of the model's robot (the train run's log.h5) whose behaviour the plan keeps: in every state its last steps visited, the action they took most often; the plan elsewhere. The way to a policy from a training run's log (docs/guide/offline.md).", rich_help_panel="Conservative planning")] = None,
+    follow_last: Annotated[float, typer.Option("--follow-last", help="With --follow: the share of the log's steps, from its end, that are followed.", rich_help_panel="Conservative planning")] = FOLLOW_LAST,
     task: task_option("the model's; another is refused: fit-model --task relabels logs") = None,
     json_out: JsonOpt = False,
 ) -> None:
@@ -87,7 +91,7 @@ def plan(
 
     config = PlanConfig(model=str(model), out=str(out), gamma=gamma, temperature=temperature, greedy_prob=greedy_prob, untried=untried,
                         conservative=conservative, penalty=penalty, min_visits=min_visits, min_share=min_share,
-                        speed_reward=speed_reward, force=force, task=task)
+                        speed_reward=speed_reward, force=force, task=task, follow=None if follow is None else str(follow), follow_last=follow_last)
     summary = run(config, command_line=command_line())
     if conservative and not json_out:
         _show_support(summary)
@@ -99,12 +103,14 @@ def _show_support(summary: dict) -> None:
     from rich.table import Table
 
     table = Table(title="data per state (halt: no supported action, the plan makes no promise there)", title_justify="left")
-    for column in ("state", "visits", "supported actions (visits)", "action", "V", "penalty"):
+    follow = "follow" in summary
+    for column in ("state", "visits", "supported actions (visits)") + (("followed steps",) if follow else ()) + ("action", "V", "penalty"):
         table.add_column(column, justify="left" if column.startswith("supported") else "right")
     for row in summary["states"]:
         supported = " ".join(f"{a}({n})" for a, n in zip(row["supported"], row["supported_visits"])) or "-"
         action = "halt" if row["action"] is None else str(row["action"])
-        table.add_row(str(row["state"]), str(row["visits"]), supported, action, f"{row['V']:.1f}", f"{row['penalty']:.2f}")
+        followed = (str(row["followed_steps"]),) if follow else ()
+        table.add_row(str(row["state"]), str(row["visits"]), supported, *followed, action, f"{row['V']:.1f}", f"{row['penalty']:.2f}")
     out_console.print(table)
 
 

@@ -25,7 +25,7 @@ Units: rewards in the model's reward unit per decision step (mm of forward trave
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -147,3 +147,19 @@ def conservative_theta(plan: ConservativePlan, tau: float, greedy_prob: float = 
         if k > 1:
             theta[s, plan.greedy[s]] = tau * np.log(greedy_prob * (k - 1) / (1.0 - greedy_prob))
     return theta
+
+
+def follow_behaviour(plan: ConservativePlan, counts) -> ConservativePlan:
+    """The plan, except that in every state where `counts` (S, A), the actions a log's steps took
+    there (plan --follow: its last part), holds a visit, the planned action is the one taken most
+    often (ties: the lowest action), and that pair counts as supported; states the counts never
+    visited keep the plan's action (or halt). Values and penalties stay the plan's."""
+    counts = np.asarray(counts)
+    if counts.shape != plan.visits.shape:
+        raise ValueError(f"counts of shape {counts.shape} do not match the plan's {plan.visits.shape}")
+    seen = np.flatnonzero(counts.sum(axis=1) > 0)
+    greedy = plan.greedy.copy()
+    greedy[seen] = counts[seen].argmax(axis=1)
+    supported = plan.supported.copy()
+    supported[seen, greedy[seen]] = True
+    return replace(plan, greedy=greedy, supported=supported)

@@ -9,7 +9,7 @@ import numpy as np
 
 from modelac_cli import checks
 from modelac_cli.core import UNTRIED_RULES, greedy_policy, theta_from_q, value_iteration
-from modelac_cli.core.conservative import ConservativePlan, conservative_theta, conservative_value_iteration, support_mask
+from modelac_cli.core.conservative import ConservativePlan, conservative_theta, conservative_value_iteration, follow_behaviour, support_mask
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.store.outputs import check_outputs
@@ -18,7 +18,11 @@ from modelac_cli.tasks import DEFAULT_TASK, check_task, task_info
 
 CONSERVATIVE_PENALTY = 20.0
 """Default --penalty of --conservative (docs/lab/offline-planning.md)."""
-CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share", "speed_reward": "--speed-reward"}
+CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share", "speed_reward": "--speed-reward",
+                        "follow": "--follow", "follow_last": "--follow-last"}
+FOLLOW_LAST = 0.25
+"""Default --follow-last: the share of the followed log's steps, from its end, whose behaviour the plan keeps
+(train's late cooling starts at 0.75 of the budget: the last quarter is the policy the run ended with)."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +59,12 @@ class PlanConfig:
     speed_reward: float = 0.0
     """--conservative: D (s) > 0 plans on each step's reward times D / max(duration, D), the reward
     train --speed-reward pays its learner (time beyond D costs), from the model's sums; 0: reward as logged."""
+    follow: str | None = None
+    """--conservative: a log of the model's robot (e.g. the train run's log.h5) whose behaviour the
+    plan keeps: in every state its last --follow-last steps visited, the action they took most often
+    (core/conservative.follow_behaviour); the conservative plan elsewhere."""
+    follow_last: float = FOLLOW_LAST
+    """--follow: the share of the log's steps, counted from its end, that are followed."""
 
 
 def model_rate_key(task: str) -> str:
@@ -98,6 +108,7 @@ def check_config(config: PlanConfig) -> None:
     checks.integer("--min-visits", config.min_visits, low=1)
     checks.number("--min-share", config.min_share, low=0, high=1)
     checks.number("--speed-reward", config.speed_reward, low=0)
+    checks.number("--follow-last", config.follow_last, above=0, high=1)
     if config.task is not None:
         check_task(config.task)
     if not config.conservative:
@@ -166,9 +177,12 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
     if not supported.any():
         raise InputError(f"{config.model}: no state has an action with at least {config.min_visits} visits"
                          + (f" and a share of {config.min_share:g}" if config.min_share else "") + ": the data support no policy (lower --min-visits or --min-share)")
+    followed = follow_counts(config, snap, spec) if config.follow else None  # the log is checked before any planning
     sums = model.speed_row_sums(config.speed_reward) if config.speed_reward else None
     result = conservative_value_iteration(model, config.gamma, penalty=config.penalty, min_visits=config.min_visits, min_share=config.min_share,
                                           reward_sums=sums)
+    if followed is not None:
+        result = follow_behaviour(result, followed)
     theta = conservative_theta(result, config.temperature, greedy_prob=config.greedy_prob)
     groups = {
         "representation": snap.groups["representation"],
@@ -177,16 +191,18 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
         "values": {"V": result.V, "Q": result.Q, "greedy": result.greedy, "gamma": config.gamma},
         "support": {"visits": result.visits.astype(np.int64), "supported": result.supported.astype(np.uint8),
                     "penalty_applied": result.penalty_applied, "penalty": config.penalty, "min_visits": config.min_visits,
-                    "min_share": config.min_share},
+                    "min_share": config.min_share, **({} if followed is None else {"followed": followed, "follow_last": config.follow_last})},
     }
     snapshots.save(out, stage="plan", spec=spec, config=config, seed=-1, command_line=command_line,
-                   inputs=[snapshots.input_record(config.model)], groups=groups)
+                   inputs=[snapshots.input_record(p) for p in (config.model, config.follow) if p], groups=groups)
     pi = np.full(visits.shape, 1.0 / visits.shape[1])  # halts: uniform
     planned = result.greedy >= 0
     pi[planned] = 0.0
     pi[np.flatnonzero(planned), result.greedy[planned]] = 1.0
-    per_state = state_support(result)
+    per_state = state_support(result, followed)
     state_n = visits.sum(axis=1)
+    follow = {} if followed is None else {"follow": config.follow, "follow_last": config.follow_last, "follow_steps": int(followed.sum()),
+                                           "states_followed": int((followed.sum(axis=1) > 0).sum())}
     return {
         "out": str(out),
         "conservative": True,
@@ -194,6 +210,7 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
         "min_visits": config.min_visits,
         "min_share": config.min_share,
         "speed_reward": config.speed_reward,
+        **follow,
         "n_states": int(visits.shape[0]),
         "states_planned": int(planned.sum()),
         "states_halted": int((~planned).sum()),
@@ -208,14 +225,43 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
     }
 
 
-def state_support(result: ConservativePlan) -> list[dict]:
+def follow_counts(config: PlanConfig, snap, spec) -> np.ndarray:
+    """(S, A) actions taken by the last config.follow_last of config.follow's steps in each of the
+    snapshot's states (its points, times the pose commanded last where its states carry it; each
+    observation assigned to its nearest point, none added). One line where the log is not of the
+    snapshot's robot and pose set, or holds no step."""
+    from modelac_cli.pipeline.fit_model import prev_pose_states, quantise_steps
+    from modelac_cli.store.episode_log import read_log
+
+    log = read_log(config.follow, obs_dim=spec.obs_dim, n_actions=snap.n_actions, fields=("obs", "next_obs", "action", "episode"))
+    for key in ("robot", "poses_digest"):
+        if key in log.attrs and key in snap.attrs and str(log.attrs[key]) != str(snap.attrs[key]):
+            raise InputError(f"--follow {config.follow}: its {key.replace('_', ' ')} {log.attrs[key]!r} is not the model's {snap.attrs[key]!r}")
+    steps = log.steps
+    n = len(steps["action"])
+    if n == 0:
+        raise InputError(f"--follow {config.follow}: the log holds no step to follow")
+    rep = snapshots.load_representation(snap)
+    s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"], grow=False)
+    A = snap.n_actions
+    if int(snap.groups["representation"].get("prev_pose", 0)):
+        s, _ = prev_pose_states(s, s2, steps["action"], steps["episode"], A)
+    first = n - max(1, int(round(n * config.follow_last)))
+    counts = np.zeros((int(snap.groups["model"]["n_states"]), A), dtype=np.int64)  # the model's states (points x the pose before)
+    np.add.at(counts, (s[first:], np.asarray(steps["action"][first:], dtype=np.int64)), 1)
+    return counts
+
+
+def state_support(result: ConservativePlan, followed: np.ndarray | None = None) -> list[dict]:
     """Per state: the data it stands on (visits, supported actions with their visits), the planned
-    action (None at a halt), its value and the penalty paid on it."""
+    action (None at a halt), its value and the penalty paid on it; with --follow, the followed
+    log's steps there (the planned action is then theirs where any)."""
     rows = []
     for s in range(result.visits.shape[0]):
         ok = np.flatnonzero(result.supported[s])
         a = int(result.greedy[s])
-        rows.append({
+        extra = {} if followed is None else {"followed_steps": int(followed[s].sum())}
+        rows.append({**extra, 
             "state": s,
             "visits": int(result.visits[s].sum()),
             "supported": ok.tolist(),

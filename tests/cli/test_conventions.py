@@ -62,6 +62,7 @@ def test_choice_tuples_match_the_pipeline():
     from modelac_cli.pipeline import plan
 
     assert learning.CONSERVATIVE_PENALTY == plan.CONSERVATIVE_PENALTY
+    assert learning.FOLLOW_LAST == plan.FOLLOW_LAST
 
 
 def test_help_loads_no_numpy():

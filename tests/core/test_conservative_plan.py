@@ -133,3 +133,24 @@ def test_at_a_halt_the_actor_follows_the_logged_behaviour_laplace_smoothed():
     pi = softmax_rows(conservative_theta(plan, tau=0.5), 0.5)
     assert pi[0].tolist() == pytest.approx([5 / 7, 2 / 7])
     assert pi[1].tolist() == pytest.approx([0.5, 0.5])
+
+
+def test_following_a_log_keeps_its_most_taken_action_where_it_went_and_the_plan_elsewhere():
+    """Trap world, plan [0, halt]. A followed log that took action 1 in state 0 three times and
+    action 0 once, and action 0 twice in the unknown state 1: state 0 follows it to 1 (now a
+    supported pair though the plan's values stay), state 1 follows it to 0 (no longer a halt).
+    Counts that never visit a state leave the plan's action there; a tie takes the lower action."""
+    from modelac_cli.core.conservative import follow_behaviour
+
+    plan = conservative_value_iteration(trap_world(), GAMMA)
+    followed = follow_behaviour(plan, np.array([[1, 3], [2, 0]]))
+    assert followed.greedy.tolist() == [1, 0]
+    assert followed.supported.tolist() == [[True, True], [True, False]]
+    assert np.array_equal(followed.Q, plan.Q) and np.array_equal(followed.V, plan.V)
+    only_one = follow_behaviour(plan, np.array([[0, 0], [0, 5]]))
+    assert only_one.greedy.tolist() == [0, 1]  # state 0 unvisited: the plan's safe action
+    assert follow_behaviour(plan, np.array([[2, 2], [0, 0]])).greedy.tolist() == [0, -1]  # a tie: the lower; state 1 stays a halt
+    theta = conservative_theta(followed, 1.0, greedy_prob=0.7)
+    assert softmax_rows(theta, 1.0)[1, 0] > 0.99  # the followed action where the plan had halted: the only supported one
+    with pytest.raises(ValueError):
+        follow_behaviour(plan, np.zeros((3, 2)))
