@@ -34,26 +34,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import best_gait  # noqa: E402
 from modelac_cli.backends.robot_folder import reference_of  # noqa: E402
-from modelac_cli.core.cycles import add, pair_stats, ranked_cycles  # noqa: E402
-from modelac_cli.pipeline.fit_model import STEP_KEYS, read_logs  # noqa: E402
-from modelac_cli.pipeline.relabel import RELABEL_KEYS, rewards_for  # noqa: E402
+from modelac_cli.pipeline.fit_model import read_logs  # noqa: E402
 from modelac_cli.pipeline.robot_check.gait_search import cycles  # noqa: E402
-from modelac_cli.pipeline.train.reuse import CYCLE_MAX_POSES, CYCLE_MIN_VISITS  # noqa: E402
+from modelac_cli.pipeline.train.reuse import CYCLE_MAX_POSES, logs_cycles  # noqa: E402
 from modelac_cli.tasks import TASK_NAMES, task_info  # noqa: E402
 
 
 def ranking(logs: list[str], task: str) -> tuple[str, list[tuple[float, tuple[int, ...], int]]]:
-    """The logs' robot (a reference open_robot takes) and reuse's cycle ranking of the logs
-    relabelled for task (pipeline/train/reuse.py's _cycle_plan)."""
-    spec, read = read_logs(logs, fields=STEP_KEYS + RELABEL_KEYS)
-    spec = spec.with_task(task)
-    A = spec.poses.n_actions
-    stats = None
-    for log in read:
-        s = log.steps
-        one = pair_stats(s["action"], rewards_for(log.path, log.attrs, s, spec, task), s["duration_s"], s["episode"], A)
-        stats = one if stats is None else add(stats, one)
-    return reference_of(read[0].attrs), ranked_cycles(stats, cycles(A, CYCLE_MAX_POSES), CYCLE_MIN_VISITS)
+    """The logs' robot (a reference open_robot takes) and reuse's cycle ranking of the logs."""
+    spec, read = read_logs(logs, fields=("action",))
+    return reference_of(read[0].attrs), logs_cycles(logs, spec.with_task(task), task)
 
 
 def model_ranking(logs: list[str], task: str, folder: Path, states: int = 13) -> list[tuple[float, tuple[int, ...], int]]:

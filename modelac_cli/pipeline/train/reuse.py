@@ -251,27 +251,36 @@ def _fit_near(fit: FitConfig, command_line: str) -> dict:
     raise InputError(f"no threshold gives between {max(wanted - NEAR_STATES, 1)} and {wanted + NEAR_STATES} points on these logs; give another --states")
 
 
+def logs_cycles(paths, spec, task: str) -> list[tuple[float, tuple[int, ...], int]]:
+    """The open-loop cycles of 2 to CYCLE_MAX_POSES poses ranked by the logs relabelled for task
+    (core/cycles.py: pair statistics summed over the logs, each log's episodes apart), best first."""
+    from modelac_cli.core.cycles import add, pair_stats, ranked_cycles
+    from modelac_cli.pipeline.relabel import rewards_for
+    from modelac_cli.pipeline.robot_check.gait_search import cycles
+
+    _, logs = read_logs(paths, fields=STEP_KEYS + RELABEL_KEYS)
+    A = spec.poses.n_actions
+    stats = None
+    for log in logs:
+        steps = log.steps
+        one = pair_stats(steps["action"], rewards_for(log.path, log.attrs, steps, spec, task), steps["duration_s"], steps["episode"], A)
+        stats = one if stats is None else add(stats, one)
+    return ranked_cycles(stats, cycles(A, CYCLE_MAX_POSES), CYCLE_MIN_VISITS)
+
+
 def _cycle_plan(config: ReuseConfig, files: dict, command_line: str) -> dict:
     """The cycle start (ReuseConfig.start = "cycle"): the logs relabelled for the task, ranked by
     core/cycles.py, the first cycle written as the plan (a policy on model.h5's states that follows
     it with probability greedy_prob); the summary keeps the top CYCLE_TOP."""
     import numpy as np
 
-    from modelac_cli.core.cycles import add, cycle_theta, pair_stats, ranked_cycles
-    from modelac_cli.pipeline.relabel import rewards_for
-    from modelac_cli.pipeline.robot_check.gait_search import cycles
+    from modelac_cli.core.cycles import cycle_theta
     from modelac_cli.tasks import task_info
 
     snap = snapshots.read(files[MODEL_FILE])
     spec = snapshots.robot_of(snap)
     A = snap.n_actions
-    _, logs = read_logs(config.logs, fields=STEP_KEYS + RELABEL_KEYS)
-    stats = None
-    for log in logs:
-        steps = log.steps
-        one = pair_stats(steps["action"], rewards_for(log.path, log.attrs, steps, spec, config.task), steps["duration_s"], steps["episode"], A)
-        stats = one if stats is None else add(stats, one)
-    ranked = ranked_cycles(stats, cycles(A, CYCLE_MAX_POSES), CYCLE_MIN_VISITS)
+    ranked = logs_cycles(config.logs, spec, config.task)
     if not ranked:
         raise InputError(f"the logs hold no cycle of 2 to {CYCLE_MAX_POSES} poses whose every step was seen {CYCLE_MIN_VISITS} times: no cycle to start from")
     rate, best, fewest = ranked[0]
