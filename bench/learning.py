@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -445,7 +446,7 @@ def efficiency_figure(eff: dict, best: float, budget: float, path: Path, title: 
     ax.set_xlim(0, budget)
     ax.set_xlabel("robot-minutes of training")
     ax.set_ylabel(f"evaluated {n['name']}, {n['unit']}")
-    ax.set_title(title, fontsize=9)
+    ax.set_title("\n".join(textwrap.wrap(title, 120)), fontsize=7)  # the row's whole header, wrapped to the figure's width
     ax.legend(fontsize=7, loc="upper left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
