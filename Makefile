@@ -92,12 +92,12 @@ bench: setup
 
 # The README's sample-efficiency figure (issue 27): evaluated forward speed against robot-minutes
 # for modelac, ac, PPO and DQN (and random poses), the median and inter-quartile band over seeds
-# 300-304, each seed with its own random data (the README pipeline), every run evaluated on fresh
-# robots at every robot-minute (bench/learning.py's docstring). About an hour on 2 cores.
+# 300-302, each seed with its own random data (the README pipeline), every run evaluated on fresh
+# robots at every robot-minute (bench/learning.py's docstring). About 50 minutes on 2 cores.
 EFFICIENCY := runs/sample-efficiency
 
 sample-efficiency: $(BASELINES)
-	$(BIN)/python bench/learning.py --own-data --minutes 15 --seeds 5 --first-seed 300 --methods modelac,ac,ppo,dqn --checkpoint-minutes 1 --jobs 2 --out $(EFFICIENCY)
+	$(BIN)/python bench/learning.py --own-data --minutes 15 --seeds 3 --first-seed 300 --methods modelac,ac,ppo,dqn --checkpoint-minutes 1 --jobs 2 --out $(EFFICIENCY)
 	cp $(EFFICIENCY)/sample-efficiency.png docs/sample-efficiency.png
 
 clean:
