@@ -261,7 +261,7 @@ def state_support(result: ConservativePlan, followed: np.ndarray | None = None) 
         ok = np.flatnonzero(result.supported[s])
         a = int(result.greedy[s])
         extra = {} if followed is None else {"followed_steps": int(followed[s].sum())}
-        rows.append({**extra, 
+        rows.append({**extra,
             "state": s,
             "visits": int(result.visits[s].sum()),
             "supported": ok.tolist(),
