@@ -16,7 +16,7 @@ reward per second that a (point, pose before) model of the logs (fit-model --pre
 13, the fit reuse makes) predicts for each cycle's policy (plan.model_speed, untried pairs
 self-loops) instead of the pair statistics; `--screen K:S` walks the first K picks S steps each
 from the reset posture (their robot time is printed) and keeps the fastest, whose --steps speed
-is then the pick.
+is then the pick (its "logs' rate" column then shows its speed over the S screen steps).
 """
 
 from __future__ import annotations
@@ -98,8 +98,9 @@ def main() -> None:
             for k in seeds:
                 runs_k = list(pool.map(best_gait.speed, [(c, screen_steps) for _, c, _ in picks[k][:screen_k]]))
                 best = max(runs_k, key=lambda r: r[1])
-                screened[k] = (best[0], sum(r[2] for r in runs_k))
-            picks = {k: [(0.0, screened[k][0], 0)] + [p for p in picks[k] if p[1] != screened[k][0]][: args.top - 1] for k in seeds}
+                screened[k] = (best[0], sum(r[2] for r in runs_k), best[1])
+            picks = {k: [(screened[k][2], screened[k][0], 0)] +  # its rate column: its screen speed
+                      [p for p in picks[k] if p[1] != screened[k][0]][: args.top - 1] for k in seeds}
         jobs = [(c, args.steps) for k in seeds for _, c, _ in picks[k]]
         true = {c: v for c, v, _ in pool.map(best_gait.speed, jobs)}
     print(f"{robot}, task {args.task}: cycles ranked by the logs ({args.logs}) of {runs}, seeds {seeds[0]}-{seeds[-1]}; "
