@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import best_gait  # noqa: E402
 from modelac_cli.backends.robot_folder import reference_of  # noqa: E402
+from modelac_cli.core.cycles import cycle_actions  # noqa: E402
 from modelac_cli.pipeline.fit_model import read_logs  # noqa: E402
 from modelac_cli.pipeline.robot_check.gait_search import cycles  # noqa: E402
 from modelac_cli.pipeline.train.reuse import CYCLE_MAX_POSES, logs_cycles  # noqa: E402
@@ -56,12 +57,10 @@ def model_ranking(logs: list[str], task: str, folder: Path, states: int = 13) ->
     fit_model(FitConfig(logs=tuple(logs), out=str(path), states=states, prev_pose=True, task=task, force=True))
     model = snapshots.load_model(snapshots.read(path), untried="self-loop")
     S, A = model.P.shape[0], model.P.shape[1]
-    prev = np.arange(S) % (A + 1)
     rows = []
     for c in cycles(A, CYCLE_MAX_POSES):
-        after = {p: c[(j + 1) % len(c)] for j, p in enumerate(c)}
         pi = np.zeros((S, A))
-        pi[np.arange(S), [after.get(int(p), c[0]) for p in prev]] = 1.0
+        pi[np.arange(S), cycle_actions(S // (A + 1), A, c)] = 1.0
         rows.append((model_speed(model, pi), tuple(c), 0))
     rows.sort(key=lambda row: (-row[0], len(row[1]), row[1]))
     return rows

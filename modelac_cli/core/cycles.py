@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .actor import theta_from_q
+
 
 @dataclass(frozen=True)
 class PairStats:
@@ -52,9 +54,8 @@ def ranked_cycles(stats: PairStats, candidates, min_count: int = 5) -> list[tupl
     robot_check.gait_search.cycles) whose every pair the logs hold at least min_count times (ties:
     the shorter, then the smaller cycle)."""
     n = stats.count
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_r = np.where(n > 0, stats.reward / np.maximum(n, 1), 0.0)
-        mean_d = np.where(n > 0, stats.duration / np.maximum(n, 1), 0.0)
+    mean_r = np.where(n > 0, stats.reward / np.maximum(n, 1), 0.0)
+    mean_d = np.where(n > 0, stats.duration / np.maximum(n, 1), 0.0)
     rows = []
     for c in candidates:
         c = tuple(int(x) for x in c)
@@ -70,16 +71,20 @@ def ranked_cycles(stats: PairStats, candidates, min_count: int = 5) -> list[tupl
     return rows
 
 
+def cycle_actions(n_points: int, n_actions: int, cycle) -> np.ndarray:
+    """The pose `cycle` commands in each (point, pose commanded last) state, (n_points (A + 1),),
+    rows s (A + 1) + p: after c_j, c_{j+1}; after any other pose (and at an episode's first step,
+    p = A), c_0. It depends on p alone."""
+    after = {int(c): int(cycle[(j + 1) % len(cycle)]) for j, c in enumerate(cycle)}
+    per_prev = np.array([after.get(p, int(cycle[0])) for p in range(n_actions + 1)], dtype=np.int64)
+    return np.tile(per_prev, n_points)
+
+
 def cycle_theta(n_points: int, n_actions: int, cycle, tau: float, greedy_prob: float) -> np.ndarray:
-    """Actor preferences (n_points (A + 1), A) on (point, pose commanded last) states, rows
-    s (A + 1) + p, that follow `cycle`: after c_j command c_{j+1} with probability greedy_prob,
-    after any other pose (and at an episode's first step, p = A) command c_0; the other poses share
-    the rest evenly. The table depends on p alone, so the previous-pose bias actor holds it exactly."""
-    if not (1.0 / n_actions <= greedy_prob < 1.0):
-        raise ValueError(f"greedy_prob must be in [1/A, 1), got {greedy_prob}")
-    nxt = {int(c): int(cycle[(j + 1) % len(cycle)]) for j, c in enumerate(cycle)}
-    bonus = tau * np.log(greedy_prob * (n_actions - 1) / (1.0 - greedy_prob)) if n_actions > 1 else 0.0
-    per_prev = np.zeros((n_actions + 1, n_actions))
-    for p in range(n_actions + 1):
-        per_prev[p, nxt.get(p, int(cycle[0]))] = bonus
-    return np.tile(per_prev, (n_points, 1))
+    """Actor preferences (n_points (A + 1), A) that command `cycle_actions` with probability
+    greedy_prob, the other poses sharing the rest evenly (actor.theta_from_q's bonus on a one-hot
+    Q). The table depends on the pose before alone, so the previous-pose bias actor holds it exactly."""
+    actions = cycle_actions(n_points, n_actions, cycle)
+    chosen = np.zeros((actions.size, n_actions))
+    chosen[np.arange(actions.size), actions] = 1.0
+    return theta_from_q(chosen, tau, greedy_prob=greedy_prob)
