@@ -17,7 +17,8 @@ import pytest
 from modelac_cli.backends.registry import open_robot
 from modelac_cli.backends.spec import load_robot
 from modelac_cli.pipeline.robot_check import probes as robot_probes
-from modelac_cli.pipeline.robot_check.check import CHECKS, CheckConfig, check_robot, judge_directions, judge_stance
+from modelac_cli.pipeline.robot_check.check import CHECKS, CheckConfig, check_robot, judge_directions, judge_gait, judge_stance
+from modelac_cli.pipeline.robot_check.gait_search import CycleRun
 from tests.conftest import REPO, run_modelac
 
 QUICK = dict(random_steps=60, hold_s=0.5, max_length=2, screen_steps=8, finalists=1, final_steps=16)
@@ -156,6 +157,21 @@ def test_an_abduction_of_another_meaning_on_the_right_legs_is_named():
     assert "FR_hip_joint" in found["setting"] and "FL_hip_joint" not in found["setting"]
     travel[3::6, 1] = -80.0  # the right legs mirrored: outward everywhere
     assert judge_directions(spec, travel)["verdict"] == "ok"
+
+
+def test_a_best_cycle_that_walks_by_falling_is_named_with_the_fastest_that_does_not():
+    """The laikago's screen (session 18): its fastest cycle fell 22 times in 200 steps (110 per
+    1000, above the 50 of a failing random run); the fastest finalist that falls less than 5 per
+    1000 is named beside it. 9 falls in 200 (45 per 1000) is a gait, not a warning."""
+    spec = load_robot("crawler")
+    run = lambda cycle, speed, falls: CycleRun(cycle, 200, speed, 12.0, 0.0, 3.0, falls)  # noqa: E731
+    config = CheckConfig(robot="crawler")
+    found = judge_gait(spec, [run((0, 6, 1), 341.5, 22), run((1, 6, 4), 302.6, 16), run((0, 7, 6), 158.3, 0)], 49.0, 140, config)
+    assert found["verdict"] == "warn" and "22 falls in its 200 steps" in found["cause"]
+    assert "the fastest that does not: cycle:0,7,6 158 mm/s" in found["cause"] and "poses.toml" in found["setting"]
+    one_line(found)
+    assert "every finalist falls" in judge_gait(spec, [run((0, 6, 1), 341.5, 22), run((1, 6, 4), 302.6, 16)], 49.0, 140, config)["cause"]
+    assert judge_gait(spec, [run((0, 6, 1), 341.5, 9)], 49.0, 140, config)["verdict"] == "ok"
 
 
 def _tree(folder: Path) -> dict:

@@ -282,6 +282,12 @@ def judge_gait(spec: RobotSpec, finals: list[CycleRun], random_speed: float, n_c
         return finding("gait screen", "fail", f"no cycle of 2..{config.max_length} poses walks forward faster than random poses: {text}", setting, **details)
     if best.speed_mm_s < GAIT_WARN_BODY_LENGTHS_S * 1000.0 * bl:
         return finding("gait screen", "warn", f"slow: {text}", setting, **details)
+    if 1000.0 * best.falls / best.steps >= FALLS_FAIL:
+        steady = next((r for r in finals if 1000.0 * r.falls / r.steps < FALLS_WARN), None)
+        other = (f"; the fastest that does not: cycle:{','.join(map(str, steady.cycle))} {steady.speed_mm_s:.0f} mm/s" if steady
+                 else "; every finalist falls")
+        return finding("gait screen", "warn", f"the best cycle walks by falling, {best.falls} falls in its {best.steps} steps (a reset each): {text}{other}",
+                       "poses.toml (the pose the cycle hops or tips in), [joints] u0/u1 (narrower ranges)", **details)
     return finding("gait screen", "ok", text, **details)
 
 
