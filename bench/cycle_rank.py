@@ -43,7 +43,7 @@ from modelac_cli.tasks import TASK_NAMES, task_info  # noqa: E402
 
 def ranking(logs: list[str], task: str) -> tuple[str, list[tuple[float, tuple[int, ...], int]]]:
     """The logs' robot (a reference open_robot takes) and reuse's cycle ranking of the logs."""
-    spec, read = read_logs(logs, fields=("action",))
+    spec, read = read_logs(logs[:1], fields=("action",))  # the robot; logs_cycles reads (and checks) every log
     return reference_of(read[0].attrs), logs_cycles(logs, spec.with_task(task), task)
 
 

@@ -82,6 +82,16 @@ def plans_of_seed(job: dict) -> dict:
     return result
 
 
+def finished_seeds(runs: Path, method: str) -> list[int]:
+    """The seeds k of the finished forward runs METHOD-sK (result.json; no task suffix) in a
+    bench/learning.py row's --out; exits with one line when there is none."""
+    prefix = f"{method}-s"
+    seeds = sorted(int(f.name[len(prefix):]) for f in runs.glob(f"{prefix}*") if f.name[len(prefix):].isdigit() and (f / "result.json").is_file())
+    if not seeds:
+        raise SystemExit(f"--runs {runs}: no finished forward run folders {prefix}K (result.json)")
+    return seeds
+
+
 def table(results: list[dict]) -> str:
     lines = ["| seed | trained (sampled) | own plan | own / trained | follow plan | follow / trained | fit plan | fit / trained | random plan | rnd-dp |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -115,10 +125,7 @@ def main() -> None:
     args = p.parse_args()
     runs = Path(args.runs)
     out = Path(args.out) if args.out else runs / "offline"
-    seeds = sorted(int(f.name[len(f"{args.method}-s"):]) for f in runs.glob(f"{args.method}-s*")
-                   if f.name[len(f"{args.method}-s"):].isdigit() and (f / "result.json").is_file())  # forward runs: METHOD-sK, no task suffix
-    if not seeds:
-        raise SystemExit(f"--runs {runs}: no finished forward run folders {args.method}-sK (result.json)")
+    seeds = finished_seeds(runs, args.method)
     jobs = []
     for seed in seeds:
         f = runs / f"{args.method}-s{seed}"

@@ -25,6 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.learning import evaluate_run  # noqa: E402
+from bench.offline_plan import finished_seeds  # noqa: E402
 from modelac_cli.core.conservative import ConservativePlan, follow_behaviour  # noqa: E402
 from modelac_cli.pipeline import plan as plan_stage  # noqa: E402
 
@@ -55,14 +56,10 @@ def main() -> None:
     runs = Path(args.runs)
     out = Path(args.out) if args.out else runs / f"offline-spibb{args.min_visits}"
     out.mkdir(parents=True, exist_ok=True)
-    prefix = f"{args.method}-s"
-    folders = sorted(f for f in runs.glob(f"{prefix}*") if f.name[len(prefix):].isdigit() and (f / "result.json").is_file())
-    if not folders:
-        raise SystemExit(f"--runs {runs}: no finished forward run folders {prefix}K (result.json)")
     rows = []
     print("| seed | trained (sampled) | follow | SPIBB | SPIBB / trained | states changed |\n|---:|---:|---:|---:|---:|---:|")
-    for f in folders:
-        seed = int(f.name[len(prefix):])
+    for seed in finished_seeds(runs, args.method):
+        f = runs / f"{args.method}-s{seed}"
         result = json.loads((f / "result.json").read_text())
         changed = []
 
