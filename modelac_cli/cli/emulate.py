@@ -18,6 +18,7 @@ def emulate(
         typer.Option("--port", help="`pty` (create a pty pair; its path is printed on stdout) or socket://HOST:PORT (listen; port 0 picks one)."),
     ] = "pty",
     speed: Annotated[float, typer.Option("--speed", help="Robot seconds per wall second (1 = real time).")] = 1.0,
+    lockstep: Annotated[bool, typer.Option("--lockstep", help="Advance robot time by one poll period per state request, not with wall time: the same commands then move the robot the same way on a busy machine. For tests: a driver pacing its polls by wall time slows down, and the firmware watchdog never fires.")] = False,
     corrupt_rate: Annotated[float, typer.Option("--corrupt-rate", help="Probability that a reply has one bit flipped.")] = 0.0,
     drop_rate: Annotated[float, typer.Option("--drop-rate", help="Probability that a reply is not sent.")] = 0.0,
     die_after: Annotated[float, typer.Option("--die-after", help="Go dead (never answer again) this many seconds after the first frame; 0 = never.")] = 0.0,
@@ -35,14 +36,15 @@ def emulate(
     from modelac_cli.pipeline.emulate import EmulatorConfig, emulate as run_emulator
 
     config = EmulatorConfig(
-        port=port, speed=speed, corrupt_rate=corrupt_rate, drop_rate=drop_rate, die_after_s=die_after,
+        port=port, speed=speed, lockstep=lockstep, corrupt_rate=corrupt_rate, drop_rate=drop_rate, die_after_s=die_after,
         die_after_frames=die_after_frames, seed=seed, record=record, robot=robot, force=force,
     )
 
     def ready(url: str) -> None:
         sys.stdout.write(url + "\n")
         sys.stdout.flush()
-        sys.stderr.write(f"modelac: emulating {robot} on {url} at {speed:g}x real time; Ctrl-C to stop\n")
+        clock = "in lockstep with the host's state requests" if lockstep else f"at {speed:g}x real time"
+        sys.stderr.write(f"modelac: emulating {robot} on {url} {clock}; Ctrl-C to stop\n")
         sys.stderr.flush()
 
     run_emulator(config, on_ready=ready)

@@ -4,7 +4,9 @@
 named by the serial robot's [emulator] sim_robot with the servo targets it receives (counts ->
 radians through the same calibration as the driver), samples joints and foot switches when asked,
 and integrates two measuring wheels from the body's motion. `advance(n)` moves the physics n
-substeps; the caller (serve.py) keeps that in step with wall time.
+substeps; the caller (serve.py) keeps that in step with wall time, or (`lockstep`) the firmware
+advances itself by one poll period of robot time at each READ_STATE, so that robot time depends
+only on what the host asked, not on how fast the machine is (tests on a loaded machine).
 
 Safety as on the robot: a target outside the calibrated limits is refused (ERROR) and recorded;
 no valid frame for `firmware_watchdog_s` (wall time) relaxes the servos; STOP hold or relax.
@@ -49,9 +51,12 @@ class Faults:
 class Firmware:
     """The microcontroller: frames in, frames out; physics advanced by `advance()`."""
 
-    def __init__(self, real_spec: RobotSpec, sim_spec: RobotSpec, faults: Faults, record: Recorder, *, seed: int = 0):
+    def __init__(self, real_spec: RobotSpec, sim_spec: RobotSpec, faults: Faults, record: Recorder, *, seed: int = 0,
+                 lockstep: bool = False):
         """real_spec: the serial robot (calibration, limits, watchdog); sim_spec: the pybullet
-        robot with the same joints that moves behind it; seed: of the fault-injection draws."""
+        robot with the same joints that moves behind it; seed: of the fault-injection draws;
+        lockstep: each READ_STATE first advances the physics by the link's `poll_period_s` of
+        robot time (the caller then never calls `advance`)."""
         self.settings = real_spec.serial
         self.cal = P.Calibration.from_settings(self.settings.calibration, self.settings.safety)
         self.faults = faults
@@ -72,6 +77,8 @@ class Firmware:
         self.first_frame_wall: float | None = None
         self.last_frame_wall = time.monotonic()
         self.dead = False
+        self.lockstep_poll_s = self.settings.link.poll_period_s if lockstep else 0.0
+        self._lockstep_t = 0.0
 
     def _angles(self) -> list[float]:
         return [s[0] for s in self.world.joint_states()]
@@ -178,6 +185,9 @@ class Firmware:
         if t == P.HEARTBEAT:
             return P.HEARTBEAT_REPLY, P.encode_heartbeat_reply(P.HeartbeatReply(P.PROTOCOL_VERSION, P.N_JOINTS, self.status, self.time_us))
         if t == P.READ_STATE:
+            if self.lockstep_poll_s:
+                self._lockstep_t += self.lockstep_poll_s
+                self.advance(int(round(self._lockstep_t / self.dt)) - self.n_substeps)
             return P.STATE, P.encode_state(self.sample())
         if t == P.SET_TARGETS:
             counts = np.asarray(P.decode_targets(frame.body), dtype=np.int64)

@@ -26,6 +26,8 @@ class EmulatorConfig:
     """`pty` (create a pty pair, serve the master) or socket://HOST:PORT (listen)."""
     speed: float = 1.0
     """Robot seconds per wall second."""
+    lockstep: bool = False
+    """Robot time advances one poll period per READ_STATE instead of with wall time."""
     corrupt_rate: float = 0.0
     """Probability that a reply has one bit flipped."""
     drop_rate: float = 0.0
@@ -71,4 +73,4 @@ def emulate(config: EmulatorConfig, *, on_ready: Callable[[str], None] | None = 
     faults = Faults(corrupt_rate=config.corrupt_rate, drop_rate=config.drop_rate, die_after_s=config.die_after_s,
                     die_after_frames=config.die_after_frames)
     return serve(real_spec, sim_spec, port=config.port, speed=config.speed, faults=faults, seed=config.seed,
-                 record_path=config.record, on_ready=on_ready, should_stop=should_stop)
+                 record_path=config.record, on_ready=on_ready, should_stop=should_stop, lockstep=config.lockstep)

@@ -149,19 +149,29 @@ def events_after_last(emu: Emulator, kind: str) -> list[dict]:
     return rows[last + 1 :]
 
 
-def test_a_gait_through_the_emulator_moves_forward_by_its_wheels(robot, emulator):
-    # 150 steps (about 5 s of robot time): over 40 steps (1.5 s) the start-up transient and the
-    # wall-clock jitter of a real-time link left 39-314 mm/s on a loaded machine; over 150 steps
-    # 20 runs, half of them beside two CPU hogs, gave 290-497 mm/s.
-    robot.reset(0)
-    n_before = len(emulator.events("targets"))
-    results = [robot.execute(TARGETS[GAIT[i % 2]]) for i in range(150)]
-    robot.close()
+def test_a_gait_through_the_emulator_moves_forward_by_its_wheels(tmp_path):
+    # In lockstep (each READ_STATE moves robot time on by one poll period) the gait's robot-time
+    # trajectory does not depend on the machine's load: at 2x real time the same 150 steps gave
+    # 290-497 mm/s on an idle or lightly loaded machine and -170 mm/s beside four CPU-bound
+    # processes on 2 cores (polls fell late in the gait). 150 steps are about 5 s of robot time.
+    # The driver's pacing (sleep until the next poll is due by a robot/wall ratio it estimates)
+    # assumes a clock that runs on its own; on a lockstep clock every sleep only lowers the
+    # estimate (to its floor: 72 s for this test), and a poll is due at once, so it is skipped.
+    with Emulator(tmp_path, "--lockstep") as emulator:
+        robot = Real4LegRobot(SPEC, port=emulator.port, seed=0)
+        robot._pace = lambda *_: None
+        robot.reset(0)
+        n_before = len(emulator.events("targets"))
+        results = [robot.execute(TARGETS[GAIT[i % 2]]) for i in range(150)]
+        robot.close()
+    assert emulator.events("ready")[0]["lockstep"] is True
     for r in results:
         assert r.obs.shape == (SPEC.obs_dim,)
         assert set(r.obs[-4:]) <= {0.0, 1.0}
         assert np.all(np.isnan(r.body_pose)) and r.body_pose.shape == (7,)
         assert 0 <= r.end_reason <= TIMEOUT and r.duration_s > 0 and r.substeps >= 1
+        # robot time moves on by one poll period (to the physics' substep) per poll
+        assert r.duration_s == pytest.approx(r.substeps * SETTINGS.link.poll_period_s, abs=1.5 / 240)
     times = [r.robot_time_s for r in results]
     np.testing.assert_allclose(times, np.cumsum([r.duration_s for r in results]), atol=1e-6)
     reward = sum(r.reward for r in results)
