@@ -227,9 +227,19 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
 
 def follow_counts(config: PlanConfig, snap, spec) -> np.ndarray:
     """(S, A) actions taken by the last config.follow_last of config.follow's steps in each of the
-    snapshot's states (its points, times the pose commanded last where its states carry it; each
-    observation assigned to its nearest point, none added). One line where the log is not of the
-    snapshot's robot and pose set, or holds no step."""
+    snapshot's states (follow_steps)."""
+    s, actions = follow_steps(config, snap, spec)
+    first = len(s) - max(1, int(round(len(s) * config.follow_last)))
+    counts = np.zeros((int(snap.groups["model"]["n_states"]), snap.n_actions), dtype=np.int64)  # the model's states (points x the pose before)
+    np.add.at(counts, (s[first:], actions[first:]), 1)
+    return counts
+
+
+def follow_steps(config: PlanConfig, snap, spec) -> tuple[np.ndarray, np.ndarray]:
+    """The snapshot's state (its points, times the pose commanded last where its states carry it;
+    each observation assigned to its nearest point, none added) and the action of every step of
+    config.follow, in the log's order. One line where the log is not of the snapshot's robot and
+    pose set, or holds no step."""
     from modelac_cli.pipeline.fit_model import prev_pose_states, quantise_steps
     from modelac_cli.store.episode_log import read_log
 
@@ -238,18 +248,13 @@ def follow_counts(config: PlanConfig, snap, spec) -> np.ndarray:
         if key in log.attrs and key in snap.attrs and str(log.attrs[key]) != str(snap.attrs[key]):
             raise InputError(f"--follow {config.follow}: its {key.replace('_', ' ')} {log.attrs[key]!r} is not the model's {snap.attrs[key]!r}")
     steps = log.steps
-    n = len(steps["action"])
-    if n == 0:
+    if len(steps["action"]) == 0:
         raise InputError(f"--follow {config.follow}: the log holds no step to follow")
     rep = snapshots.load_representation(snap)
     s, s2 = quantise_steps(rep, steps["obs"], steps["next_obs"], grow=False)
-    A = snap.n_actions
     if int(snap.groups["representation"].get("prev_pose", 0)):
-        s, _ = prev_pose_states(s, s2, steps["action"], steps["episode"], A)
-    first = n - max(1, int(round(n * config.follow_last)))
-    counts = np.zeros((int(snap.groups["model"]["n_states"]), A), dtype=np.int64)  # the model's states (points x the pose before)
-    np.add.at(counts, (s[first:], np.asarray(steps["action"][first:], dtype=np.int64)), 1)
-    return counts
+        s, _ = prev_pose_states(s, s2, steps["action"], steps["episode"], snap.n_actions)
+    return np.asarray(s, dtype=np.int64), np.asarray(steps["action"], dtype=np.int64)
 
 
 def state_support(result: ConservativePlan, followed: np.ndarray | None = None) -> list[dict]:
