@@ -1,6 +1,6 @@
 """Two variants of `plan --follow` (issue 27 research, docs/lab/offline-planning.md section 7b).
 
-    .venv/bin/python bench/offline_follow.py --runs DIR --rule clone|per-state [--method ac] [--out DIR/offline-RULE]
+    .venv/bin/python bench/offline_follow.py --runs DIR --rule clone|last-steps [--method ac] [--out DIR/offline-RULE]
 
 DIR is a `bench/learning.py` row's --out, as for bench/offline_plan.py. Per run, no robot time:
 `plan --conservative --follow log.h5` on the run's snapshot, with one change:
@@ -9,10 +9,9 @@ DIR is a `bench/learning.py` row's --out, as for bench/offline_plan.py. Per run,
   window's own action frequencies, pi(a|s) = N_w(s, a) / N_w(s) (actions it never took there:
   never), not its most taken action; the conservative plan (its `greedy_prob` policy) elsewhere;
   evaluated sampled, as the trained policy is. Behaviour cloning on the learner's own states.
-- `per-state`: the window is each state's own last quarter of its visits over the whole log (at
-  least one), not the log's last quarter of steps: a state the run left early keeps the
-  behaviour it had when it was last there, where the global window has no visit and falls back
-  on the plan. Greedy, as the follow plan.
+- `last-steps`: the window of session 17's `--follow`, the log's last quarter of steps, not each
+  state's own last quarter of its visits (plan --follow since session 19): a state the run left
+  early has no visit in it and falls back on the plan. Greedy, as the follow plan.
 
 Evaluated with the runs' protocol (eval steps x 3 trials, seeds 10000 + k).
 """
@@ -50,30 +49,22 @@ def clone_theta(theta: np.ndarray, counts, tau: float) -> np.ndarray:
     return theta
 
 
-def per_state_window(states, actions, n_states: int, n_actions: int, share: float) -> np.ndarray:
-    """(S, A) counts of each state's own last `share` of its visits (at least one) in the step
-    order given: states (n,) and actions (n,) ints."""
-    states, actions = np.asarray(states, dtype=np.int64), np.asarray(actions, dtype=np.int64)
-    counts = np.zeros((n_states, n_actions), dtype=np.int64)
-    for s in np.unique(states):
-        at = np.flatnonzero(states == s)
-        keep = at[len(at) - max(1, int(round(len(at) * share))):]
-        np.add.at(counts[s], actions[keep], 1)
-    return counts
-
-
-def per_state_counts(config, snap, spec) -> np.ndarray:
-    """plan.follow_counts with each state's own last config.follow_last of its visits."""
+def last_steps_counts(config, snap, spec) -> np.ndarray:
+    """Session 17's plan.follow_counts: the actions of the last config.follow_last of the log's
+    steps (at least one) in each state."""
     from modelac_cli.pipeline import plan as plan_stage
 
     s, actions = plan_stage.follow_steps(config, snap, spec)
-    return per_state_window(s, actions, int(snap.groups["model"]["n_states"]), snap.n_actions, config.follow_last)
+    first = len(s) - max(1, int(round(len(s) * config.follow_last)))
+    counts = np.zeros((int(snap.groups["model"]["n_states"]), snap.n_actions), dtype=np.int64)
+    np.add.at(counts, (s[first:], actions[first:]), 1)
+    return counts
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", required=True)
-    p.add_argument("--rule", choices=("clone", "per-state"), required=True)
+    p.add_argument("--rule", choices=("clone", "last-steps"), required=True)
     p.add_argument("--method", default="ac")
     p.add_argument("--out", default=None)
     args = p.parse_args()
@@ -96,11 +87,11 @@ def main() -> None:
         plan_stage.follow_behaviour = keep_counts  # the window's counts, seen on their way to the plan
         rows = follow_rows(runs, args.method, out, clone, greedy=False, label="clone", patch="conservative_theta")
     else:
-        def per_state(_, config, snap, spec):
-            counts = per_state_counts(config, snap, spec)
+        def last_steps(_, config, snap, spec):
+            counts = last_steps_counts(config, snap, spec)
             return counts, int((counts.sum(axis=1) > 0).sum())
 
-        rows = follow_rows(runs, args.method, out, per_state, greedy=True, label="per-state", patch="follow_counts")
+        rows = follow_rows(runs, args.method, out, last_steps, greedy=True, label="last-steps", patch="follow_counts")
     (out / f"offline-{args.rule}.json").write_text(json.dumps({"runs": str(runs), "rule": args.rule, "results": rows}, indent=2))
 
 

@@ -76,8 +76,8 @@ def plan(
     min_visits: Annotated[int, typer.Option("--min-visits", help="With --conservative: a pair needs this many logged visits to be chosen.", rich_help_panel="Conservative planning")] = 1,
     min_share: Annotated[float, typer.Option("--min-share", help="With --conservative: ... and the logged behaviour must have taken it in at least this share of its state's visits (0 = any).", rich_help_panel="Conservative planning")] = 0.0,
     speed_reward: Annotated[float, typer.Option("--speed-reward", help="With --conservative: plan on each step's reward times D / max(its duration, D) (D in s), the reward train --speed-reward pays its learner, so slow steps stop paying (0 = the reward as logged).", rich_help_panel="Conservative planning")] = 0.0,
-    follow: Annotated[Optional[Path], typer.Option("--follow", help="With --conservative: a log of the model's robot (the train run's log.h5) whose behaviour the plan keeps: in every state its last steps visited, the action they took most often; the plan elsewhere. The way to a policy from a training run's log (docs/guide/offline.md).", rich_help_panel="Conservative planning")] = None,
-    follow_last: Annotated[float, typer.Option("--follow-last", help="With --follow: the share of the log's steps, from its end, that are followed.", rich_help_panel="Conservative planning")] = FOLLOW_LAST,
+    follow: Annotated[Optional[Path], typer.Option("--follow", help="With --conservative: a log of the model's robot (the train run's log.h5) whose behaviour the plan keeps: in every state it visited, the action its last visits there took most often; the plan elsewhere. The way to a policy from a training run's log (docs/guide/offline.md).", rich_help_panel="Conservative planning")] = None,
+    follow_last: Annotated[float, typer.Option("--follow-last", help="With --follow: the share of each state's visits, its last, that are followed.", rich_help_panel="Conservative planning")] = FOLLOW_LAST,
     task: task_option("the model's; another is refused: fit-model --task relabels logs") = None,
     json_out: JsonOpt = False,
 ) -> None:

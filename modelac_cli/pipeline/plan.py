@@ -9,7 +9,7 @@ import numpy as np
 
 from modelac_cli import checks
 from modelac_cli.core import UNTRIED_RULES, greedy_policy, theta_from_q, value_iteration
-from modelac_cli.core.conservative import ConservativePlan, conservative_theta, conservative_value_iteration, follow_behaviour, support_mask
+from modelac_cli.core.conservative import ConservativePlan, conservative_theta, conservative_value_iteration, follow_behaviour, last_visits, support_mask
 from modelac_cli.errors import InputError
 from modelac_cli.pipeline import snapshots
 from modelac_cli.store.outputs import check_outputs
@@ -21,8 +21,9 @@ CONSERVATIVE_PENALTY = 20.0
 CONSERVATIVE_OPTIONS = {"penalty": "--penalty", "min_visits": "--min-visits", "min_share": "--min-share", "speed_reward": "--speed-reward",
                         "follow": "--follow", "follow_last": "--follow-last"}
 FOLLOW_LAST = 0.25
-"""Default --follow-last: the share of the followed log's steps, from its end, whose behaviour the plan keeps
-(train's late cooling starts at 0.75 of the budget: the last quarter is the policy the run ended with)."""
+"""Default --follow-last: the share of each state's visits in the followed log, its last, whose behaviour the
+plan keeps (train's late cooling starts at 0.75 of the budget: a state's last quarter is the policy the
+run ended with there)."""
 
 
 @dataclass(frozen=True)
@@ -61,10 +62,10 @@ class PlanConfig:
     train --speed-reward pays its learner (time beyond D costs), from the model's sums; 0: reward as logged."""
     follow: str | None = None
     """--conservative: a log of the model's robot (e.g. the train run's log.h5) whose behaviour the
-    plan keeps: in every state its last --follow-last steps visited, the action they took most often
-    (core/conservative.follow_behaviour); the conservative plan elsewhere."""
+    plan keeps: in every state the log visited, the action its last --follow-last of the visits there
+    took most often (core/conservative.last_visits, follow_behaviour); the conservative plan elsewhere."""
     follow_last: float = FOLLOW_LAST
-    """--follow: the share of the log's steps, counted from its end, that are followed."""
+    """--follow: the share of each state's visits in the log, its last, that are followed."""
 
 
 def model_rate_key(task: str) -> str:
@@ -226,13 +227,10 @@ def _plan_conservative(config: PlanConfig, snap, spec, out, command_line: str) -
 
 
 def follow_counts(config: PlanConfig, snap, spec) -> np.ndarray:
-    """(S, A) actions taken by the last config.follow_last of config.follow's steps in each of the
-    snapshot's states (follow_steps)."""
+    """(S, A) actions of each of the snapshot's states' own last config.follow_last of its visits
+    in config.follow's steps (follow_steps; core/conservative.last_visits)."""
     s, actions = follow_steps(config, snap, spec)
-    first = len(s) - max(1, int(round(len(s) * config.follow_last)))
-    counts = np.zeros((int(snap.groups["model"]["n_states"]), snap.n_actions), dtype=np.int64)  # the model's states (points x the pose before)
-    np.add.at(counts, (s[first:], actions[first:]), 1)
-    return counts
+    return last_visits(s, actions, int(snap.groups["model"]["n_states"]), snap.n_actions, config.follow_last)  # the model's states (points x the pose before)
 
 
 def follow_steps(config: PlanConfig, snap, spec) -> tuple[np.ndarray, np.ndarray]:

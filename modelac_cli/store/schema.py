@@ -170,7 +170,7 @@ SNAPSHOT_GROUPS = {
         "min_visits": attr("step", "visits a pair needs to be supported"),
         "min_share": attr("number", "share of its state's visits a pair needs to be supported"),
         "followed": array(2, "iu", "(S, A) int64 plan --follow: the followed log's last steps from s under a (the planned action is their most taken where any)"),
-        "follow_last": attr("number", "plan --follow: the share of the log's steps, from its end, followed"),
+        "follow_last": attr("number", "plan --follow: the share of each state's visits in the log, its last, followed"),
     }),
     "learner": GroupLayout("the learner's state_dict for train --resume (a population's too): arrays are datasets, the rest attributes", {}, open=True),
     "progress": GroupLayout("where a train run stood: train --resume continues from it", {

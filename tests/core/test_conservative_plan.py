@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from modelac_cli.core import TransitionModel, greedy_policy, value_iteration
-from modelac_cli.core.conservative import conservative_theta, conservative_value_iteration, support_mask
+from modelac_cli.core.conservative import conservative_theta, conservative_value_iteration, last_visits, support_mask
 from modelac_cli.core.actor import softmax_rows
 
 GAMMA = 0.9
@@ -154,3 +154,15 @@ def test_following_a_log_keeps_its_most_taken_action_where_it_went_and_the_plan_
     assert softmax_rows(theta, 1.0)[1, 0] > 0.99  # the followed action where the plan had halted: the only supported one
     with pytest.raises(ValueError):
         follow_behaviour(plan, np.zeros((3, 2)))
+
+
+def test_each_state_keeps_its_own_last_share_of_visits():
+    """State 0 is visited at steps 0, 2, 3, 5 (actions 1, 2, 2, 3) and state 1 at steps 1, 4
+    (actions 0, 1). Half of each state's visits: state 0 its last two (2 and 3), state 1 its last
+    one (1). A quarter: state 0 its last (3); state 1 still one (at least one visit is kept).
+    The log's global last half (steps 3-5) would have kept state 0's actions 2 and 3 and state 1's 1.
+    State 2 is never visited: no counts."""
+    states, actions = [0, 1, 0, 0, 1, 0], [1, 0, 2, 2, 1, 3]
+    assert last_visits(states, actions, 3, 4, 0.5).tolist() == [[0, 0, 1, 1], [0, 1, 0, 0], [0, 0, 0, 0]]
+    assert last_visits(states, actions, 3, 4, 0.25).tolist() == [[0, 0, 0, 1], [0, 1, 0, 0], [0, 0, 0, 0]]
+    assert last_visits(states, actions, 3, 4, 1.0).tolist() == [[0, 1, 2, 1], [1, 1, 0, 0], [0, 0, 0, 0]]

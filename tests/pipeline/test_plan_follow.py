@@ -1,5 +1,5 @@
-"""plan --conservative --follow LOG: a train run's own snapshot, the behaviour of its log's last
-quarter kept where it went (core/conservative.follow_behaviour), on the real crawler."""
+"""plan --conservative --follow LOG: a train run's own snapshot, the behaviour of each state's last
+quarter of visits in its log kept (core/conservative.last_visits, follow_behaviour), on the real crawler."""
 
 from __future__ import annotations
 
@@ -25,16 +25,18 @@ def trained(tmp_path_factory):
 
 
 def window_counts(run, share):
-    """The last `share` of the log's steps per (state, action) of the run's snapshot, by hand."""
+    """Per (state, action) of the run's snapshot: each state's last `share` of its visits in the
+    log (at least one), by hand."""
     snap = snapshots.read(run / "snapshot.h5")
     steps = read_log(run / "log.h5").steps
     s, s2 = quantise_steps(snapshots.load_representation(snap), steps["obs"], steps["next_obs"], grow=False)
     A = snap.n_actions
     x, _ = prev_pose_states(s, s2, steps["action"], steps["episode"], A)
-    first = len(x) - round(len(x) * share)
     counts = np.zeros((int(snap.groups["model"]["n_states"]), A), dtype=np.int64)
-    for state, action in zip(x[first:], steps["action"][first:]):
-        counts[state, action] += 1
+    for state in set(x.tolist()):
+        visits = [i for i in range(len(x)) if x[i] == state]
+        for i in visits[len(visits) - max(1, round(len(visits) * share)):]:
+            counts[state, steps["action"][i]] += 1
     return counts
 
 
@@ -48,7 +50,7 @@ def test_the_plan_takes_the_logs_last_actions_where_they_went(trained, tmp_path,
     assert run_modelac("plan", trained / "snapshot.h5", "--conservative", "--out", plain).returncode == 0
     counts = window_counts(trained, share)
     seen = counts.sum(axis=1) > 0
-    assert summary["follow_steps"] == round(400 * share) and summary["states_followed"] == int(seen.sum()) > 0
+    assert summary["follow_steps"] == counts.sum() < 400 and summary["states_followed"] == int(seen.sum()) > 0
     planned = read_snapshot(out).groups["values"]["greedy"]
     assert np.array_equal(planned[seen], counts[seen].argmax(axis=1))
     assert np.array_equal(planned[~seen], read_snapshot(plain).groups["values"]["greedy"][~seen])  # the conservative plan elsewhere
