@@ -37,6 +37,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.learning import evaluate_run, names  # noqa: E402
+from modelac_cli.errors import InputError  # noqa: E402
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model  # noqa: E402
 from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY, PlanConfig, plan  # noqa: E402
 
@@ -59,13 +60,18 @@ def plans_of_seed(job: dict) -> dict:
     random_log = Path(job["random_log"])
     fits = {"fit": (run / "log.h5", True), "random": (random_log, True), "rnd-dp": (random_log, False)}
     models = {"own": run / "snapshot.h5", "follow": run / "snapshot.h5"}
+    speeds, planned = {}, {}
     for kind, (log, prev) in fits.items():
         models[kind] = out / f"model-{kind}-{job['states']}-s{seed}.h5"  # a fit of another --states in the same --out is another file
         if not models[kind].exists():
-            fit_model(FitConfig(logs=(str(log),), out=str(models[kind]), states=job["states"], prev_pose=prev), command_line="bench/offline_plan.py")
-    speeds, planned = {}, {}
+            try:
+                fit_model(FitConfig(logs=(str(log),), out=str(models[kind]), states=job["states"], prev_pose=prev), command_line="bench/offline_plan.py")
+            except InputError as e:  # e.g. no threshold gives exactly --states points on this log: that plan is not made
+                speeds[kind], planned[kind] = None, {"error": str(e)}
     for kind in KINDS:
         path = out / f"plan-{kind}-s{seed}.h5"
+        if kind in speeds:
+            continue
         if kind in earlier.get("plans_mm_s", {}) and path.exists():
             speeds[kind], planned[kind] = earlier["plans_mm_s"][kind], earlier["planned"].get(kind, {})
             continue
@@ -93,22 +99,25 @@ def finished_seeds(runs: Path, method: str) -> list[int]:
 
 
 def table(results: list[dict]) -> str:
+    """The markdown table per seed and the line of medians; a plan that could not be made (its fit
+    failed: None) shows as n/a and is left out of its medians and counts."""
+    cell = lambda v, t=None: "n/a" if v is None else f"{v / t:.2f}" if t else f"{v:.1f}"  # noqa: E731
     lines = ["| seed | trained (sampled) | own plan | own / trained | follow plan | follow / trained | fit plan | fit / trained | random plan | rnd-dp |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         t, p = r["trained_mm_s"], r["plans_mm_s"]
-        lines.append(f"| {r['seed']} | {t:.1f} | {p['own']:.1f} | {p['own'] / t:.2f} | {p['follow']:.1f} | {p['follow'] / t:.2f} | {p['fit']:.1f} | {p['fit'] / t:.2f} | {p['random']:.1f} | {p['rnd-dp']:.1f} |")
-    own = np.array([r["plans_mm_s"]["own"] / r["trained_mm_s"] for r in results])
-    follow = np.array([r["plans_mm_s"]["follow"] / r["trained_mm_s"] for r in results])
-    fit = np.array([r["plans_mm_s"]["fit"] / r["trained_mm_s"] for r in results])
-    rand = np.array([r["plans_mm_s"]["random"] for r in results])
-    rnd = np.array([r["plans_mm_s"]["rnd-dp"] for r in results])
-    n = len(results)
-    lines += ["", f"median own / trained {np.median(own):.2f} ({int((own >= 0.9).sum())}/{n} seeds at >= 0.9); "
-              f"median follow / trained {np.median(follow):.2f} ({int((follow >= 0.9).sum())}/{n}); "
-              f"median fit / trained {np.median(fit):.2f} ({int((fit >= 0.9).sum())}/{n}); "
-              f"random data alone: forward (> 0) on {int((rand > 0).sum())}/{n} seeds (median {np.median(rand):.1f} mm/s), "
-              f"rnd-dp on {int((rnd > 0).sum())}/{n} (median {np.median(rnd):.1f})"]
+        lines.append(f"| {r['seed']} | {t:.1f} | {cell(p['own'])} | {cell(p['own'], t)} | {cell(p['follow'])} | {cell(p['follow'], t)} | "
+                     f"{cell(p['fit'])} | {cell(p['fit'], t)} | {cell(p['random'])} | {cell(p['rnd-dp'])} |")
+
+    def made(kind, ratio=True):
+        return np.array([r["plans_mm_s"][kind] / (r["trained_mm_s"] if ratio else 1.0) for r in results if r["plans_mm_s"][kind] is not None])
+
+    own, follow, fit, rand, rnd = made("own"), made("follow"), made("fit"), made("random", False), made("rnd-dp", False)
+    lines += ["", f"median own / trained {np.median(own):.2f} ({int((own >= 0.9).sum())}/{own.size} seeds at >= 0.9); "
+              f"median follow / trained {np.median(follow):.2f} ({int((follow >= 0.9).sum())}/{follow.size}); "
+              f"median fit / trained {np.median(fit):.2f} ({int((fit >= 0.9).sum())}/{fit.size}); "
+              f"random data alone: forward (> 0) on {int((rand > 0).sum())}/{rand.size} seeds (median {np.median(rand):.1f} mm/s), "
+              f"rnd-dp on {int((rnd > 0).sum())}/{rnd.size} (median {np.median(rnd):.1f})"]
     return "\n".join(lines)
 
 
