@@ -165,8 +165,8 @@ def follow_behaviour(plan: ConservativePlan, counts) -> ConservativePlan:
     return replace(plan, greedy=greedy, supported=supported)
 
 
-def last_visits(states, actions, n_states: int, n_actions: int, share: float) -> np.ndarray:
-    """(S, A) counts of the actions of each state's own last `share` of its visits (at least one),
+def last_visits(states, actions, n_states: int, n_actions: int, last: float) -> np.ndarray:
+    """(S, A) counts of the actions of each state's own last `last` share of its visits (at least one),
     from steps in the log's order: states (n,) and actions (n,) ints (plan --follow's window: a
     state the run left early keeps the behaviour it had when it was last there)."""
     states, actions = np.asarray(states, dtype=np.int64), np.asarray(actions, dtype=np.int64)
@@ -175,6 +175,6 @@ def last_visits(states, actions, n_states: int, n_actions: int, share: float) ->
     starts = np.searchsorted(states[order], np.arange(n_states + 1))
     for s in np.flatnonzero(np.diff(starts)):
         at = order[starts[s]:starts[s + 1]]
-        keep = at[len(at) - max(1, int(round(len(at) * share))):]
+        keep = at[len(at) - max(1, int(round(len(at) * last))):]
         np.add.at(counts[s], actions[keep], 1)
     return counts
