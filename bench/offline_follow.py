@@ -70,21 +70,21 @@ def main() -> None:
     args = p.parse_args()
     runs = Path(args.runs)
     out = Path(args.out) if args.out else runs / f"offline-{args.rule}"
-    from modelac_cli.pipeline import plan as plan_stage
-
-    window = {}
-    follow = plan_stage.follow_behaviour
-
-    def keep_counts(plan: ConservativePlan, counts):
-        window["counts"] = np.asarray(counts)
-        return follow(plan, counts)
-
-    def clone(original, plan: ConservativePlan, tau: float, **kw):
-        theta = original(plan, tau, **kw)
-        return clone_theta(theta, window["counts"], tau), int((window["counts"].sum(axis=1) > 0).sum())
-
     if args.rule == "clone":
-        plan_stage.follow_behaviour = keep_counts  # the window's counts, seen on their way to the plan
+        from modelac_cli.pipeline import plan as plan_stage
+
+        window = {}
+        follow = plan_stage.follow_behaviour
+
+        def keep_counts(plan: ConservativePlan, counts):
+            window["counts"] = np.asarray(counts)
+            return follow(plan, counts)
+
+        def clone(original, plan: ConservativePlan, tau: float, **kw):
+            theta = original(plan, tau, **kw)
+            return clone_theta(theta, window["counts"], tau), int((window["counts"].sum(axis=1) > 0).sum())
+
+        plan_stage.follow_behaviour = keep_counts  # the window's counts, seen on their way to the plan (this process only)
         rows = follow_rows(runs, args.method, out, clone, greedy=False, label="clone", patch="conservative_theta")
     else:
         def last_steps(_, config, snap, spec):
