@@ -3,7 +3,7 @@
     .venv/bin/python bench/offline_plan.py --runs DIR [--method ac] [--penalty K] [--min-share F] [--states 13] [--eval-steps N] [--jobs 2] [--out DIR/offline]
 
 DIR is a `bench/learning.py --own-data` row's --out (run folders METHOD-sK with log.h5,
-snapshot.h5 and result.json; data-sK/random.h5 the random log the run started from). Per seed k,
+snapshot.h5 and result.json; data-sK the random log the run started from, `started_from`). Per seed k,
 with no robot time:
 
 - `own`: `plan --conservative` on the run's snapshot (its own model: the learner's states, points x
@@ -32,6 +32,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -98,6 +99,19 @@ def finished_seeds(runs: Path, method: str) -> list[int]:
     return seeds
 
 
+def started_from(data: Path, states: int) -> Path:
+    """The random log a --own-data row's seed started from: the one its model-STATES.h5 was fitted
+    on (bench/learning.py moves on to random-(2000 + k + 10000 j).h5 where no threshold gives exactly
+    STATES points on random.h5), else data/random.h5."""
+    model = data / f"model-{states}.h5"
+    if model.is_file():
+        with h5py.File(model, "r") as f:
+            logs = json.loads(f.attrs.get("config", "{}")).get("logs") or []
+        if len(logs) == 1 and Path(logs[0]).is_file():
+            return Path(logs[0])
+    return data / "random.h5"
+
+
 def table(results: list[dict]) -> str:
     """The markdown table per seed and the line of medians; a plan that could not be made (its fit
     failed: None) shows as n/a and is left out of its medians and counts."""
@@ -138,7 +152,7 @@ def main() -> None:
     jobs = []
     for seed in seeds:
         f = runs / f"{args.method}-s{seed}"
-        random_log = runs / f"data-s{seed}" / "random.h5"
+        random_log = started_from(runs / f"data-s{seed}", args.states)
         if not random_log.is_file():
             random_log = runs / "random.h5"  # a row of shared states
         if not random_log.is_file():

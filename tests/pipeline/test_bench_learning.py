@@ -318,3 +318,22 @@ def test_compare_rows_pairs_seeds_by_hand(tmp_path):
     assert "| reuse | 5 | 0.5 | 5/5 | 3.0 | 4/5 | 110.0 | 110.0 | 1.0 2.0 3.0 4.0 >5 |" in run.stdout
     assert "median minutes to half 12.0 against 3.0 (ratio 4.00)" in run.stdout
     assert "median of the differences +10.0 (reuse minus scratch), Wilcoxon signed-rank p = 0.062 over 5 pairs" in run.stdout
+
+
+def test_the_offline_row_plans_from_the_random_log_the_seed_started_from(tmp_path):
+    """bench/learning.py moves on to random-(2000 + k + 10000 j).h5 where random.h5 cannot be
+    fitted to exactly --states points; offline_plan.py reads that choice from model-STATES.h5's
+    config (its one log), and falls back on random.h5 where there is no model or its log is gone."""
+    import h5py
+
+    started_from = load_bench("offline_plan").started_from
+    data = tmp_path / "data-s313"
+    data.mkdir()
+    other = data / "random-12313.h5"
+    other.write_bytes(b"")
+    with h5py.File(data / "model-13.h5", "w") as f:
+        f.attrs["config"] = json.dumps({"logs": [str(other)], "states": 13})
+    assert started_from(data, 13) == other
+    assert started_from(data, 24) == data / "random.h5"  # no model-24.h5
+    other.unlink()
+    assert started_from(data, 13) == data / "random.h5"
