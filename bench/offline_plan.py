@@ -32,7 +32,6 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -41,6 +40,7 @@ from bench.learning import evaluate_run, names  # noqa: E402
 from modelac_cli.errors import InputError  # noqa: E402
 from modelac_cli.pipeline.fit_model import FitConfig, fit_model  # noqa: E402
 from modelac_cli.pipeline.plan import CONSERVATIVE_PENALTY, PlanConfig, plan  # noqa: E402
+from modelac_cli.store.h5io import json_attr, open_h5  # noqa: E402
 
 KINDS = ("own", "follow", "fit", "random", "rnd-dp")
 
@@ -105,8 +105,8 @@ def started_from(data: Path, states: int) -> Path:
     STATES points on random.h5), else data/random.h5."""
     model = data / f"model-{states}.h5"
     if model.is_file():
-        with h5py.File(model, "r") as f:
-            logs = json.loads(f.attrs.get("config", "{}")).get("logs") or []
+        with open_h5(model) as f:
+            logs = json_attr(f.attrs, "config", model, {}).get("logs") or []
         if len(logs) == 1 and Path(logs[0]).is_file():
             return Path(logs[0])
     return data / "random.h5"
